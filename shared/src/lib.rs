@@ -1,0 +1,23 @@
+//! The core every sonotrack crate shares.
+//!
+//! The `no_std` part (always built) is what firmware on the probe holder may share with the edge:
+//! SE(3) math on `nalgebra::Isometry3<f64>` and the AprilTag board model. With the `std` feature
+//! come the parts that need an allocator or files: the calibration file, trajectory metrics and
+//! the session (MCAP) format.
+//!
+//! Conventions (DESIGN.md): millimetres, radians in code, degrees only in reports; time in integer
+//! nanoseconds; `T_a_b` maps points in frame `b` to frame `a`.
+#![cfg_attr(not(feature = "std"), no_std)]
+
+pub mod board;
+pub mod se3;
+
+#[cfg(feature = "std")]
+pub mod calibration;
+#[cfg(feature = "std")]
+pub mod metrics;
+#[cfg(feature = "std")]
+pub mod session;
+
+/// Nanoseconds on the edge's CLOCK_MONOTONIC (or, where a field says so, a device's own clock).
+pub type Nanos = i64;

@@ -1,0 +1,453 @@
+//! The session format: MCAP files in the `ros2` profile (`ros2msg` schemas, CDR messages), so
+//! that rosbag2, Foxglove and the Python `mcap-ros2-support` reader open them.
+//!
+//! Layout (DESIGN.md): the sensor streams, ground truth under `/gt/`, the edge's estimates under
+//! `/sonotrack/`, `calibration.toml` attached. Per message, MCAP's `log_time` is when the sample
+//! reached the recorder, `publish_time` the device's raw stamp, and `sequence` the device's frame
+//! counter (a gap is a dropped frame). `header.stamp` is the capture time: the raw stamp minus
+//! the stream's latency offset from the attached calibration.
+//!
+//! The writer closes a chunk at least once a second of log time, so a recording cut short by a
+//! crash is readable up to its last closed chunk; the reader returns every message of the
+//! complete chunks before the damage and names the offset where the damage starts.
+
+pub mod cdr;
+pub mod msgs;
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+use msgs::RosMessage;
+
+use crate::Nanos;
+
+/// Topic names of the session layout.
+pub mod topics {
+    pub const CAM_LEFT_COMPRESSED: &str = "/cam_left/image_raw/compressed";
+    pub const CAM_RIGHT_COMPRESSED: &str = "/cam_right/image_raw/compressed";
+    pub const CAM_LEFT_INFO: &str = "/cam_left/camera_info";
+    pub const CAM_RIGHT_INFO: &str = "/cam_right/camera_info";
+    pub const US_IMAGE: &str = "/us/image_raw";
+    pub const TRACKER_PROBE_POSE: &str = "/tracker/probe_pose";
+    pub const TF_STATIC: &str = "/tf_static";
+    pub const VIEW_POSE_LEFT: &str = "/sonotrack/view_pose/left";
+    pub const VIEW_POSE_RIGHT: &str = "/sonotrack/view_pose/right";
+    pub const IMAGE_POSE: &str = "/sonotrack/image_pose";
+    pub const GT_IMAGE_POSE: &str = "/gt/image_pose";
+    pub const GT_PROBE_POSE: &str = "/gt/probe_pose";
+    pub const GT_CAM_LEFT_POSE: &str = "/gt/cam_left/pose";
+    pub const GT_CAM_RIGHT_POSE: &str = "/gt/cam_right/pose";
+    pub const GT_US_LABEL: &str = "/gt/us_label";
+    pub const GT_CAM_LEFT_CORNERS: &str = "/gt/cam_left/tag_corners";
+    pub const GT_CAM_RIGHT_CORNERS: &str = "/gt/cam_right/tag_corners";
+    pub const GT_PHANTOM: &str = "/gt/phantom";
+    /// Topics every simulated session carries.
+    pub const SIMULATED: &[&str] = &[
+        CAM_LEFT_COMPRESSED, CAM_RIGHT_COMPRESSED, CAM_LEFT_INFO, CAM_RIGHT_INFO, US_IMAGE, TRACKER_PROBE_POSE, TF_STATIC,
+        GT_IMAGE_POSE, GT_PROBE_POSE, GT_CAM_LEFT_POSE, GT_CAM_RIGHT_POSE, GT_US_LABEL, GT_CAM_LEFT_CORNERS,
+        GT_CAM_RIGHT_CORNERS, GT_PHANTOM,
+    ];
+}
+
+/// Name of the attached calibration file.
+pub const CALIBRATION_ATTACHMENT: &str = "calibration.toml";
+
+/// A session file that could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error("{file}: {source}")]
+    Io { file: String, source: std::io::Error },
+    #[error("{file}: MCAP writer: {message}")]
+    Write { file: String, message: String },
+    #[error("{file}: not an MCAP file (no magic at offset 0)")]
+    NotMcap { file: String },
+    #[error("{file}: truncated at offset {offset}: {what}")]
+    Truncated { file: String, offset: u64, what: String },
+    #[error("{file}: corrupt at offset {offset}: {what}")]
+    Corrupt { file: String, offset: u64, what: String },
+    #[error("{file}: topic {topic}: {what}")]
+    Topic { file: String, topic: String, what: String },
+    #[error("{file}: message {index} on {topic} does not decode as {ty}: {source}")]
+    Decode { file: String, topic: String, index: usize, ty: &'static str, source: cdr::CdrError },
+}
+
+impl SessionError {
+    /// The byte offset where a damaged file stops being readable.
+    pub fn offset(&self) -> Option<u64> {
+        match self {
+            SessionError::Truncated { offset, .. } | SessionError::Corrupt { offset, .. } => Some(*offset),
+            _ => None,
+        }
+    }
+}
+
+/// ROS 2 QoS of a recorded publisher, as rosbag2 stores it in `offered_qos_profiles`.
+fn offered_qos(topic: &str) -> String {
+    // history keep_last(1), reliability reliable(1), durability transient_local(1) for /tf_static
+    // and volatile(2) for the rest, infinite deadlines, automatic liveliness.
+    let (history, depth, durability) = if topic == topics::TF_STATIC { (1, 1, 1) } else { (1, 10, 2) };
+    let inf = "\n    sec: 2147483647\n    nsec: 4294967295";
+    format!(
+        "- history: {history}\n  depth: {depth}\n  reliability: 1\n  durability: {durability}\n  deadline:{inf}\n  lifespan:{inf}\n  liveliness: 1\n  liveliness_lease_duration:{inf}\n  avoid_ros_namespace_conventions: false"
+    )
+}
+
+fn nonneg(t: Nanos) -> u64 {
+    t.max(0) as u64
+}
+
+/// Writes one session file.
+pub struct SessionWriter<W: Write + Seek> {
+    inner: Option<mcap::Writer<W>>,
+    file: String,
+    schemas: HashMap<&'static str, u16>,
+    channels: HashMap<String, u16>,
+    sequences: HashMap<u16, u32>,
+    last_chunk_close: Option<Nanos>,
+}
+
+/// Log time between forced chunk closes: what a crash may lose at most.
+pub const CHUNK_CLOSE_INTERVAL_NS: Nanos = 1_000_000_000;
+
+impl SessionWriter<BufWriter<File>> {
+    pub fn create(path: &Path) -> Result<Self, SessionError> {
+        let file = path.display().to_string();
+        let f = File::create(path).map_err(|source| SessionError::Io { file: file.clone(), source })?;
+        Self::new(BufWriter::with_capacity(1 << 20, f), &file)
+    }
+}
+
+impl<W: Write + Seek> SessionWriter<W> {
+    pub fn new(w: W, name: &str) -> Result<Self, SessionError> {
+        let inner = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("sonotrack ", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(4 << 20))
+            .create(w)
+            .map_err(|e| SessionError::Write { file: name.into(), message: e.to_string() })?;
+        Ok(SessionWriter {
+            inner: Some(inner),
+            file: name.into(),
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            sequences: HashMap::new(),
+            last_chunk_close: None,
+        })
+    }
+
+    fn err(&self, e: mcap::McapError) -> SessionError {
+        SessionError::Write { file: self.file.clone(), message: e.to_string() }
+    }
+
+    fn writer(&mut self) -> &mut mcap::Writer<W> {
+        self.inner.as_mut().expect("writer used after finish")
+    }
+
+    fn channel<M: RosMessage>(&mut self, topic: &str) -> Result<u16, SessionError> {
+        if let Some(&id) = self.channels.get(topic) {
+            return Ok(id);
+        }
+        let schema_id = match self.schemas.get(M::TYPE) {
+            Some(&id) => id,
+            None => {
+                let text = M::schema();
+                let id = self.writer().add_schema(M::TYPE, "ros2msg", text.as_bytes()).map_err(|e| self.err(e))?;
+                self.schemas.insert(M::TYPE, id);
+                id
+            }
+        };
+        let metadata: BTreeMap<String, String> = [("offered_qos_profiles".to_string(), offered_qos(topic))].into();
+        let id = self.writer().add_channel(schema_id, topic, "cdr", &metadata).map_err(|e| self.err(e))?;
+        self.channels.insert(topic.to_string(), id);
+        Ok(id)
+    }
+
+    /// Writes a message. `sequence` is the device's frame counter; `None` counts per topic.
+    pub fn write<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        msg: &M,
+        log_time: Nanos,
+        publish_time: Nanos,
+        sequence: Option<u32>,
+    ) -> Result<(), SessionError> {
+        let channel_id = self.channel::<M>(topic)?;
+        let seq = self.sequences.entry(channel_id).or_insert(0);
+        let sequence = sequence.unwrap_or(*seq);
+        *seq = sequence.wrapping_add(1);
+        let data = msg.encode();
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence,
+            log_time: nonneg(log_time),
+            publish_time: nonneg(publish_time),
+        };
+        self.writer().write_to_known_channel(&header, &data).map_err(|e| self.err(e))?;
+        match self.last_chunk_close {
+            None => self.last_chunk_close = Some(log_time),
+            Some(t) if log_time - t >= CHUNK_CLOSE_INTERVAL_NS => {
+                self.writer().flush().map_err(|e| self.err(e))?;
+                self.last_chunk_close = Some(log_time);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Attaches a file (the calibration, ground-truth parameters).
+    pub fn attach(&mut self, name: &str, media_type: &str, data: &[u8], log_time: Nanos) -> Result<(), SessionError> {
+        let a = mcap::Attachment {
+            log_time: nonneg(log_time),
+            create_time: nonneg(log_time),
+            name: name.into(),
+            media_type: media_type.into(),
+            data: std::borrow::Cow::Borrowed(data),
+        };
+        self.writer().attach(&a).map_err(|e| self.err(e))
+    }
+
+    /// Writes the summary and the footer; without it the file is still readable up to its last
+    /// closed chunk.
+    pub fn finish(mut self) -> Result<W, SessionError> {
+        let mut w = self.inner.take().expect("finish once");
+        w.finish().map_err(|e| self.err(e))?;
+        Ok(w.into_inner())
+    }
+}
+
+/// A channel of a session and its schema.
+#[derive(Clone, Debug)]
+pub struct ChannelInfo {
+    pub id: u16,
+    pub topic: String,
+    pub message_encoding: String,
+    pub schema_name: String,
+    pub schema_encoding: String,
+    pub schema: Vec<u8>,
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// One recorded message, undecoded.
+#[derive(Clone, Debug)]
+pub struct RawMessage {
+    pub channel: u16,
+    pub sequence: u32,
+    pub log_time: Nanos,
+    pub publish_time: Nanos,
+    pub data: Vec<u8>,
+}
+
+/// An attached file.
+#[derive(Clone, Debug)]
+pub struct AttachmentData {
+    pub name: String,
+    pub media_type: String,
+    pub data: Vec<u8>,
+}
+
+/// Everything read from a session file.
+#[derive(Clone, Debug, Default)]
+pub struct Session {
+    pub file: String,
+    pub profile: String,
+    pub channels: BTreeMap<u16, ChannelInfo>,
+    /// In file order.
+    pub messages: Vec<RawMessage>,
+    pub attachments: Vec<AttachmentData>,
+}
+
+/// What a damaged file still gave, and where it broke.
+pub struct ReadReport {
+    pub session: Session,
+    pub damage: Option<SessionError>,
+}
+
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+impl Session {
+    /// Reads a whole session; any damage is an error.
+    pub fn open(path: &Path) -> Result<Session, SessionError> {
+        let report = Self::open_recovering(path)?;
+        match report.damage {
+            Some(e) => Err(e),
+            None => Ok(report.session),
+        }
+    }
+
+    /// Reads what can be read: every message of the complete chunks before any damage.
+    pub fn open_recovering(path: &Path) -> Result<ReadReport, SessionError> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| SessionError::Io { file: file.clone(), source })?;
+        Ok(Self::read_recovering(&bytes, &file))
+    }
+
+    /// As [`Session::open_recovering`], on bytes in memory; `file` names them in errors.
+    pub fn read_recovering(bytes: &[u8], file: &str) -> ReadReport {
+        let mut session = Session { file: file.to_string(), ..Default::default() };
+        let damage = read_records(bytes, &mut session).err();
+        ReadReport { session, damage }
+    }
+
+    pub fn channel_by_topic(&self, topic: &str) -> Option<&ChannelInfo> {
+        self.channels.values().find(|c| c.topic == topic)
+    }
+
+    /// Topics with their message counts, sorted by name.
+    pub fn topic_counts(&self) -> BTreeMap<String, usize> {
+        let mut counts: BTreeMap<String, usize> = self.channels.values().map(|c| (c.topic.clone(), 0)).collect();
+        for m in &self.messages {
+            if let Some(c) = self.channels.get(&m.channel) {
+                *counts.get_mut(&c.topic).unwrap() += 1;
+            }
+        }
+        counts
+    }
+
+    /// The raw messages of one topic, in file order.
+    pub fn raw(&self, topic: &str) -> impl Iterator<Item = &RawMessage> {
+        let ids: Vec<u16> = self.channels.values().filter(|c| c.topic == topic).map(|c| c.id).collect();
+        self.messages.iter().filter(move |m| ids.contains(&m.channel))
+    }
+
+    /// Decodes every message of a topic as `M`; a missing topic, a schema of another type or a
+    /// message that does not decode is an error naming the topic and the message.
+    pub fn decode<M: RosMessage>(&self, topic: &str) -> Result<Vec<(&RawMessage, M)>, SessionError> {
+        let channel = self.channel_by_topic(topic).ok_or_else(|| SessionError::Topic {
+            file: self.file.clone(),
+            topic: topic.into(),
+            what: "no such topic in the session".into(),
+        })?;
+        if channel.schema_name != M::TYPE || channel.message_encoding != "cdr" {
+            return Err(SessionError::Topic {
+                file: self.file.clone(),
+                topic: topic.into(),
+                what: format!("expected {} in cdr, found {} in {}", M::TYPE, channel.schema_name, channel.message_encoding),
+            });
+        }
+        self.raw(topic)
+            .enumerate()
+            .map(|(index, m)| {
+                M::decode(&m.data).map(|d| (m, d)).map_err(|source| SessionError::Decode {
+                    file: self.file.clone(),
+                    topic: topic.into(),
+                    index,
+                    ty: M::TYPE,
+                    source,
+                })
+            })
+            .collect()
+    }
+
+    pub fn attachment(&self, name: &str) -> Option<&AttachmentData> {
+        self.attachments.iter().find(|a| a.name == name)
+    }
+}
+
+fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError> {
+    use mcap::records::Record;
+    let file = session.file.clone();
+    let truncated = |offset: usize, what: String| SessionError::Truncated { file: file.clone(), offset: offset as u64, what };
+    let corrupt = |offset: usize, what: String| SessionError::Corrupt { file: file.clone(), offset: offset as u64, what };
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) {
+            truncated(bytes.len(), "file ends inside the leading magic".into())
+        } else {
+            SessionError::NotMcap { file: file.clone() }
+        });
+    }
+    let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
+    let mut pending_channels: Vec<mcap::records::Channel> = Vec::new();
+    let mut pos = MAGIC.len();
+    loop {
+        if pos == bytes.len() {
+            return Err(truncated(pos, "file ends without a footer (recording not finished)".into()));
+        }
+        if pos + 9 > bytes.len() {
+            return Err(truncated(pos, format!("{} bytes left, a record header needs 9", bytes.len() - pos)));
+        }
+        let opcode = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap());
+        let body_start = pos + 9;
+        if len > (bytes.len() - body_start) as u64 {
+            return Err(truncated(pos, format!("record opcode 0x{opcode:02x} of {len} bytes, only {} left", bytes.len() - body_start)));
+        }
+        let body = &bytes[body_start..body_start + len as usize];
+        let record = mcap::parse_record(opcode, body).map_err(|e| corrupt(pos, format!("record opcode 0x{opcode:02x}: {e}")))?;
+        let mut messages = Vec::new();
+        match record {
+            Record::Chunk { header, data } => {
+                // A chunk counts only when all of it decodes (and its CRC matches).
+                let mut inner_channels = Vec::new();
+                for inner in mcap::read::ChunkReader::new(header, &data).map_err(|e| corrupt(pos, format!("chunk: {e}")))? {
+                    match inner.map_err(|e| corrupt(pos, format!("chunk: {e}")))? {
+                        Record::Message { header, data } => messages.push((header, data.into_owned())),
+                        Record::Schema { header, data } => {
+                            schemas.insert(header.id, (header.name, header.encoding, data.into_owned()));
+                        }
+                        Record::Channel(c) => inner_channels.push(c),
+                        _ => {}
+                    }
+                }
+                pending_channels.extend(inner_channels);
+            }
+            Record::Message { header, data } => messages.push((header, data.into_owned())),
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, (header.name, header.encoding, data.into_owned()));
+            }
+            Record::Channel(c) => pending_channels.push(c),
+            Record::Header(h) => session.profile = h.profile,
+            Record::Attachment { header, data, .. } => session.attachments.push(AttachmentData {
+                name: header.name,
+                media_type: header.media_type,
+                data: data.into_owned(),
+            }),
+            Record::Footer(_) => {
+                let end = body_start + len as usize;
+                if bytes.len() < end + MAGIC.len() {
+                    return Err(truncated(end, "file ends inside the trailing magic".into()));
+                }
+                if &bytes[end..end + MAGIC.len()] != MAGIC {
+                    return Err(corrupt(end, "footer is not followed by the MCAP magic".into()));
+                }
+                register_channels(&mut pending_channels, &schemas, session);
+                return Ok(());
+            }
+            _ => {}
+        }
+        register_channels(&mut pending_channels, &schemas, session);
+        for (h, data) in messages {
+            if !session.channels.contains_key(&h.channel_id) {
+                return Err(corrupt(pos, format!("message on unknown channel {}", h.channel_id)));
+            }
+            session.messages.push(RawMessage {
+                channel: h.channel_id,
+                sequence: h.sequence,
+                log_time: h.log_time as Nanos,
+                publish_time: h.publish_time as Nanos,
+                data,
+            });
+        }
+        pos = body_start + len as usize;
+    }
+}
+
+fn register_channels(pending: &mut Vec<mcap::records::Channel>, schemas: &HashMap<u16, (String, String, Vec<u8>)>, session: &mut Session) {
+    for c in pending.drain(..) {
+        let (schema_name, schema_encoding, schema) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+        session.channels.entry(c.id).or_insert(ChannelInfo {
+            id: c.id,
+            topic: c.topic,
+            message_encoding: c.message_encoding,
+            schema_name,
+            schema_encoding,
+            schema,
+            metadata: c.metadata,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,158 @@
+use super::msgs::*;
+use super::*;
+use crate::se3::from_report_vector;
+use std::io::Cursor;
+use std::path::PathBuf;
+
+fn shared_data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data").join(rel)
+}
+
+/// A session of `seconds` seconds with a pose at 100 Hz and a small image at 10 Hz.
+fn sample_session(seconds: i64) -> Vec<u8> {
+    let mut w = SessionWriter::new(Cursor::new(Vec::new()), "mem.mcap").unwrap();
+    w.attach(CALIBRATION_ATTACHMENT, "application/toml", b"[board]\n", 0).unwrap();
+    let start = 1_000_000_000_000;
+    for i in 0..seconds * 100 {
+        let t = start + i * 10_000_000;
+        let pose = from_report_vector(&[i as f64, 2.0, 3.0, 0.0, 0.0, i as f64 * 0.1]);
+        w.write(topics::GT_PROBE_POSE, &PoseStamped { header: Header::new(t, "board"), pose }, t, t, None).unwrap();
+        if i % 10 == 0 {
+            let img = Image::mono8(Header::new(t, "us_image"), 16, 8, vec![(i % 251) as u8; 128]);
+            w.write(topics::US_IMAGE, &img, t + 5_000_000, t, Some(i as u32 / 10)).unwrap();
+        }
+    }
+    w.finish().unwrap().into_inner()
+}
+
+#[test]
+fn written_sessions_read_back() {
+    let bytes = sample_session(3);
+    let report = Session::read_recovering(&bytes, "mem.mcap");
+    assert!(report.damage.is_none(), "{:?}", report.damage);
+    let s = report.session;
+    assert_eq!(s.profile, "ros2");
+    assert_eq!(s.topic_counts()[topics::GT_PROBE_POSE], 300);
+    assert_eq!(s.topic_counts()[topics::US_IMAGE], 30);
+    let poses = s.decode::<PoseStamped>(topics::GT_PROBE_POSE).unwrap();
+    assert_eq!(poses[7].1.header.stamp, 1_000_070_000_000);
+    assert!((poses[7].1.pose.translation.x - 7.0).abs() < 1e-9);
+    let imgs = s.decode::<Image>(topics::US_IMAGE).unwrap();
+    assert_eq!(imgs[3].0.sequence, 3);
+    assert_eq!(imgs[3].1.data, vec![30u8; 128]);
+    let ch = s.channel_by_topic(topics::US_IMAGE).unwrap();
+    assert_eq!(ch.schema_name, "sensor_msgs/msg/Image");
+    assert_eq!(ch.schema_encoding, "ros2msg");
+    assert!(ch.metadata["offered_qos_profiles"].contains("reliability: 1"));
+    assert_eq!(s.attachment(CALIBRATION_ATTACHMENT).unwrap().data, b"[board]\n");
+    // The wrong type for a topic is an error naming it.
+    let e = s.decode::<Image>(topics::GT_PROBE_POSE).unwrap_err().to_string();
+    assert!(e.contains(topics::GT_PROBE_POSE) && e.contains("PoseStamped"), "{e}");
+    assert!(s.decode::<Image>("/nope").unwrap_err().to_string().contains("/nope"));
+}
+
+#[test]
+fn the_python_reference_readers_accept_our_files() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-session-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("all_types.mcap");
+    let mut w = SessionWriter::create(&path).unwrap();
+    let h = |t| Header::new(t, "board");
+    let pose = from_report_vector(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    for i in 0..3i64 {
+        let t = 10_000_000_000 + i * 33_000_000;
+        w.write("/a/pose", &PoseStamped { header: h(t), pose }, t, t, None).unwrap();
+        w.write("/a/cov", &PoseWithCovarianceStamped { header: h(t), pose, covariance: [0.5; 36] }, t, t, None).unwrap();
+        w.write("/a/img", &Image::mono8(h(t), 2, 2, vec![0, 1, 2, 3]), t, t, None).unwrap();
+        w.write("/a/jpg", &CompressedImage { header: h(t), format: "jpeg".into(), data: vec![0xff, 0xd8] }, t, t, None).unwrap();
+        let info = CameraInfo {
+            header: h(t),
+            height: 480,
+            width: 640,
+            distortion_model: "plumb_bob".into(),
+            d: vec![0.0; 5],
+            k: [0.0; 9],
+            r: [0.0; 9],
+            p: [0.0; 12],
+            binning_x: 0,
+            binning_y: 0,
+            roi: (0, 0, 0, 0, false),
+        };
+        w.write("/a/info", &info, t, t, None).unwrap();
+        let tf = TfMessage { transforms: vec![TransformStamped { header: h(t), child_frame_id: "cam_left".into(), transform: pose }] };
+        w.write(topics::TF_STATIC, &tf, t, t, None).unwrap();
+        let tc = TagCorners { header: h(t), ids: vec![4], corners: vec![1.5; 8], visible: vec![1, 1, 0, 1] };
+        w.write("/a/corners", &tc, t, t, None).unwrap();
+        w.write("/a/text", &TextDocument { header: h(t), format: "toml".into(), text: "a = 1".into() }, t, t, None).unwrap();
+    }
+    w.finish().unwrap();
+    let out = std::process::Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(&path)
+        .args(["--require", "/a/pose", "/a/cov", "/a/img", "/a/jpg", "/a/info", "/tf_static", "/a/corners", "/a/text"])
+        .output()
+        .expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("24 messages on 8 topics, 0 failures"), "{text}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn reads_a_real_rosbag2_recording() {
+    let s = Session::open(&shared_data("rosbag2/talker.mcap")).unwrap();
+    assert_eq!(s.profile, "ros2");
+    let counts = s.topic_counts();
+    let with_data: Vec<_> = counts.iter().filter(|(_, n)| **n > 0).collect();
+    assert_eq!(with_data.len(), 2, "{counts:?}");
+    assert_eq!(s.messages.len(), 20);
+    for c in s.channels.values() {
+        assert_eq!(c.message_encoding, "cdr");
+        assert_eq!(c.schema_encoding, "ros2msg");
+    }
+}
+
+#[test]
+fn a_truncated_file_keeps_its_complete_chunks_and_names_the_offset() {
+    // 5 s of data: chunks close every second, so several complete chunks precede any cut.
+    let bytes = sample_session(5);
+    let whole = Session::read_recovering(&bytes, "whole.mcap").session.messages.len();
+    let mut last = 0;
+    for frac in [0.2, 0.5, 0.8, 0.97] {
+        let cut = (bytes.len() as f64 * frac) as usize;
+        let report = Session::read_recovering(&bytes[..cut], "cut.mcap");
+        let damage = report.damage.expect("a cut file is damaged");
+        let msg = damage.to_string();
+        assert!(msg.contains("cut.mcap") && msg.contains("offset"), "{msg}");
+        assert!(damage.offset().unwrap() <= cut as u64);
+        let n = report.session.messages.len();
+        assert!(n >= last && n <= whole && (frac > 0.9 || n < whole), "{frac}: {n} of {whole}");
+        // Messages recovered are whole and decode.
+        report.session.decode::<PoseStamped>(topics::GT_PROBE_POSE).unwrap();
+        last = n;
+    }
+    assert!(last > whole / 2, "most of the file survives a cut at 97%: {last} of {whole}");
+    // Cut just after the data section's chunks: every message survives; the summary is lost.
+    let report = Session::read_recovering(&bytes[..bytes.len() - 20], "tail.mcap");
+    assert!(report.damage.is_some());
+    assert_eq!(report.session.messages.len(), whole);
+}
+
+#[test]
+fn corruption_is_an_error_at_the_damaged_chunk() {
+    let bytes = sample_session(3);
+    let mut bad = bytes.clone();
+    let at = bytes.len() / 2;
+    for b in &mut bad[at..at + 16] {
+        *b ^= 0x5a;
+    }
+    let report = Session::read_recovering(&bad, "flip.mcap");
+    let damage = report.damage.expect("flipped bytes are detected");
+    assert!(damage.offset().unwrap() <= at as u64, "{damage}");
+    assert!(!report.session.messages.is_empty());
+    assert!(report.session.messages.len() < Session::read_recovering(&bytes, "x").session.messages.len());
+
+    assert!(matches!(Session::read_recovering(b"hello world, not mcap", "t.txt").damage, Some(SessionError::NotMcap { .. })));
+    assert!(matches!(Session::read_recovering(&bytes[..5], "t").damage, Some(SessionError::Truncated { offset: 5, .. })));
+    assert!(matches!(Session::open(Path::new("/nonexistent/x.mcap")), Err(SessionError::Io { .. })));
+}
