@@ -1,1 +1,233 @@
-fn main(){}
+//! `sonotrack-sim`: writes simulated sessions (with ground truth) in the edge's recording format,
+//! generates benchmark sets, and measures the simulator against its own physics.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use sonotrack_hil_tests::bench::BenchSet;
+use sonotrack_hil_tests::checks;
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::preview::{plot_speckle_curve, write_preview};
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::{schedule, simulate, SimSummary, World};
+
+#[derive(Parser)]
+#[command(
+    name = "sonotrack-sim",
+    version,
+    about = "Simulate camera-guided freehand ultrasound sessions with ground truth",
+    long_about = "Simulates a scan of a forearm phantom with the sonotrack probe holder: two rolling-shutter \
+webcams looking at the AprilTag board, a linear probe's B-mode video and an optical tracker, each with its own \
+clock, latency, jitter and dropped frames. Writes one MCAP session in the edge's recording layout with ground \
+truth under /gt/ and the true calibration attached.",
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    session: SessionArgs,
+}
+
+#[derive(Args)]
+struct SessionArgs {
+    /// Scan pattern.
+    #[arg(long, value_enum, default_value = "linear")]
+    pattern: Pattern,
+    /// Seed: the same seed gives the same file.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Length of the session in seconds.
+    #[arg(long = "duration-s", default_value_t = 30.0)]
+    duration_s: f64,
+    /// The session file to write.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also write preview pictures (PNG) into this folder.
+    #[arg(long)]
+    preview: Option<PathBuf>,
+    /// Ultrasound frame rate (the scanner's video: 30, or 10 for deep presets).
+    #[arg(long = "us-fps", default_value_t = 30.0)]
+    us_fps: f64,
+    /// Probability that a device drops a frame.
+    #[arg(long = "drop-rate", default_value_t = 0.005)]
+    drop_rate: f64,
+    /// Samples per camera pixel (anti-aliasing and motion blur): 1, 4, 16 or 64.
+    #[arg(long, default_value_t = 4)]
+    samples: usize,
+    /// Render the cameras without sensor noise.
+    #[arg(long = "no-noise")]
+    no_noise: bool,
+    /// Leave the scanning hand out of the cameras' view.
+    #[arg(long = "no-hand")]
+    no_hand: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate every session of a benchmark set (e.g. hil_tests/bench/v1.toml).
+    GenerateSet {
+        #[arg(long)]
+        set: PathBuf,
+        /// Where to write the sessions (default: the set's out_dir, relative to the set file).
+        #[arg(long = "out-dir")]
+        out_dir: Option<PathBuf>,
+        /// Regenerate sessions that already exist.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Measure the simulator: corner geometry on noise-free renders, speckle decorrelation with
+    /// elevational distance, vessel masks against the phantom; prints the figures.
+    SelfCheck {
+        /// Write the speckle correlation curve (PNG) here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Camera frames to measure per camera.
+        #[arg(long, default_value_t = 6)]
+        frames: usize,
+    },
+}
+
+fn progress(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames, {elapsed} ({eta} left)").unwrap().progress_chars("=> "));
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn report(cfg: &SimConfig, s: &SimSummary, out: &Path) {
+    let real = cfg.duration_s;
+    println!(
+        "{}: {} s of {} seed {}: {}+{} camera frames, {} US frames, {} tracker samples; dropped L {} R {} US {} tracker {}",
+        out.display(),
+        real,
+        cfg.pattern.name(),
+        cfg.seed,
+        s.camera_frames[0],
+        s.camera_frames[1],
+        s.us_frames,
+        s.tracker_samples,
+        s.dropped[0],
+        s.dropped[1],
+        s.dropped[2],
+        s.dropped[3]
+    );
+    println!(
+        "simulated {real:.1} s in {:.1} s wall on {} threads ({:.2} s of wall time per s of session; budget 2.0), {:.1} MB",
+        s.wall_seconds,
+        rayon::current_num_threads(),
+        s.wall_seconds / real,
+        s.file_bytes as f64 / 1e6
+    );
+}
+
+fn run_session(a: &SessionArgs) -> Result<(), String> {
+    let out = a.out.as_ref().ok_or("--out FILE.mcap is required (or use a subcommand; see --help)")?;
+    let mut cfg = SimConfig::new(a.pattern, a.seed, a.duration_s);
+    cfg.us_fps = a.us_fps;
+    cfg.drop_rate = a.drop_rate;
+    cfg.samples = a.samples;
+    cfg.sensor_noise = !a.no_noise;
+    cfg.hand = !a.no_hand;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let pb = progress(0, &format!("{} seed {}", cfg.pattern.name(), cfg.seed));
+    let summary = simulate(&cfg, out, Some(&pb)).map_err(|e| e.to_string())?;
+    pb.finish_and_clear();
+    report(&cfg, &summary, out);
+    if let Some(dir) = &a.preview {
+        let world = World::new(&cfg).map_err(|e| e.to_string())?;
+        let sched = schedule(&world);
+        for p in write_preview(&world, &sched, dir).map_err(|e| e.to_string())? {
+            println!("preview: {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn generate_set(set_path: &Path, out_dir: Option<&Path>, force: bool) -> Result<(), String> {
+    let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
+    let dir = match out_dir {
+        Some(d) => d.to_path_buf(),
+        None => set_path.parent().unwrap_or(Path::new(".")).join(&set.out_dir),
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let total = std::time::Instant::now();
+    for (s, path) in set.sessions.iter().zip(set.paths(&dir)) {
+        if path.exists() && !force {
+            println!("{}: exists (use --force to regenerate)", path.display());
+            continue;
+        }
+        let cfg = SimConfig::new(s.pattern, s.seed, set.duration_s);
+        let pb = progress(0, &format!("{} {} seed {}", set.name, s.pattern.name(), s.seed));
+        // Write next to the target and rename, so an interrupted run leaves no half file behind.
+        let tmp = path.with_extension("mcap.partial");
+        let summary = simulate(&cfg, &tmp, Some(&pb)).map_err(|e| e.to_string())?;
+        std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+        pb.finish_and_clear();
+        report(&cfg, &summary, &path);
+    }
+    println!("benchmark set {} ({} sessions) in {} after {:.0} s", set.name, set.sessions.len(), dir.display(), total.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn self_check(out: Option<&Path>, frames: usize) -> Result<(), String> {
+    let mut cfg = SimConfig::new(Pattern::S, 7, 10.0);
+    cfg.samples = 64;
+    let world = World::new(&cfg).map_err(|e| e.to_string())?;
+    let sched = schedule(&world);
+    println!("corner projection error, noise-free renders ({} samples/pixel), tags with cells >= 4.5 px:", cfg.samples);
+    println!("  {:<6} {:<8} {:>8} {:>10} {:>10} {:>10}", "camera", "motion", "corners", "median px", "rms px", "max px");
+    for (i, name) in ["left", "right"].iter().enumerate() {
+        let step = (sched.cameras[i].len() / frames.max(1)).max(1);
+        let events: Vec<_> = sched.cameras[i].iter().step_by(step).take(frames).cloned().collect();
+        for frozen in [true, false] {
+            let c = checks::corner_projection_error(&world, &events, frozen).map_err(|e| e.to_string())?;
+            println!("  {:<6} {:<8} {:>8} {:>10.3} {:>10.3} {:>10.3}", name, if frozen { "still" } else { "moving" }, c.corners, c.median_px, c.rms_px, c.max_px);
+        }
+    }
+    let bases: Vec<_> = [0.5, 3.0, 5.5, 8.0].iter().map(|s| world.image_at(sonotrack_hil_tests::session::SESSION_T0_NS + (s * 1e9) as i64)).collect();
+    let distances: Vec<f64> = (0..=12).map(|k| k as f64 * 0.125).collect();
+    let curve = checks::speckle_correlation(&world.us, &world.phantom, &bases, &distances);
+    println!("speckle intensity correlation against elevational distance (PSF elevational FWHM {} mm, {} base planes):", world.us.psf_fwhm_mm[2], bases.len());
+    println!("  {:>8} {:>10} {:>10} {:>8}", "d mm", "measured", "predicted", "diff");
+    for p in &curve {
+        println!("  {:>8.3} {:>10.3} {:>10.3} {:>+8.3}", p.elevation_mm, p.measured, p.predicted, p.measured - p.predicted);
+    }
+    let mut mask_rows = Vec::new();
+    for e in sched.us.iter().step_by(15) {
+        let t = world.image_at(e.capture);
+        let f = sonotrack_hil_tests::ultrasound::render_us(&world.us, &t, &world.phantom, sonotrack_hil_tests::ultrasound::Content::Anatomy, 0);
+        mask_rows.extend(checks::mask_against_phantom(&f.mask, &world.us, &world.phantom, &t));
+    }
+    let worst_c = mask_rows.iter().map(|m| m.centroid_error_mm).fold(0.0, f64::max);
+    let worst_a = mask_rows.iter().map(|m| (m.area_mm2 / m.predicted_area_mm2 - 1.0).abs()).fold(0.0, f64::max);
+    println!("vessel masks against the phantom's tubes: {} cuts, worst centroid error {:.3} mm, worst area error {:.1} %", mask_rows.len(), worst_c, 100.0 * worst_a);
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let path = dir.join("speckle_correlation.png");
+        plot_speckle_curve(&curve, &path)?;
+        println!("plot: {}", path.display());
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        None => run_session(&cli.session),
+        Some(Command::GenerateSet { set, out_dir, force }) => generate_set(set, out_dir.as_deref(), *force),
+        Some(Command::SelfCheck { out, frames }) => self_check(out.as_deref(), *frames),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sonotrack-sim: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

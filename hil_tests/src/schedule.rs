@@ -1,0 +1,190 @@
+//! When each device captures, how it stamps, which frames it drops and when they reach the
+//! recorder. Stamps follow the real devices: a UVC camera stamps the start of exposure on the
+//! monotonic clock (with a small offset and jitter), the frame grabber stamps arrival (the B-mode
+//! frame is tens of ms old by then), the optical tracker stamps on its own drifting clock.
+
+use serde::{Deserialize, Serialize};
+
+use crate::motion::Pattern;
+use crate::rig::DeviceTiming;
+use crate::rng::{hash, unit, Rng};
+use crate::NS;
+
+/// Everything that defines one simulated session.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SimConfig {
+    pub pattern: Pattern,
+    pub seed: u64,
+    pub duration_s: f64,
+    pub cam_fps: f64,
+    pub us_fps: f64,
+    pub tracker_hz: f64,
+    /// Probability that a device loses a frame.
+    pub drop_rate: f64,
+    /// Samples per pixel (anti-aliasing and motion blur): 1, 4, 16 or 64.
+    pub samples: usize,
+    pub sensor_noise: bool,
+    /// The scanning hand over the probe.
+    pub hand: bool,
+    pub jpeg_quality: i32,
+    /// 1-sigma position noise of the optical tracker, mm.
+    pub tracker_noise_mm: f64,
+}
+
+impl SimConfig {
+    pub fn new(pattern: Pattern, seed: u64, duration_s: f64) -> Self {
+        SimConfig {
+            pattern,
+            seed,
+            duration_s,
+            cam_fps: 30.0,
+            us_fps: 30.0,
+            tracker_hz: 120.0,
+            drop_rate: 0.005,
+            samples: 4,
+            sensor_noise: true,
+            hand: true,
+            jpeg_quality: 85,
+            tracker_noise_mm: 0.15,
+        }
+    }
+}
+
+/// One camera frame.
+#[derive(Clone, Debug)]
+pub struct CameraEvent {
+    pub camera: usize,
+    pub sequence: u32,
+    /// True start of exposure of row 0 (monotonic ns).
+    pub exposure_start: i64,
+    pub exposure_ns: i64,
+    /// Brightness relative to nominal (exposure drift and light).
+    pub gain: f64,
+    /// The V4L2 stamp.
+    pub stamp: i64,
+    /// Arrival at the recorder.
+    pub log_time: i64,
+    pub dropped: bool,
+}
+
+/// One B-mode frame.
+#[derive(Clone, Debug)]
+pub struct UsEvent {
+    pub sequence: u32,
+    pub capture: i64,
+    /// The grabber's arrival stamp.
+    pub stamp: i64,
+    pub log_time: i64,
+    pub dropped: bool,
+}
+
+/// One optical-tracker sample.
+#[derive(Clone, Debug)]
+pub struct TrackerEvent {
+    pub sequence: u32,
+    pub capture: i64,
+    /// On the tracker's own clock.
+    pub device_stamp: i64,
+    pub log_time: i64,
+    pub dropped: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    pub cameras: [Vec<CameraEvent>; 2],
+    pub us: Vec<UsEvent>,
+    pub tracker: Vec<TrackerEvent>,
+}
+
+fn dropped(seed: u64, stream: u64, k: u64, rate: f64) -> bool {
+    unit(hash(&[seed, 0xd209, stream, k])) < rate
+}
+
+/// Plans every frame of a session that starts at `t0` (monotonic ns).
+pub fn plan(cfg: &SimConfig, timing: &DeviceTiming, t0: i64, line_time_ns: i64, height: u32) -> Schedule {
+    let mut r = Rng::new(cfg.seed, 0x5343_4845);
+    let end = t0 + (cfg.duration_s * NS as f64) as i64;
+    let cameras = [0usize, 1].map(|cam| {
+        // Free-running cameras: each its own phase and a slightly different crystal.
+        let phase = r.range(0.0, 1.0 / cfg.cam_fps) * NS as f64;
+        let ppm = r.range(-40.0, 40.0);
+        let drift_phase = r.range(0.0, std::f64::consts::TAU);
+        let period = NS as f64 / cfg.cam_fps * (1.0 + ppm * 1e-6);
+        let mut out = Vec::new();
+        for k in 0.. {
+            let start = t0 + (phase + k as f64 * period) as i64;
+            if start >= end {
+                break;
+            }
+            let t = (start - t0) as f64 / NS as f64;
+            // Auto-exposure follows the light slowly.
+            let exposure_ns = (10.0e6 * (1.0 + 0.15 * (std::f64::consts::TAU * t / 17.0 + drift_phase).sin())) as i64;
+            let light = 1.0 + 0.05 * (std::f64::consts::TAU * t / 41.0 + 2.0 * drift_phase).sin();
+            let gain = exposure_ns as f64 / 10.0e6 * light;
+            let jitter = timing.cam_stamp_jitter_ns as f64 * r.normal();
+            let readout_end = start + line_time_ns * (height as i64 - 1) + exposure_ns;
+            out.push(CameraEvent {
+                camera: cam,
+                sequence: k as u32,
+                exposure_start: start,
+                exposure_ns,
+                gain,
+                stamp: start + timing.cam_stamp_offset_ns[cam] + jitter as i64,
+                log_time: readout_end + timing.cam_delivery_ns + (1.0e6 * r.normal().abs()) as i64,
+                dropped: dropped(cfg.seed, cam as u64, k, cfg.drop_rate),
+            });
+        }
+        out
+    });
+    let us_phase = r.range(0.0, 1.0 / cfg.us_fps) * NS as f64;
+    let us_period = NS as f64 / cfg.us_fps * (1.0 + r.range(-50.0, 50.0) * 1e-6);
+    let mut us = Vec::new();
+    for k in 0.. {
+        let capture = t0 + (us_phase + k as f64 * us_period) as i64;
+        if capture >= end {
+            break;
+        }
+        let stamp = capture + timing.us_latency_ns + (timing.us_jitter_ns as f64 * r.normal()) as i64;
+        us.push(UsEvent { sequence: k as u32, capture, stamp, log_time: stamp + 300_000, dropped: dropped(cfg.seed, 2, k, cfg.drop_rate) });
+    }
+    let tr_phase = r.range(0.0, 1.0 / cfg.tracker_hz) * NS as f64;
+    let mut tracker = Vec::new();
+    for k in 0.. {
+        let capture = t0 + (tr_phase + k as f64 * NS as f64 / cfg.tracker_hz) as i64;
+        if capture >= end {
+            break;
+        }
+        let device_stamp = timing.tracker_at_t0_ns + ((capture - t0) as f64 * (1.0 + timing.tracker_drift_ppm * 1e-6)) as i64;
+        tracker.push(TrackerEvent {
+            sequence: k as u32,
+            capture,
+            device_stamp,
+            log_time: capture + timing.tracker_delivery_ns + (0.5e6 * r.normal().abs()) as i64,
+            dropped: dropped(cfg.seed, 3, k, cfg.drop_rate),
+        });
+    }
+    Schedule { cameras, us, tracker }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thirty_seconds_at_thirty_fps() {
+        let cfg = SimConfig::new(Pattern::Linear, 4, 30.0);
+        let s = plan(&cfg, &DeviceTiming::default(), 1_000 * NS, 52_000, 480);
+        for c in &s.cameras {
+            assert!((899..=901).contains(&c.len()), "{}", c.len());
+            // Stamps are start of exposure plus the driver's offset; arrival follows readout.
+            assert!(c.iter().all(|e| e.log_time > e.exposure_start + 25_000_000 && e.stamp > e.exposure_start));
+        }
+        assert!((899..=901).contains(&s.us.len()));
+        assert!((3599..=3601).contains(&s.tracker.len()));
+        assert!(s.us.iter().all(|e| (e.stamp - e.capture - 83_000_000).abs() < 5_000_000));
+        let drops: usize = s.cameras.iter().flatten().filter(|e| e.dropped).count();
+        assert!(drops > 0 && drops < 30, "{drops}");
+        let cfg10 = SimConfig { us_fps: 10.0, ..cfg };
+        assert!((299..=301).contains(&plan(&cfg10, &DeviceTiming::default(), 0, 52_000, 480).us.len()));
+    }
+}
