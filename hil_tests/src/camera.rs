@@ -127,7 +127,7 @@ pub struct Hand {
 
 impl Default for Hand {
     fn default() -> Self {
-        Hand { centre_probe: Point3::new(45.0, -70.0, -100.0), half_axes: Vector3::new(30.0, 65.0, 24.0) }
+        Hand { centre_probe: Point3::new(-55.0, 95.0, -105.0), half_axes: Vector3::new(30.0, 50.0, 22.0) }
     }
 }
 

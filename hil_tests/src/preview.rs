@@ -1,4 +1,4 @@
-//! Pictures of a simulated session for a person to look at: the first frame of each camera with
+//! Pictures of a simulated session for a person to look at: the middle frame of each camera with
 //! its true tag corners marked, a B-mode frame with its vessel mask outlined, and the probe's
 //! path from above and from the side.
 
@@ -34,7 +34,8 @@ pub fn write_preview(world: &World, sched: &Schedule, dir: &Path) -> Result<Vec<
     let mut written = Vec::new();
     let sensor = SensorOptions { noise: world.config.sensor_noise, ..Default::default() };
     for (i, name) in ["cam_left", "cam_right"].iter().enumerate() {
-        let Some(e) = sched.cameras[i].iter().find(|e| !e.dropped) else { continue };
+        let mid = sched.cameras[i].len() / 2;
+        let Some(e) = sched.cameras[i].iter().skip(mid).find(|e| !e.dropped) else { continue };
         let (frame, tags) = world.render_camera(e, &sensor);
         let grey = Mat::new_rows_cols_with_data(frame.height as i32, frame.width as i32, &frame.pixels)?;
         let mut bgr = Mat::default();
@@ -49,7 +50,7 @@ pub fn write_preview(world: &World, sched: &Schedule, dir: &Path) -> Result<Vec<
         write_png(&path, &bgr)?;
         written.push(path);
     }
-    if let Some(e) = sched.us.iter().find(|e| !e.dropped) {
+    if let Some(e) = sched.us.iter().skip(sched.us.len() / 2).find(|e| !e.dropped) {
         let f = render_us(&world.us, &world.image_at(e.capture), &world.phantom, Content::Anatomy, 0);
         let (w, h) = (world.us.width as i32, world.us.height as i32);
         let grey = Mat::new_rows_cols_with_data(h, w, &f.pixels)?;

@@ -99,7 +99,7 @@ pub fn true_calibration(timing: &DeviceTiming) -> Calibration {
         322.4,
         238.1,
         [-0.300, 0.100, 0.0006, -0.0004, -0.0100],
-        mount([-70.0, 35.0, -150.0], -25.0, -8.0, 5.0),
+        mount([-70.0, 35.0, -150.0], -14.0, -8.0, 5.0),
     );
     let right = camera(
         438.2,
@@ -107,7 +107,7 @@ pub fn true_calibration(timing: &DeviceTiming) -> Calibration {
         317.3,
         242.6,
         [-0.295, 0.097, -0.0003, 0.0005, -0.0095],
-        mount([72.0, -30.0, -140.0], 25.0, 8.0, 185.0),
+        mount([72.0, -30.0, -140.0], 15.0, 8.0, 185.0),
     );
     let mut cameras = BTreeMap::new();
     cameras.insert("left".to_string(), left);

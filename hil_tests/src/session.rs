@@ -289,16 +289,16 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
             let h = hash(&[w.config.seed, 0x7a, e.sequence as u64]);
             let n = |k: u64| normal_from(h ^ k.wrapping_mul(0x9e37_79b9));
             let s = w.config.tracker_noise_mm;
-            let noise = Isometry3::from_parts(
-                Translation3::new(s * n(1), s * n(2), s * n(3)),
-                UnitQuaternion::from_scaled_axis(Vector3::new(n(4), n(5), n(6)) * 0.05f64.to_radians()),
-            );
+            // Position jitter of the triangulated marker (tracker axes), orientation jitter
+            // about the marker itself.
+            let jitter_t = Translation3::new(s * n(1), s * n(2), s * n(3));
+            let jitter_r = UnitQuaternion::from_scaled_axis(Vector3::new(n(4), n(5), n(6)) * 0.05f64.to_radians());
             let stamp = e.device_stamp - cal.latency_ns.tracker;
             vec![Timed {
                 log_time: e.log_time,
                 publish_time: e.device_stamp,
                 sequence: Some(e.sequence),
-                out: Out::Pose { topic: topics::TRACKER_PROBE_POSE, msg: PoseStamped { header: Header::new(stamp, "tracker"), pose: noise * truth } },
+                out: Out::Pose { topic: topics::TRACKER_PROBE_POSE, msg: PoseStamped { header: Header::new(stamp, "tracker"), pose: jitter_t * truth * jitter_r } },
             }]
         }
     })

@@ -1,1 +1,81 @@
-fn main(){}
+//! `sonotrack-host`: the host side, where tracked sessions become numbers and volumes.
+//!
+//! Today it scores one pose stream of a session against another with the paper's trajectory
+//! metrics; volume compounding and reports grow here next (see the open issues).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use sonotrack_shared::metrics::{pair_by_time, trajectory_metrics, DEFAULT_TAU_MM};
+use sonotrack_shared::session::msgs::PoseStamped;
+use sonotrack_shared::session::Session;
+
+#[derive(Parser)]
+#[command(name = "sonotrack-host", version, about = "sonotrack host: metrics and volumes from tracked ultrasound sessions")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The paper's trajectory metrics (MAE per component, FDR, ADR, MD, AD, HD_traj) of one
+    /// PoseStamped topic against another. The estimate is interpolated at the reference's stamps
+    /// (never extrapolated); both are aligned to their first frames, so they may live in
+    /// different fixed frames (e.g. the optical tracker's and the board's).
+    TrajectoryMetrics {
+        /// The session (.mcap).
+        session: PathBuf,
+        /// The reference poses.
+        #[arg(long, default_value = "/gt/probe_pose")]
+        reference: String,
+        /// The poses to score.
+        #[arg(long, default_value = "/tracker/probe_pose")]
+        estimate: String,
+        /// Path length below which a frame is left out of ADR, mm.
+        #[arg(long = "tau-mm", default_value_t = DEFAULT_TAU_MM)]
+        tau_mm: f64,
+        /// Widest gap between two estimates that may be interpolated across, ms.
+        #[arg(long = "max-gap-ms", default_value_t = 50.0)]
+        max_gap_ms: f64,
+    },
+}
+
+fn poses(s: &Session, topic: &str) -> Result<Vec<(i64, nalgebra::Isometry3<f64>)>, String> {
+    let mut v: Vec<_> = s.decode::<PoseStamped>(topic).map_err(|e| e.to_string())?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
+    v.sort_by_key(|p| p.0);
+    Ok(v)
+}
+
+fn trajectory(session: &PathBuf, reference: &str, estimate: &str, tau_mm: f64, max_gap_ms: f64) -> Result<(), String> {
+    let s = Session::open(session).map_err(|e| e.to_string())?;
+    let r = poses(&s, reference)?;
+    let e = poses(&s, estimate)?;
+    let (pairs, unmatched) = pair_by_time(&r, &e, (max_gap_ms * 1e6) as i64);
+    let (rp, ep): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
+    let m = trajectory_metrics(&rp, &ep, tau_mm).map_err(|e| format!("{}: {e}", session.display()))?;
+    println!("{estimate} against {reference}: {} frames ({unmatched} reference frames without an estimate around them)", m.frames);
+    println!("{:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8}", "x mm", "y mm", "z mm", "roll", "pitch", "yaw", "FDR %", "ADR %", "MD mm", "AD mm", "HD mm");
+    let a = m.mae;
+    println!(
+        "{:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
+        a[0], a[1], a[2], a[3], a[4], a[5], m.fdr_percent, m.adr_percent, m.md_mm, m.ad_mm, m.hd_traj_mm
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => trajectory(session, reference, estimate, *tau_mm, *max_gap_ms),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sonotrack-host: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -34,6 +34,34 @@ pub enum MetricsError {
     Empty,
 }
 
+/// Pairs every reference pose with the estimate at the same instant: the estimate is
+/// interpolated on SE(3) between the two samples that bracket the reference stamp, never
+/// extrapolated, and a reference sample whose bracketing estimates are more than `max_gap_ns`
+/// apart is skipped. Both inputs must be sorted by time. Returns the pairs and how many
+/// reference samples found no estimate.
+pub fn pair_by_time(reference: &[(crate::Nanos, Pose)], estimate: &[(crate::Nanos, Pose)], max_gap_ns: crate::Nanos) -> (Vec<(Pose, Pose)>, usize) {
+    let mut out = Vec::with_capacity(reference.len());
+    let mut unmatched = 0;
+    let mut j = 0;
+    for (t, r) in reference {
+        while j + 1 < estimate.len() && estimate[j + 1].0 <= *t {
+            j += 1;
+        }
+        let pair = match (estimate.get(j), estimate.get(j + 1)) {
+            (Some((ta, a)), _) if ta == t => Some(*a),
+            (Some((ta, a)), Some((tb, b))) if ta <= t && t <= tb && tb - ta <= max_gap_ns => {
+                Some(crate::se3::interpolate(a, *ta, b, *tb, *t))
+            }
+            _ => None,
+        };
+        match pair {
+            Some(e) => out.push((*r, e)),
+            None => unmatched += 1,
+        }
+    }
+    (out, unmatched)
+}
+
 /// Aligns a sequence to its first frame: `T_0^-1 T_i`.
 pub fn align_to_first(poses: &[Pose]) -> Vec<Pose> {
     match poses.first() {
@@ -194,6 +222,21 @@ mod tests {
         let e = vec![from_report_vector(&[0.0; 6]), from_report_vector(&[0.0, 0.0, 0.0, 0.0, 0.0, -179.0])];
         let m = trajectory_metrics(&r, &e, DEFAULT_TAU_MM).unwrap();
         assert!(close(m.mae[5], 1.0), "{:?}", m.mae);
+    }
+
+    #[test]
+    fn pairing_interpolates_and_never_extrapolates() {
+        let est: Vec<(i64, Pose)> = (0..5).map(|i| (i * 100, from_report_vector(&[i as f64 * 10.0, 0.0, 0.0, 0.0, 0.0, 0.0]))).collect();
+        let reference: Vec<(i64, Pose)> = [-50, 0, 150, 400, 450].iter().map(|&t| (t, Pose::identity())).collect();
+        let (pairs, unmatched) = pair_by_time(&reference, &est, 1000);
+        assert_eq!(unmatched, 2); // before the first and after the last estimate
+        assert_eq!(pairs.len(), 3);
+        assert!((pairs[1].1.translation.x - 15.0).abs() < 1e-12);
+        assert!((pairs[2].1.translation.x - 40.0).abs() < 1e-12);
+        // A gap wider than allowed is not bridged.
+        let sparse = vec![est[0], est[4]];
+        let (pairs, unmatched) = pair_by_time(&reference[2..3], &sparse, 100);
+        assert!(pairs.is_empty() && unmatched == 1);
     }
 
     #[test]

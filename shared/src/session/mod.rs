@@ -13,6 +13,7 @@
 
 pub mod cdr;
 pub mod msgs;
+pub mod summary;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The README's first command: on a fresh Debian 12 machine that has only the Rust toolchain,
+# installs what is missing (Debian packages, the Python session readers the tests use), builds
+# the workspace and runs the main job: simulate a 30 s session and write its preview under out/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO=sudo
+# libclang and clang: the opencv crate generates its bindings with them at build time.
+packages=(pkg-config clang libclang-dev libopencv-dev libfontconfig1-dev libfreetype6-dev fonts-dejavu-core python3 python3-pip)
+missing=()
+for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+    echo "installing: ${missing[*]}"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
+if ! python3 -c "import mcap, mcap_ros2" 2>/dev/null; then
+    python3 -m pip install -q mcap mcap-ros2-support 2>/dev/null \
+        || python3 -m pip install -q --break-system-packages mcap mcap-ros2-support
+fi
+
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/sonotrack-target}"
+cargo build --release --workspace
+bin="$CARGO_TARGET_DIR/release"
+"$bin/sonotrack-sim" --pattern s --seed 3 --duration-s 30 --out out/session.mcap --preview out/preview
+"$bin/sonotrack-edge" inspect out/session.mcap
+"$bin/sonotrack-host" trajectory-metrics out/session.mcap --reference /gt/probe_pose --estimate /tracker/probe_pose
