@@ -28,10 +28,17 @@ enum Command {
     },
 }
 
-fn inspect(path: &PathBuf) -> Result<bool, String> {
+fn inspect(path: &std::path::Path) -> Result<bool, String> {
     let report = Session::open_recovering(path).map_err(|e| e.to_string())?;
     let s = &report.session;
-    println!("{}: profile {:?}, {} messages on {} topics, {} attachments", path.display(), s.profile, s.messages.len(), s.channels.len(), s.attachments.len());
+    println!(
+        "{}: profile {:?}, {} messages on {} topics, {} attachments",
+        path.display(),
+        s.profile,
+        s.messages.len(),
+        s.channels.len(),
+        s.attachments.len()
+    );
     println!("{:<34} {:<44} {:>8} {:>9} {:>8} {:>10}", "topic", "schema", "messages", "rate Hz", "dropped", "span s");
     for t in summarize(s) {
         let span = (t.last_log_time - t.first_log_time) as f64 * 1e-9;

@@ -41,7 +41,7 @@ impl BenchSet {
         if set.sessions.is_empty() {
             return Err(BenchError::Parse { file, message: "no [[session]] entries".into() });
         }
-        if !(set.duration_s > 0.0) {
+        if set.duration_s.is_nan() || set.duration_s <= 0.0 {
             return Err(BenchError::Parse { file, message: format!("duration_s = {}: expected > 0", set.duration_s) });
         }
         let mut seen = std::collections::HashSet::new();

@@ -6,67 +6,11 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use sonotrack_shared::board::Board;
-use sonotrack_shared::calibration::CameraCalibration;
+use sonotrack_shared::camera::PinholeCamera;
 
 use crate::phantom::{value_noise, Phantom};
 use crate::rng::hash;
 use crate::tags::TagBitmaps;
-
-/// A pinhole with plumb_bob distortion; pixel centres at integer coordinates (OpenCV's convention).
-#[derive(Clone, Debug)]
-pub struct CameraModel {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// k1 k2 p1 p2 k3.
-    pub d: [f64; 5],
-}
-
-impl CameraModel {
-    pub fn from_calibration(c: &CameraCalibration) -> Self {
-        CameraModel { width: c.width, height: c.height, fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, d: c.distortion }
-    }
-
-    /// Normalised image coordinates to pixels.
-    pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
-        let [k1, k2, p1, p2, k3] = self.d;
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        (self.fx * xd + self.cx, self.fy * yd + self.cy)
-    }
-
-    /// Pixels to normalised coordinates (Newton on the distortion, converged to 1e-12).
-    pub fn undistort(&self, u: f64, v: f64) -> (f64, f64) {
-        let (xd, yd) = ((u - self.cx) / self.fx, (v - self.cy) / self.fy);
-        let (mut x, mut y) = (xd, yd);
-        for _ in 0..30 {
-            let (pu, pv) = self.distort(x, y);
-            let (ex, ey) = ((pu - self.cx) / self.fx - xd, (pv - self.cy) / self.fy - yd);
-            if ex.abs() < 1e-13 && ey.abs() < 1e-13 {
-                break;
-            }
-            // Numerical Jacobian of the distortion in normalised units.
-            let h = 1e-7;
-            let (a, b) = self.distort(x + h, y);
-            let (c, d) = self.distort(x, y + h);
-            let j = [[(a - pu) / self.fx / h, (c - pu) / self.fx / h], [(b - pv) / self.fy / h, (d - pv) / self.fy / h]];
-            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-            x -= (j[1][1] * ex - j[0][1] * ey) / det;
-            y -= (-j[1][0] * ex + j[0][0] * ey) / det;
-        }
-        (x, y)
-    }
-
-    /// Projects a point in the camera frame; `None` behind the camera.
-    pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
-        (p.z > 1e-6).then(|| self.distort(p.x / p.z, p.y / p.z))
-    }
-}
 
 /// Sub-pixel sample offsets: an n-rooks pattern, so edges of any direction see `samples` levels.
 pub fn sample_offsets(samples: usize) -> Vec<(f64, f64, f64)> {
@@ -82,7 +26,11 @@ pub fn sample_offsets(samples: usize) -> Vec<(f64, f64, f64)> {
             let s = samples as f64;
             let y = ((k * px) % samples) as f64;
             let t = ((k * pt + samples / 2) % samples) as f64;
-            if samples == 1 { (0.0, 0.0, 0.5) } else { ((k as f64 + 0.5) / s - 0.5, (y + 0.5) / s - 0.5, (t + 0.5) / s) }
+            if samples == 1 {
+                (0.0, 0.0, 0.5)
+            } else {
+                ((k as f64 + 0.5) / s - 0.5, (y + 0.5) / s - 0.5, (t + 0.5) / s)
+            }
         })
         .collect()
 }
@@ -98,7 +46,7 @@ pub struct RayMap {
 }
 
 impl RayMap {
-    pub fn new(cam: &CameraModel, samples: usize) -> Self {
+    pub fn new(cam: &PinholeCamera, samples: usize) -> Self {
         let offsets = sample_offsets(samples);
         let (w, h) = (cam.width as usize, cam.height as usize);
         let mut rays = vec![[0f32; 2]; w * h * samples];
@@ -215,7 +163,12 @@ impl Occluders {
             Hit::Arm => {
                 let ph = scene.phantom;
                 let p = self.o + d * t;
-                let n = Vector3::new(0.0, (p.y - ph.arm_centre[1]) * self.arm_inv_axes.0.powi(2), (p.z - ph.arm_centre[2]) * self.arm_inv_axes.1.powi(2)).normalize();
+                let n = Vector3::new(
+                    0.0,
+                    (p.y - ph.arm_centre[1]) * self.arm_inv_axes.0.powi(2),
+                    (p.z - ph.arm_centre[2]) * self.arm_inv_axes.1.powi(2),
+                )
+                .normalize();
                 let tex = 0.9 + 0.2 * value_noise(7, p.x / 8.0, p.y / 8.0, 0.0);
                 0.50 * (0.55 + 0.45 * n.dot(&dn).abs()) * tex
             }
@@ -287,7 +240,7 @@ pub struct Frame {
 /// Renders one camera frame. `t_board_probe` gives the probe pose at a time in seconds.
 #[allow(clippy::too_many_arguments)]
 pub fn render_frame(
-    cam: &CameraModel,
+    cam: &PinholeCamera,
     rays: &RayMap,
     t_probe_cam: &Isometry3<f64>,
     t_board_probe: &(dyn Fn(f64) -> Isometry3<f64> + Sync),
@@ -302,7 +255,8 @@ pub fn render_frame(
     let mut poses: Vec<(Matrix3<f64>, Occluders)> = Vec::with_capacity(s);
     let last_row_end = exposure.start_s + h as f64 * exposure.line_time_s + exposure.exposure_s;
     let table = PoseTable::new(t_board_probe, exposure.start_s, last_row_end);
-    let gamma_lut: Vec<u8> = (0..=GAMMA_LUT_MAX).map(|i| (255.0 * (i as f64 / GAMMA_LUT_MAX as f64).powf(1.0 / sensor.gamma)).round() as u8).collect();
+    let gamma_lut: Vec<u8> =
+        (0..=GAMMA_LUT_MAX).map(|i| (255.0 * (i as f64 / GAMMA_LUT_MAX as f64).powf(1.0 / sensor.gamma)).round() as u8).collect();
     for r in 0..h {
         poses.clear();
         let jitter = crate::rng::unit(hash(&[noise_seed, 0x524f57, r as u64])) / s as f64;
@@ -380,7 +334,7 @@ pub struct ProjectedTag {
 /// the row it lands on (found by fixed-point iteration on the row), hidden when the forearm or
 /// the hand is in the way or when it falls outside the image.
 pub fn project_tags(
-    cam: &CameraModel,
+    cam: &PinholeCamera,
     t_probe_cam: &Isometry3<f64>,
     t_board_probe: &dyn Fn(f64) -> Isometry3<f64>,
     scene: &Scene,
@@ -421,7 +375,8 @@ pub fn project_tags(
             let hidden = Occluders::new(scene, &o, &t_board_probe_now).first_hit(&d).is_some_and(|(t, _)| t < 1.0 - 1e-9);
             visible[k] = inside && !hidden;
         }
-        let any_inside = corners.iter().any(|&(u, v)| u >= -0.5 && v >= -0.5 && u <= cam.width as f64 - 0.5 && v <= cam.height as f64 - 0.5);
+        let any_inside =
+            corners.iter().any(|&(u, v)| u >= -0.5 && v >= -0.5 && u <= cam.width as f64 - 0.5 && v <= cam.height as f64 - 0.5);
         if in_front == 4 && any_inside {
             out.push(ProjectedTag { id, corners, visible });
         }
@@ -432,29 +387,6 @@ pub fn project_tags(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn cam() -> CameraModel {
-        CameraModel { width: 640, height: 480, fx: 441.7, fy: 440.9, cx: 322.4, cy: 238.1, d: [-0.3, 0.1, 0.0006, -0.0004, -0.01] }
-    }
-
-    #[test]
-    fn undistort_inverts_distort_over_the_whole_image() {
-        let c = cam();
-        for (u, v) in [(0.0, 0.0), (639.0, 479.0), (320.0, 240.0), (10.0, 400.0), (-0.5, -0.5)] {
-            let (x, y) = c.undistort(u, v);
-            let (u2, v2) = c.distort(x, y);
-            assert!((u - u2).abs() < 1e-8 && (v - v2).abs() < 1e-8, "({u},{v}) -> ({u2},{v2})");
-        }
-    }
-
-    #[test]
-    fn horizontal_field_of_view_is_83_degrees() {
-        let c = cam();
-        let (xl, _) = c.undistort(-0.5, c.cy);
-        let (xr, _) = c.undistort(639.5, c.cy);
-        let fov = (xr.atan() - xl.atan()).to_degrees();
-        assert!((fov - 83.0).abs() < 1.5, "{fov}");
-    }
 
     #[test]
     fn sample_patterns_are_n_rooks() {

@@ -8,11 +8,12 @@ use nalgebra::{Isometry3, Point3, Vector2, Vector3};
 use opencv::core::{Mat, Point2d, Point3d, TermCriteria, TermCriteria_Type, Vector};
 use opencv::prelude::*;
 
-use crate::camera::{render_frame, CameraModel, Exposure, Frame, ProjectedTag, SensorOptions};
+use crate::camera::{render_frame, Exposure, Frame, ProjectedTag, SensorOptions};
 use crate::phantom::Phantom;
 use crate::schedule::CameraEvent;
 use crate::session::World;
 use crate::ultrasound::{render_us, Content, UsModel};
+use sonotrack_shared::camera::PinholeCamera;
 
 /// Corner errors over a set of frames.
 #[derive(Clone, Debug, Default)]
@@ -38,14 +39,14 @@ impl CornerCheck {
     }
 }
 
-fn opencv_camera(cam: &CameraModel) -> opencv::Result<(Mat, Mat)> {
+fn opencv_camera(cam: &PinholeCamera) -> opencv::Result<(Mat, Mat)> {
     let k = Mat::from_slice_2d(&[[cam.fx, 0.0, cam.cx], [0.0, cam.fy, cam.cy], [0.0, 0.0, 1.0]])?;
     let d = Mat::from_slice(&cam.d)?.try_clone()?;
     Ok((k, d))
 }
 
 /// OpenCV's undistortion of pixel points to normalised coordinates (iterated to convergence).
-fn cv_undistort(cam: &CameraModel, pts: &[(f64, f64)]) -> opencv::Result<Vec<(f64, f64)>> {
+fn cv_undistort(cam: &PinholeCamera, pts: &[(f64, f64)]) -> opencv::Result<Vec<(f64, f64)>> {
     let (k, d) = opencv_camera(cam)?;
     let src: Vector<Point2d> = pts.iter().map(|&(u, v)| Point2d::new(u, v)).collect();
     let mut dst = Vector::<Point2d>::new();
@@ -55,7 +56,7 @@ fn cv_undistort(cam: &CameraModel, pts: &[(f64, f64)]) -> opencv::Result<Vec<(f6
 }
 
 /// OpenCV's projection of normalised coordinates back to pixels.
-fn cv_distort(cam: &CameraModel, pts: &[(f64, f64)]) -> opencv::Result<Vec<(f64, f64)>> {
+fn cv_distort(cam: &PinholeCamera, pts: &[(f64, f64)]) -> opencv::Result<Vec<(f64, f64)>> {
     let (k, d) = opencv_camera(cam)?;
     let obj: Vector<Point3d> = pts.iter().map(|&(x, y)| Point3d::new(x, y, 1.0)).collect();
     let zero = Mat::from_slice(&[0.0f64, 0.0, 0.0])?.try_clone()?;
@@ -79,7 +80,13 @@ fn edge_by_area(samples: &[f64]) -> Option<f64> {
 }
 
 /// Finds one tag's four corners in a rendered frame, seeded (only) by the true corners.
-fn measure_tag(frame: &Frame, cam: &CameraModel, gamma: f64, tag: &ProjectedTag, cell_px_min: f64) -> opencv::Result<Option<[(f64, f64); 4]>> {
+fn measure_tag(
+    frame: &Frame,
+    cam: &PinholeCamera,
+    gamma: f64,
+    tag: &ProjectedTag,
+    cell_px_min: f64,
+) -> opencv::Result<Option<[(f64, f64); 4]>> {
     let (w, h) = (frame.width as i64, frame.height as i64);
     let lin = |x: i64, y: i64| (frame.pixels[(y * w + x) as usize] as f64 / 255.0).powf(gamma);
     let c = tag.corners;
@@ -96,7 +103,8 @@ fn measure_tag(frame: &Frame, cam: &CameraModel, gamma: f64, tag: &ProjectedTag,
     for i in 0..4 {
         let (a, b) = (norm_corners[i], norm_corners[(i + 1) % 4]);
         // Seeds along the side, away from the corners where the other side interferes.
-        let seeds: Vec<(f64, f64)> = (0..24).map(|k| 0.15 + 0.7 * k as f64 / 23.0).map(|s| (a.0 + (b.0 - a.0) * s, a.1 + (b.1 - a.1) * s)).collect();
+        let seeds: Vec<(f64, f64)> =
+            (0..24).map(|k| 0.15 + 0.7 * k as f64 / 23.0).map(|s| (a.0 + (b.0 - a.0) * s, a.1 + (b.1 - a.1) * s)).collect();
         let seeds_px = cv_distort(cam, &seeds)?;
         let (pa, pb) = (c[i], c[(i + 1) % 4]);
         let mostly_vertical = (pb.1 - pa.1).abs() > (pb.0 - pa.0).abs();
@@ -126,7 +134,8 @@ fn measure_tag(frame: &Frame, cam: &CameraModel, gamma: f64, tag: &ProjectedTag,
         let dark = median(profiles.iter().map(|p| p.1).collect());
         let bright = median(profiles.iter().map(|p| p.2).collect());
         let tol = 0.05 * (bright - dark);
-        let pts: Vec<(f64, f64)> = profiles.iter().filter(|p| (p.1 - dark).abs() < tol && (p.2 - bright).abs() < tol).map(|p| p.0).collect();
+        let pts: Vec<(f64, f64)> =
+            profiles.iter().filter(|p| (p.1 - dark).abs() < tol && (p.2 - bright).abs() < tol).map(|p| p.0).collect();
         if pts.len() < 12 {
             return Ok(None);
         }
@@ -168,7 +177,11 @@ fn fit_line_robust(pts: &[(f64, f64)]) -> (Vector2<f64>, Vector2<f64>) {
     sorted.sort_by(|a, b| a.total_cmp(b));
     let mad = sorted[sorted.len() / 2].max(1e-12);
     let kept: Vec<(f64, f64)> = pts.iter().zip(&res).filter(|(_, r)| **r <= 3.0 * mad).map(|(p, _)| *p).collect();
-    if kept.len() >= 6 { fit_line(&kept) } else { first }
+    if kept.len() >= 6 {
+        fit_line(&kept)
+    } else {
+        first
+    }
 }
 
 fn intersect(a: &(Vector2<f64>, Vector2<f64>), b: &(Vector2<f64>, Vector2<f64>)) -> (f64, f64) {
@@ -201,7 +214,8 @@ pub fn corner_projection_error(world: &World, events: &[CameraEvent], frozen: bo
         let frame = render_frame(&world.cameras[i], &world.rays[i], &world.t_probe_cam[i], probe, &scene, &exposure, &sensor, 1);
         let tags = crate::camera::project_tags(&world.cameras[i], &world.t_probe_cam[i], probe, &scene, &exposure);
         for tag in tags.iter().filter(|t| t.visible.iter().all(|v| *v)) {
-            let inside = tag.corners.iter().all(|&(u, v)| u > 8.0 && v > 8.0 && u < frame.width as f64 - 9.0 && v < frame.height as f64 - 9.0);
+            let inside =
+                tag.corners.iter().all(|&(u, v)| u > 8.0 && v > 8.0 && u < frame.width as f64 - 9.0 && v < frame.height as f64 - 9.0);
             if !inside {
                 continue;
             }
@@ -237,7 +251,12 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 
 /// Correlation of speckle intensity between a plane and the same plane moved `d` along its
 /// normal, averaged over `bases` starting planes, against `exp(-d^2 / (2 sigma_e^2))`.
-pub fn speckle_correlation(model: &UsModel, phantom: &Phantom, base_planes: &[Isometry3<f64>], distances_mm: &[f64]) -> Vec<CorrelationPoint> {
+pub fn speckle_correlation(
+    model: &UsModel,
+    phantom: &Phantom,
+    base_planes: &[Isometry3<f64>],
+    distances_mm: &[f64],
+) -> Vec<CorrelationPoint> {
     let margin = 12;
     let crop = |f: &[f32]| -> Vec<f64> {
         let mut v = Vec::new();
@@ -287,7 +306,11 @@ pub fn mask_against_phantom(mask: &[u8], model: &UsModel, phantom: &Phantom, t_b
         }
         for _ in 0..80 {
             let mid = 0.5 * (lo + hi);
-            if z_at(mid).signum() == z_at(lo).signum() { lo = mid } else { hi = mid }
+            if z_at(mid).signum() == z_at(lo).signum() {
+                lo = mid
+            } else {
+                hi = mid
+            }
         }
         let (c, d) = v.centre(0.5 * (lo + hi));
         let p = t_image_board * Point3::from(c);
@@ -319,7 +342,12 @@ pub fn mask_against_phantom(mask: &[u8], model: &UsModel, phantom: &Phantom, t_b
             continue;
         }
         let (ex, ey) = ((mx / n - col) * sx, (my / n - row) * sy);
-        out.push(MaskCheck { vessel: vi, centroid_error_mm: (ex * ex + ey * ey).sqrt(), area_mm2: n * sx * sy, predicted_area_mm2: predicted_area });
+        out.push(MaskCheck {
+            vessel: vi,
+            centroid_error_mm: (ex * ex + ey * ey).sqrt(),
+            area_mm2: n * sx * sy,
+            predicted_area_mm2: predicted_area,
+        });
     }
     out
 }
@@ -333,10 +361,12 @@ mod tests {
         for e in [0.0, 0.1, 0.33, 0.5, 0.77] {
             // Pixels centred at 0..7, dark (0.1) left of x = 3 + e, bright (0.9) right of it.
             let edge = 3.0 + e;
-            let vals: Vec<f64> = (0..7).map(|i| {
-                let cover = ((i as f64 + 0.5) - edge).clamp(0.0, 1.0);
-                0.1 + 0.8 * cover
-            }).collect();
+            let vals: Vec<f64> = (0..7)
+                .map(|i| {
+                    let cover = ((i as f64 + 0.5) - edge).clamp(0.0, 1.0);
+                    0.1 + 0.8 * cover
+                })
+                .collect();
             assert!((edge_by_area(&vals).unwrap() - edge).abs() < 1e-12);
         }
     }
@@ -355,7 +385,7 @@ mod opencv_round_trip {
     #[test]
     fn opencv_undistort_then_project_returns_the_pixel() {
         let cal = crate::rig::true_calibration(&crate::rig::DeviceTiming::default());
-        let cam = CameraModel::from_calibration(&cal.cameras["left"]);
+        let cam = cal.cameras["left"].pinhole();
         let pts: Vec<(f64, f64)> = (0..12).flat_map(|i| (0..9).map(move |j| (i as f64 * 58.0, j as f64 * 59.0))).collect();
         let back = cv_distort(&cam, &cv_undistort(&cam, &pts).unwrap()).unwrap();
         let worst = pts.iter().zip(&back).map(|(a, b)| ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()).fold(0.0, f64::max);

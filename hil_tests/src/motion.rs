@@ -191,7 +191,11 @@ mod tests {
                     prev = p;
                 }
                 let mean_speed = len / 30.0;
-                assert!(mean_speed > 0.6 * tr.speed_mm_s && mean_speed < 2.0 * tr.speed_mm_s, "{pattern:?} {seed}: {mean_speed} vs {}", tr.speed_mm_s);
+                assert!(
+                    mean_speed > 0.6 * tr.speed_mm_s && mean_speed < 2.0 * tr.speed_mm_s,
+                    "{pattern:?} {seed}: {mean_speed} vs {}",
+                    tr.speed_mm_s
+                );
                 // Probe axis points into the board (down into the arm).
                 let axis = prev.rotation * Vector3::z();
                 assert!(axis.z > 0.9);

@@ -118,11 +118,11 @@ impl Phantom {
             y0: y0 + side * r.range(4.0, 9.0),
             ay: r.range(1.0, 3.0),
             ly: r.range(70.0, 140.0),
-            py: r.range(0.0, 6.28),
+            py: r.range(0.0, std::f64::consts::TAU),
             z0: top + r.range(8.0, 15.0),
             az: r.range(0.5, 2.0),
             lz: r.range(80.0, 160.0),
-            pz: r.range(0.0, 6.28),
+            pz: r.range(0.0, std::f64::consts::TAU),
         };
         let vessels = vec![vessel("radial_artery", -1.0), vessel("ulnar_artery", 1.0)];
         let bones = vec![

@@ -24,7 +24,7 @@ pub enum PreviewError {
 }
 
 fn write_png(path: &Path, img: &Mat) -> Result<(), PreviewError> {
-    opencv::imgcodecs::imwrite_def(&path.display().to_string(), img)?;
+    opencv::imgcodecs::imwrite_def(path, img)?;
     Ok(())
 }
 
@@ -43,7 +43,15 @@ pub fn write_preview(world: &World, sched: &Schedule, dir: &Path) -> Result<Vec<
         for t in &tags {
             for (k, &(u, v)) in t.corners.iter().enumerate() {
                 let colour = if t.visible[k] { Scalar::new(0.0, 200.0, 0.0, 0.0) } else { Scalar::new(0.0, 0.0, 255.0, 0.0) };
-                opencv::imgproc::circle(&mut bgr, Point::new(u.round() as i32, v.round() as i32), 2, colour, 1, opencv::imgproc::LINE_AA, 0)?;
+                opencv::imgproc::circle(
+                    &mut bgr,
+                    Point::new(u.round() as i32, v.round() as i32),
+                    2,
+                    colour,
+                    1,
+                    opencv::imgproc::LINE_AA,
+                    0,
+                )?;
             }
         }
         let path = dir.join(format!("{name}.png"));
@@ -84,7 +92,13 @@ fn plot_trajectory(world: &World, path: &Path) -> Result<(), String> {
     let (x0, x1) = pts.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.0), a.1.max(p.0)));
     let (y0, y1) = pts.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.1), a.1.max(p.1)));
     let (z0, z1) = pts.iter().fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.2), a.1.max(p.2)));
-    let title = format!("{} seed {}: probe path {:.0} mm at {:.1} mm/s (board frame)", world.config.pattern.name(), world.config.seed, world.trajectory.path_mm, world.trajectory.speed_mm_s);
+    let title = format!(
+        "{} seed {}: probe path {:.0} mm at {:.1} mm/s (board frame)",
+        world.config.pattern.name(),
+        world.config.seed,
+        world.trajectory.path_mm,
+        world.trajectory.speed_mm_s
+    );
     let mut c = ChartBuilder::on(&top)
         .caption(title, ("sans-serif", 20))
         .margin(10)
@@ -95,8 +109,12 @@ fn plot_trajectory(world: &World, path: &Path) -> Result<(), String> {
     c.configure_mesh().x_desc("x (mm, along the arm)").y_desc("y (mm)").draw().map_err(|e| e.to_string())?;
     c.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), &BLUE)).map_err(|e| e.to_string())?;
     for v in &world.phantom.vessels {
-        let line: Vec<(f64, f64)> = (0..200).map(|k| x0 - 10.0 + (x1 - x0 + 20.0) * k as f64 / 199.0).map(|x| (x, v.centre(x).0[1])).collect();
-        c.draw_series(LineSeries::new(line, &RED)).map_err(|e| e.to_string())?.label(v.name.clone()).legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        let line: Vec<(f64, f64)> =
+            (0..200).map(|k| x0 - 10.0 + (x1 - x0 + 20.0) * k as f64 / 199.0).map(|x| (x, v.centre(x).0[1])).collect();
+        c.draw_series(LineSeries::new(line, &RED))
+            .map_err(|e| e.to_string())?
+            .label(v.name.clone())
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
     }
     c.configure_series_labels().border_style(BLACK).draw().map_err(|e| e.to_string())?;
     let mut s = ChartBuilder::on(&side)

@@ -7,9 +7,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use sonotrack_shared::board::Board;
-use sonotrack_shared::calibration::{
-    Calibration, CameraCalibration, LatencyEntry, Rect, TransformEntry, UltrasoundCalibration,
-};
+use sonotrack_shared::calibration::{Calibration, CameraCalibration, LatencyEntry, Rect, TransformEntry, UltrasoundCalibration};
 
 /// Image plane of the linear probe: width and depth, mm; output pixels.
 pub const US_WIDTH_MM: f64 = 38.0;
@@ -68,10 +66,7 @@ pub fn true_t_probe_image() -> Isometry3<f64> {
         0.0, 1.0, 0.0,
     )));
     let misalign = UnitQuaternion::from_scaled_axis(Vector3::new(0.4, -0.9, 0.6) * 1.2f64.to_radians());
-    Isometry3::from_parts(
-        Translation3::new(-US_WIDTH_MM / 2.0 + sx / 2.0 + 0.6, -0.8, sy / 2.0 + 1.5),
-        misalign * nominal,
-    )
+    Isometry3::from_parts(Translation3::new(-US_WIDTH_MM / 2.0 + sx / 2.0 + 0.6, -0.8, sy / 2.0 + 1.5), misalign * nominal)
 }
 
 fn camera(fx: f64, fy: f64, cx: f64, cy: f64, d: [f64; 5], t: Isometry3<f64>) -> CameraCalibration {
@@ -93,22 +88,10 @@ fn camera(fx: f64, fy: f64, cx: f64, cy: f64, d: [f64; 5], t: Isometry3<f64>) ->
 /// The true calibration of the simulated holder.
 pub fn true_calibration(timing: &DeviceTiming) -> Calibration {
     // fx about 440 px with k1 = -0.3 gives the cameras' 83 deg horizontal field of view.
-    let left = camera(
-        441.7,
-        440.9,
-        322.4,
-        238.1,
-        [-0.300, 0.100, 0.0006, -0.0004, -0.0100],
-        mount([-70.0, 35.0, -150.0], -14.0, -8.0, 5.0),
-    );
-    let right = camera(
-        438.2,
-        438.6,
-        317.3,
-        242.6,
-        [-0.295, 0.097, -0.0003, 0.0005, -0.0095],
-        mount([72.0, -30.0, -140.0], 15.0, 8.0, 185.0),
-    );
+    let left =
+        camera(441.7, 440.9, 322.4, 238.1, [-0.300, 0.100, 0.0006, -0.0004, -0.0100], mount([-70.0, 35.0, -150.0], -14.0, -8.0, 5.0));
+    let right =
+        camera(438.2, 438.6, 317.3, 242.6, [-0.295, 0.097, -0.0003, 0.0005, -0.0095], mount([72.0, -30.0, -140.0], 15.0, 8.0, 185.0));
     let mut cameras = BTreeMap::new();
     cameras.insert("left".to_string(), left);
     cameras.insert("right".to_string(), right);

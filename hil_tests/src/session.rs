@@ -16,7 +16,7 @@ use sonotrack_shared::se3::from_report_vector;
 use sonotrack_shared::session::msgs::*;
 use sonotrack_shared::session::{topics, SessionError, SessionWriter, CALIBRATION_ATTACHMENT};
 
-use crate::camera::{project_tags, render_frame, CameraModel, Exposure, Hand, ProjectedTag, RayMap, Scene, SensorOptions};
+use crate::camera::{project_tags, render_frame, Exposure, Hand, ProjectedTag, RayMap, Scene, SensorOptions};
 use crate::motion::Trajectory;
 use crate::phantom::Phantom;
 use crate::rig::{true_calibration, DeviceTiming};
@@ -25,6 +25,7 @@ use crate::schedule::{plan, CameraEvent, Schedule, SimConfig, TrackerEvent, UsEv
 use crate::tags::{TagBitmaps, TagError};
 use crate::ultrasound::{render_us, Content, UsModel};
 use crate::NS;
+use sonotrack_shared::camera::PinholeCamera;
 
 /// Monotonic time of every session's start: 1000 s after the edge booted.
 pub const SESSION_T0_NS: i64 = 1_000 * NS;
@@ -49,7 +50,7 @@ pub struct World {
     pub phantom: Phantom,
     pub trajectory: Trajectory,
     pub tags: TagBitmaps,
-    pub cameras: [CameraModel; 2],
+    pub cameras: [PinholeCamera; 2],
     pub t_probe_cam: [Isometry3<f64>; 2],
     pub t_probe_image: Isometry3<f64>,
     pub rays: [RayMap; 2],
@@ -66,7 +67,7 @@ impl World {
         if ![1, 4, 16, 64].contains(&config.samples) {
             return Err(SimError::Config(format!("samples {}: expected 1, 4, 16 or 64", config.samples)));
         }
-        if !(config.us_fps > 0.0 && config.cam_fps > 0.0 && config.tracker_hz > 0.0) || !(0.0..1.0).contains(&config.drop_rate) {
+        if !(config.us_fps > 0.0 && config.cam_fps > 0.0 && config.tracker_hz > 0.0 && (0.0..1.0).contains(&config.drop_rate)) {
             return Err(SimError::Config("rates must be positive and the drop rate in [0, 1)".into()));
         }
         let timing = DeviceTiming::default();
@@ -74,7 +75,7 @@ impl World {
         let phantom = Phantom::new(config.seed);
         let trajectory = Trajectory::new(config.pattern, config.seed, &phantom);
         let tags = TagBitmaps::for_board(&calibration.board())?;
-        let cam = |n: &str| CameraModel::from_calibration(&calibration.cameras[n]);
+        let cam = |n: &str| calibration.cameras[n].pinhole();
         let cameras = [cam("left"), cam("right")];
         let t_probe_cam = ["left", "right"].map(|n| calibration.cameras[n].t_probe_cam.to_pose());
         let (rays_l, rays_r) = rayon::join(|| RayMap::new(&cameras[0], config.samples), || RayMap::new(&cameras[1], config.samples));
@@ -298,7 +299,10 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
                 log_time: e.log_time,
                 publish_time: e.device_stamp,
                 sequence: Some(e.sequence),
-                out: Out::Pose { topic: topics::TRACKER_PROBE_POSE, msg: PoseStamped { header: Header::new(stamp, "tracker"), pose: jitter_t * truth * jitter_r } },
+                out: Out::Pose {
+                    topic: topics::TRACKER_PROBE_POSE,
+                    msg: PoseStamped { header: Header::new(stamp, "tracker"), pose: jitter_t * truth * jitter_r },
+                },
             }]
         }
     })

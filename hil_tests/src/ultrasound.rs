@@ -123,7 +123,12 @@ fn speckle_field(m: &UsModel, t_board_image: &Isometry3<f64>) -> (Vec<f32>, Vec<
             for k in bmin.z.floor() as i64..=bmax.z.floor() as i64 {
                 let corner = Point3::new(i as f64, j as f64, k as f64);
                 let c = t_image_board * (corner + Vector3::repeat(0.5));
-                if c.z.abs() > reach_e + half_diag || c.x < lo[0] - half_diag || c.x > hi[0] + half_diag || c.y < lo[1] - half_diag || c.y > hi[1] + half_diag {
+                if c.z.abs() > reach_e + half_diag
+                    || c.x < lo[0] - half_diag
+                    || c.x > hi[0] + half_diag
+                    || c.y < lo[1] - half_diag
+                    || c.y > hi[1] + half_diag
+                {
                     continue;
                 }
                 let c0 = t_image_board * corner;
@@ -185,7 +190,13 @@ fn speckle_field(m: &UsModel, t_board_image: &Isometry3<f64>) -> (Vec<f32>, Vec<
     }
     // Mean intensity of this field is density * prod(sigma sqrt(pi)) for continuous Gaussians;
     // normalising by it makes the mean speckle intensity about 1.
-    let norm = (n as f64 * (se * std::f64::consts::PI.sqrt()) * (sl / sx * std::f64::consts::PI.sqrt()) * (sa / sy * std::f64::consts::PI.sqrt()) * sx * sy).sqrt();
+    let norm = (n as f64
+        * (se * std::f64::consts::PI.sqrt())
+        * (sl / sx * std::f64::consts::PI.sqrt())
+        * (sa / sy * std::f64::consts::PI.sqrt())
+        * sx
+        * sy)
+        .sqrt();
     let inv = (1.0 / norm) as f32;
     out_re.iter_mut().for_each(|v| *v *= inv);
     out_im.iter_mut().for_each(|v| *v *= inv);

@@ -77,7 +77,8 @@ fn streams_rates_drops_and_attachments() {
     let jpg = s.decode::<CompressedImage>(topics::CAM_LEFT_COMPRESSED).unwrap();
     assert_eq!(jpg[0].1.format, "jpeg");
     assert_eq!(&jpg[0].1.data[..2], &[0xff, 0xd8]);
-    let decoded = opencv::imgcodecs::imdecode(&opencv::core::Vector::from_slice(&jpg[0].1.data), opencv::imgcodecs::IMREAD_UNCHANGED).unwrap();
+    let decoded =
+        opencv::imgcodecs::imdecode(&opencv::core::Vector::from_slice(&jpg[0].1.data), opencv::imgcodecs::IMREAD_UNCHANGED).unwrap();
     use opencv::prelude::*;
     assert_eq!((decoded.cols(), decoded.rows(), decoded.channels()), (640, 480, 3));
 }
@@ -86,7 +87,8 @@ fn streams_rates_drops_and_attachments() {
 fn stamps_follow_the_devices_and_ground_truth_pairs_with_frames() {
     let s = Session::open(session_file()).unwrap();
     let cal = Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "a").unwrap();
-    let gt_img: BTreeMap<u32, i64> = s.decode::<PoseStamped>(topics::GT_IMAGE_POSE).unwrap().iter().map(|(m, p)| (m.sequence, p.header.stamp)).collect();
+    let gt_img: BTreeMap<u32, i64> =
+        s.decode::<PoseStamped>(topics::GT_IMAGE_POSE).unwrap().iter().map(|(m, p)| (m.sequence, p.header.stamp)).collect();
     for (m, img) in s.decode::<Image>(topics::US_IMAGE).unwrap() {
         // The grabber stamps arrival (publish_time); capture = arrival - calibrated latency.
         assert_eq!(img.header.stamp, m.publish_time - cal.latency_ns.us);
@@ -96,8 +98,9 @@ fn stamps_follow_the_devices_and_ground_truth_pairs_with_frames() {
         assert_eq!((img.width, img.height, img.encoding.as_str()), (256, 256, "mono8"));
     }
     let labels = s.decode::<Image>(topics::GT_US_LABEL).unwrap();
-    assert!(labels.iter().any(|(_, l)| l.data.iter().any(|&v| v == 255)), "vessels are in view");
-    let gt_cam: BTreeMap<u32, i64> = s.decode::<PoseStamped>(topics::GT_CAM_LEFT_POSE).unwrap().iter().map(|(m, p)| (m.sequence, p.header.stamp)).collect();
+    assert!(labels.iter().any(|(_, l)| l.data.contains(&255)), "vessels are in view");
+    let gt_cam: BTreeMap<u32, i64> =
+        s.decode::<PoseStamped>(topics::GT_CAM_LEFT_POSE).unwrap().iter().map(|(m, p)| (m.sequence, p.header.stamp)).collect();
     for (m, c) in s.decode::<CompressedImage>(topics::CAM_LEFT_COMPRESSED).unwrap() {
         let start_of_exposure = gt_cam[&m.sequence];
         assert!((c.header.stamp - start_of_exposure).abs() < 1_000_000, "UVC stamps the start of exposure");

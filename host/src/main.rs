@@ -43,12 +43,13 @@ enum Command {
 }
 
 fn poses(s: &Session, topic: &str) -> Result<Vec<(i64, nalgebra::Isometry3<f64>)>, String> {
-    let mut v: Vec<_> = s.decode::<PoseStamped>(topic).map_err(|e| e.to_string())?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
+    let mut v: Vec<_> =
+        s.decode::<PoseStamped>(topic).map_err(|e| e.to_string())?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
     v.sort_by_key(|p| p.0);
     Ok(v)
 }
 
-fn trajectory(session: &PathBuf, reference: &str, estimate: &str, tau_mm: f64, max_gap_ms: f64) -> Result<(), String> {
+fn trajectory(session: &std::path::Path, reference: &str, estimate: &str, tau_mm: f64, max_gap_ms: f64) -> Result<(), String> {
     let s = Session::open(session).map_err(|e| e.to_string())?;
     let r = poses(&s, reference)?;
     let e = poses(&s, estimate)?;
@@ -56,7 +57,10 @@ fn trajectory(session: &PathBuf, reference: &str, estimate: &str, tau_mm: f64, m
     let (rp, ep): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
     let m = trajectory_metrics(&rp, &ep, tau_mm).map_err(|e| format!("{}: {e}", session.display()))?;
     println!("{estimate} against {reference}: {} frames ({unmatched} reference frames without an estimate around them)", m.frames);
-    println!("{:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8}", "x mm", "y mm", "z mm", "roll", "pitch", "yaw", "FDR %", "ADR %", "MD mm", "AD mm", "HD mm");
+    println!(
+        "{:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8}",
+        "x mm", "y mm", "z mm", "roll", "pitch", "yaw", "FDR %", "ADR %", "MD mm", "AD mm", "HD mm"
+    );
     let a = m.mae;
     println!(
         "{:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3}",
@@ -69,7 +73,9 @@ fn main() -> ExitCode {
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => trajectory(session, reference, estimate, *tau_mm, *max_gap_ms),
+        Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
+            trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -74,10 +74,7 @@ impl Board {
 
     /// Outer extent of the printed tags (black to black), mm along x and y.
     pub fn extent_mm(&self) -> (f64, f64) {
-        (
-            self.cols as f64 * self.pitch_mm() - self.gap_mm,
-            self.rows as f64 * self.pitch_mm() - self.gap_mm,
-        )
+        (self.cols as f64 * self.pitch_mm() - self.gap_mm, self.rows as f64 * self.pitch_mm() - self.gap_mm)
     }
 
     /// `(row, col)` of a tag id, or `None` when the board has no such tag.
@@ -92,12 +89,7 @@ impl Board {
         let x0 = col as f64 * self.pitch_mm();
         let y0 = row as f64 * self.pitch_mm();
         let s = self.tag_size_mm;
-        Some([
-            Point3::new(x0, y0, 0.0),
-            Point3::new(x0 + s, y0, 0.0),
-            Point3::new(x0 + s, y0 + s, 0.0),
-            Point3::new(x0, y0 + s, 0.0),
-        ])
+        Some([Point3::new(x0, y0, 0.0), Point3::new(x0 + s, y0, 0.0), Point3::new(x0 + s, y0 + s, 0.0), Point3::new(x0, y0 + s, 0.0)])
     }
 
     /// The tag under board point `(x, y)` and the cell within it, `(id, cell_col, cell_row)` with

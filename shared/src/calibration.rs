@@ -72,6 +72,21 @@ pub struct CameraCalibration {
     pub t_probe_cam: TransformEntry,
 }
 
+impl CameraCalibration {
+    /// The camera model of these intrinsics.
+    pub fn pinhole(&self) -> crate::camera::PinholeCamera {
+        crate::camera::PinholeCamera {
+            width: self.width,
+            height: self.height,
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+            d: self.distortion,
+        }
+    }
+}
+
 /// An axis-aligned rectangle in grabber pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -231,7 +246,11 @@ impl Calibration {
             transform(&c.t_probe_cam, &f("T_probe_cam"), origin)?;
         }
         let u = &self.ultrasound;
-        if u.crop.width == 0 || u.crop.height == 0 || u.crop.x + u.crop.width > u.grabber_width || u.crop.y + u.crop.height > u.grabber_height {
+        if u.crop.width == 0
+            || u.crop.height == 0
+            || u.crop.x + u.crop.width > u.grabber_width
+            || u.crop.y + u.crop.height > u.grabber_height
+        {
             return Err(err(
                 "ultrasound.crop".into(),
                 &format!("a non-empty rectangle inside the {}x{} grabber frame", u.grabber_width, u.grabber_height),
@@ -258,7 +277,12 @@ fn positive(v: f64, field: &str, origin: &str) -> Result<(), CalibrationError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(CalibrationError::Field { file: origin.into(), field: field.into(), expected: "a finite value > 0".into(), found: v.to_string() })
+        Err(CalibrationError::Field {
+            file: origin.into(),
+            field: field.into(),
+            expected: "a finite value > 0".into(),
+            found: v.to_string(),
+        })
     }
 }
 
@@ -266,7 +290,12 @@ fn in_range(v: f64, lo: f64, hi: f64, field: &str, origin: &str) -> Result<(), C
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(CalibrationError::Field { file: origin.into(), field: field.into(), expected: format!("a value in [{lo}, {hi}]"), found: v.to_string() })
+        Err(CalibrationError::Field {
+            file: origin.into(),
+            field: field.into(),
+            expected: format!("a value in [{lo}, {hi}]"),
+            found: v.to_string(),
+        })
     }
 }
 
@@ -368,4 +397,3 @@ mod tests {
         }
     }
 }
-

@@ -10,6 +10,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod board;
+pub mod camera;
 pub mod se3;
 
 #[cfg(feature = "std")]

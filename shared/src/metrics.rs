@@ -39,7 +39,11 @@ pub enum MetricsError {
 /// extrapolated, and a reference sample whose bracketing estimates are more than `max_gap_ns`
 /// apart is skipped. Both inputs must be sorted by time. Returns the pairs and how many
 /// reference samples found no estimate.
-pub fn pair_by_time(reference: &[(crate::Nanos, Pose)], estimate: &[(crate::Nanos, Pose)], max_gap_ns: crate::Nanos) -> (Vec<(Pose, Pose)>, usize) {
+pub fn pair_by_time(
+    reference: &[(crate::Nanos, Pose)],
+    estimate: &[(crate::Nanos, Pose)],
+    max_gap_ns: crate::Nanos,
+) -> (Vec<(Pose, Pose)>, usize) {
     let mut out = Vec::with_capacity(reference.len());
     let mut unmatched = 0;
     let mut j = 0;
@@ -75,7 +79,11 @@ pub fn align_to_first(poses: &[Pose]) -> Vec<Pose> {
 
 fn wrap_degrees(d: f64) -> f64 {
     let w = (d + 180.0).rem_euclid(360.0) - 180.0;
-    if w == -180.0 { 180.0 } else { w }
+    if w == -180.0 {
+        180.0
+    } else {
+        w
+    }
 }
 
 /// All the paper's trajectory metrics of `estimate` against `reference` (frame i with frame i).
@@ -116,10 +124,7 @@ pub fn trajectory_metrics(reference: &[Pose], estimate: &[Pose], tau_mm: f64) ->
     let md = err.iter().cloned().fold(0.0, f64::max);
     let ad = err.iter().sum::<f64>() / n as f64;
     let directed = |from: &[nalgebra::Vector3<f64>], to: &[nalgebra::Vector3<f64>]| {
-        from.iter()
-            .map(|a| to.iter().map(|b| (a - b).norm_squared()).fold(f64::INFINITY, f64::min))
-            .fold(0.0, f64::max)
-            .sqrt()
+        from.iter().map(|a| to.iter().map(|b| (a - b).norm_squared()).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max).sqrt()
     };
     let hd = directed(&p, &q).max(directed(&q, &p));
     Ok(TrajectoryMetrics { mae, fdr_percent: fdr, adr_percent: adr, md_mm: md, ad_mm: ad, hd_traj_mm: hd, frames: n })
@@ -155,8 +160,7 @@ mod tests {
         assert!(m.ad_mm < 1e-12 && m.md_mm < 1e-12);
 
         // Offset (3, 4, 0) from frame 2 on: e = 0, 0, 5, 5, 5; l = 0, 10, 20, 30, 40.
-        let late: Vec<Pose> =
-            r.iter().enumerate().map(|(i, t)| if i >= 2 { Translation3::new(3.0, 4.0, 0.0) * t } else { *t }).collect();
+        let late: Vec<Pose> = r.iter().enumerate().map(|(i, t)| if i >= 2 { Translation3::new(3.0, 4.0, 0.0) * t } else { *t }).collect();
         let m = trajectory_metrics(&r, &late, DEFAULT_TAU_MM).unwrap();
         assert!(close(m.mae[0], 9.0 / 5.0) && close(m.mae[1], 12.0 / 5.0) && m.mae[2] == 0.0);
         assert!(close(m.md_mm, 5.0) && close(m.ad_mm, 3.0));
@@ -195,11 +199,8 @@ mod tests {
         let n = 4;
         let r = line(n, 5.0);
         let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 10f64.to_radians());
-        let e: Vec<Pose> = r
-            .iter()
-            .enumerate()
-            .map(|(i, t)| if i == 0 { *t } else { t * Isometry3::from_parts(Translation3::identity(), rot) })
-            .collect();
+        let e: Vec<Pose> =
+            r.iter().enumerate().map(|(i, t)| if i == 0 { *t } else { t * Isometry3::from_parts(Translation3::identity(), rot) }).collect();
         let m = trajectory_metrics(&r, &e, DEFAULT_TAU_MM).unwrap();
         assert!(m.md_mm < 1e-12 && m.hd_traj_mm < 1e-12);
         assert!(close(m.mae[5], 10.0 * 3.0 / 4.0), "{:?}", m.mae);
@@ -241,7 +242,10 @@ mod tests {
 
     #[test]
     fn bad_input() {
-        assert_eq!(trajectory_metrics(&line(3, 1.0), &line(2, 1.0), 10.0).unwrap_err(), MetricsError::LengthMismatch { reference: 3, estimate: 2 });
+        assert_eq!(
+            trajectory_metrics(&line(3, 1.0), &line(2, 1.0), 10.0).unwrap_err(),
+            MetricsError::LengthMismatch { reference: 3, estimate: 2 }
+        );
         assert_eq!(trajectory_metrics(&[], &[], 10.0).unwrap_err(), MetricsError::Empty);
         let m = trajectory_metrics(&line(3, 0.0), &line(3, 0.0), 10.0).unwrap();
         assert!(m.fdr_percent.is_nan() && m.adr_percent.is_nan());

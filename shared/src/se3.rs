@@ -38,11 +38,7 @@ pub fn log(t: &Pose) -> Vector6<f64> {
     let theta2 = omega.norm_squared();
     let theta = sqrt(theta2);
     let w = hat(&omega);
-    let c = if theta < 1e-6 {
-        1.0 / 12.0 + theta2 / 720.0
-    } else {
-        (1.0 - theta * sin(theta) / (2.0 * (1.0 - cos(theta)))) / theta2
-    };
+    let c = if theta < 1e-6 { 1.0 / 12.0 + theta2 / 720.0 } else { (1.0 - theta * sin(theta) / (2.0 * (1.0 - cos(theta)))) / theta2 };
     let v_inv = Matrix3::identity() - w * 0.5 + w * w * c;
     let rho = v_inv * t.translation.vector;
     Vector6::new(rho.x, rho.y, rho.z, omega.x, omega.y, omega.z)
@@ -62,10 +58,7 @@ pub fn interpolate(a: &Pose, t_a: i64, b: &Pose, t_b: i64, t: i64) -> Pose {
 /// The pose a fraction `s` of the way from `a` to `b` (0 gives `a`, 1 gives `b`).
 pub fn interpolate_fraction(a: &Pose, b: &Pose, s: f64) -> Pose {
     let translation = a.translation.vector.lerp(&b.translation.vector, s);
-    let rotation = a
-        .rotation
-        .try_slerp(&b.rotation, s, 1e-12)
-        .unwrap_or(a.rotation);
+    let rotation = a.rotation.try_slerp(&b.rotation, s, 1e-12).unwrap_or(a.rotation);
     Isometry3::from_parts(Translation3::from(translation), rotation)
 }
 
@@ -78,11 +71,7 @@ pub fn to_report_vector(t: &Pose) -> [f64; 6] {
 
 /// The inverse of [`to_report_vector`].
 pub fn from_report_vector(v: &[f64; 6]) -> Pose {
-    let rotation = UnitQuaternion::from_euler_angles(
-        v[3].to_radians(),
-        v[4].to_radians(),
-        v[5].to_radians(),
-    );
+    let rotation = UnitQuaternion::from_euler_angles(v[3].to_radians(), v[4].to_radians(), v[5].to_radians());
     Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), rotation)
 }
 

@@ -92,7 +92,9 @@ enum Command {
 
 fn progress(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
-    pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames, {elapsed} ({eta} left)").unwrap().progress_chars("=> "));
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames, {elapsed} ({eta} left)").unwrap().progress_chars("=> "),
+    );
     pb.set_message(what.to_string());
     pb
 }
@@ -170,7 +172,13 @@ fn generate_set(set_path: &Path, out_dir: Option<&Path>, force: bool) -> Result<
         pb.finish_and_clear();
         report(&cfg, &summary, &path);
     }
-    println!("benchmark set {} ({} sessions) in {} after {:.0} s", set.name, set.sessions.len(), dir.display(), total.elapsed().as_secs_f64());
+    println!(
+        "benchmark set {} ({} sessions) in {} after {:.0} s",
+        set.name,
+        set.sessions.len(),
+        dir.display(),
+        total.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 
@@ -186,13 +194,26 @@ fn self_check(out: Option<&Path>, frames: usize) -> Result<(), String> {
         let events: Vec<_> = sched.cameras[i].iter().step_by(step).take(frames).cloned().collect();
         for frozen in [true, false] {
             let c = checks::corner_projection_error(&world, &events, frozen).map_err(|e| e.to_string())?;
-            println!("  {:<6} {:<8} {:>8} {:>10.3} {:>10.3} {:>10.3}", name, if frozen { "still" } else { "moving" }, c.corners, c.median_px, c.rms_px, c.max_px);
+            println!(
+                "  {:<6} {:<8} {:>8} {:>10.3} {:>10.3} {:>10.3}",
+                name,
+                if frozen { "still" } else { "moving" },
+                c.corners,
+                c.median_px,
+                c.rms_px,
+                c.max_px
+            );
         }
     }
-    let bases: Vec<_> = [0.5, 3.0, 5.5, 8.0].iter().map(|s| world.image_at(sonotrack_hil_tests::session::SESSION_T0_NS + (s * 1e9) as i64)).collect();
+    let bases: Vec<_> =
+        [0.5, 3.0, 5.5, 8.0].iter().map(|s| world.image_at(sonotrack_hil_tests::session::SESSION_T0_NS + (s * 1e9) as i64)).collect();
     let distances: Vec<f64> = (0..=12).map(|k| k as f64 * 0.125).collect();
     let curve = checks::speckle_correlation(&world.us, &world.phantom, &bases, &distances);
-    println!("speckle intensity correlation against elevational distance (PSF elevational FWHM {} mm, {} base planes):", world.us.psf_fwhm_mm[2], bases.len());
+    println!(
+        "speckle intensity correlation against elevational distance (PSF elevational FWHM {} mm, {} base planes):",
+        world.us.psf_fwhm_mm[2],
+        bases.len()
+    );
     println!("  {:>8} {:>10} {:>10} {:>8}", "d mm", "measured", "predicted", "diff");
     for p in &curve {
         println!("  {:>8.3} {:>10.3} {:>10.3} {:>+8.3}", p.elevation_mm, p.measured, p.predicted, p.measured - p.predicted);
@@ -200,12 +221,18 @@ fn self_check(out: Option<&Path>, frames: usize) -> Result<(), String> {
     let mut mask_rows = Vec::new();
     for e in sched.us.iter().step_by(15) {
         let t = world.image_at(e.capture);
-        let f = sonotrack_hil_tests::ultrasound::render_us(&world.us, &t, &world.phantom, sonotrack_hil_tests::ultrasound::Content::Anatomy, 0);
+        let f =
+            sonotrack_hil_tests::ultrasound::render_us(&world.us, &t, &world.phantom, sonotrack_hil_tests::ultrasound::Content::Anatomy, 0);
         mask_rows.extend(checks::mask_against_phantom(&f.mask, &world.us, &world.phantom, &t));
     }
     let worst_c = mask_rows.iter().map(|m| m.centroid_error_mm).fold(0.0, f64::max);
     let worst_a = mask_rows.iter().map(|m| (m.area_mm2 / m.predicted_area_mm2 - 1.0).abs()).fold(0.0, f64::max);
-    println!("vessel masks against the phantom's tubes: {} cuts, worst centroid error {:.3} mm, worst area error {:.1} %", mask_rows.len(), worst_c, 100.0 * worst_a);
+    println!(
+        "vessel masks against the phantom's tubes: {} cuts, worst centroid error {:.3} mm, worst area error {:.1} %",
+        mask_rows.len(),
+        worst_c,
+        100.0 * worst_a
+    );
     if let Some(dir) = out {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let path = dir.join("speckle_correlation.png");

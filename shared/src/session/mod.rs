@@ -46,9 +46,21 @@ pub mod topics {
     pub const GT_PHANTOM: &str = "/gt/phantom";
     /// Topics every simulated session carries.
     pub const SIMULATED: &[&str] = &[
-        CAM_LEFT_COMPRESSED, CAM_RIGHT_COMPRESSED, CAM_LEFT_INFO, CAM_RIGHT_INFO, US_IMAGE, TRACKER_PROBE_POSE, TF_STATIC,
-        GT_IMAGE_POSE, GT_PROBE_POSE, GT_CAM_LEFT_POSE, GT_CAM_RIGHT_POSE, GT_US_LABEL, GT_CAM_LEFT_CORNERS,
-        GT_CAM_RIGHT_CORNERS, GT_PHANTOM,
+        CAM_LEFT_COMPRESSED,
+        CAM_RIGHT_COMPRESSED,
+        CAM_LEFT_INFO,
+        CAM_RIGHT_INFO,
+        US_IMAGE,
+        TRACKER_PROBE_POSE,
+        TF_STATIC,
+        GT_IMAGE_POSE,
+        GT_PROBE_POSE,
+        GT_CAM_LEFT_POSE,
+        GT_CAM_RIGHT_POSE,
+        GT_US_LABEL,
+        GT_CAM_LEFT_CORNERS,
+        GT_CAM_RIGHT_CORNERS,
+        GT_PHANTOM,
     ];
 }
 
@@ -180,12 +192,7 @@ impl<W: Write + Seek> SessionWriter<W> {
         let sequence = sequence.unwrap_or(*seq);
         *seq = sequence.wrapping_add(1);
         let data = msg.encode();
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence,
-            log_time: nonneg(log_time),
-            publish_time: nonneg(publish_time),
-        };
+        let header = mcap::records::MessageHeader { channel_id, sequence, log_time: nonneg(log_time), publish_time: nonneg(publish_time) };
         self.writer().write_to_known_channel(&header, &data).map_err(|e| self.err(e))?;
         match self.last_chunk_close {
             None => self.last_chunk_close = Some(log_time),
@@ -400,11 +407,9 @@ fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError>
             }
             Record::Channel(c) => pending_channels.push(c),
             Record::Header(h) => session.profile = h.profile,
-            Record::Attachment { header, data, .. } => session.attachments.push(AttachmentData {
-                name: header.name,
-                media_type: header.media_type,
-                data: data.into_owned(),
-            }),
+            Record::Attachment { header, data, .. } => {
+                session.attachments.push(AttachmentData { name: header.name, media_type: header.media_type, data: data.into_owned() })
+            }
             Record::Footer(_) => {
                 let end = body_start + len as usize;
                 if bytes.len() < end + MAGIC.len() {

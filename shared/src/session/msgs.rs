@@ -434,7 +434,10 @@ impl RosMessage for TagCorners {
         let mut r = CdrReader::new(b)?;
         let m = TagCorners { header: Header::read(&mut r)?, ids: r.u16_seq()?, corners: r.f32_seq()?, visible: r.bytes()? };
         if m.corners.len() != 8 * m.ids.len() || m.visible.len() != 4 * m.ids.len() {
-            return Err(CdrError::Field { field: "corners", reason: format!("{} tags but {} corner values and {} flags", m.ids.len(), m.corners.len(), m.visible.len()) });
+            return Err(CdrError::Field {
+                field: "corners",
+                reason: format!("{} tags but {} corner values and {} flags", m.ids.len(), m.corners.len(), m.visible.len()),
+            });
         }
         Ok(m)
     }
@@ -472,7 +475,10 @@ mod tests {
     /// Field lines of a published .msg file: comments and blank lines dropped, same-package
     /// types written out in full, spacing normalised.
     fn published_fields(pkg: &str, text: &str) -> Vec<String> {
-        const PRIMITIVES: &[&str] = &["bool", "byte", "char", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "float32", "float64", "string"];
+        const PRIMITIVES: &[&str] = &[
+            "bool", "byte", "char", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "float32", "float64",
+            "string",
+        ];
         text.lines()
             .map(|l| l.split('#').next().unwrap().trim())
             .filter(|l| !l.is_empty())
@@ -505,7 +511,14 @@ mod tests {
     fn schema_lists_each_dependency_once() {
         let s = PoseWithCovarianceStamped::schema();
         assert!(s.starts_with("std_msgs/Header header\n"));
-        for dep in ["std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion", "geometry_msgs/PoseWithCovariance"] {
+        for dep in [
+            "std_msgs/Header",
+            "builtin_interfaces/Time",
+            "geometry_msgs/Pose",
+            "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
+            "geometry_msgs/PoseWithCovariance",
+        ] {
             assert_eq!(s.matches(&format!("MSG: {dep}\n")).count(), 1, "{dep} in\n{s}");
         }
     }
@@ -525,8 +538,8 @@ mod tests {
         covariance[3] = 0.002;
         let m = PoseWithCovarianceStamped { header: h.clone(), pose, covariance };
         let back = PoseWithCovarianceStamped::decode(&m.encode()).unwrap();
-        for k in 0..36 {
-            assert!((back.covariance[k] - covariance[k]).abs() < 1e-15);
+        for (b, c) in back.covariance.iter().zip(&covariance) {
+            assert!((b - c).abs() < 1e-15);
         }
 
         let img = Image::mono8(h.clone(), 3, 2, vec![1, 2, 3, 4, 5, 6]);

@@ -1,0 +1,86 @@
+//! The camera model every crate shares: a pinhole with OpenCV's plumb_bob distortion (k1 k2 p1
+//! p2 k3), pixel centres at integer coordinates (OpenCV's convention). `no_std`: firmware and the
+//! edge's trackers project with the same code the simulator renders with.
+
+use libm::fabs;
+use nalgebra::Point3;
+
+/// A pinhole with plumb_bob distortion; pixel centres at integer coordinates (OpenCV's convention).
+#[derive(Clone, Debug)]
+pub struct PinholeCamera {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// k1 k2 p1 p2 k3.
+    pub d: [f64; 5],
+}
+
+impl PinholeCamera {
+    /// Normalised image coordinates to pixels.
+    pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
+        let [k1, k2, p1, p2, k3] = self.d;
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        (self.fx * xd + self.cx, self.fy * yd + self.cy)
+    }
+
+    /// Pixels to normalised coordinates (Newton on the distortion, converged to 1e-12).
+    pub fn undistort(&self, u: f64, v: f64) -> (f64, f64) {
+        let (xd, yd) = ((u - self.cx) / self.fx, (v - self.cy) / self.fy);
+        let (mut x, mut y) = (xd, yd);
+        for _ in 0..30 {
+            let (pu, pv) = self.distort(x, y);
+            let (ex, ey) = ((pu - self.cx) / self.fx - xd, (pv - self.cy) / self.fy - yd);
+            if fabs(ex) < 1e-13 && fabs(ey) < 1e-13 {
+                break;
+            }
+            // Numerical Jacobian of the distortion in normalised units.
+            let h = 1e-7;
+            let (a, b) = self.distort(x + h, y);
+            let (c, d) = self.distort(x, y + h);
+            let j = [[(a - pu) / self.fx / h, (c - pu) / self.fx / h], [(b - pv) / self.fy / h, (d - pv) / self.fy / h]];
+            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            x -= (j[1][1] * ex - j[0][1] * ey) / det;
+            y -= (-j[1][0] * ex + j[0][0] * ey) / det;
+        }
+        (x, y)
+    }
+
+    /// Projects a point in the camera frame; `None` behind the camera.
+    pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64)> {
+        (p.z > 1e-6).then(|| self.distort(p.x / p.z, p.y / p.z))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> PinholeCamera {
+        PinholeCamera { width: 640, height: 480, fx: 441.7, fy: 440.9, cx: 322.4, cy: 238.1, d: [-0.3, 0.1, 0.0006, -0.0004, -0.01] }
+    }
+
+    #[test]
+    fn undistort_inverts_distort_over_the_whole_image() {
+        let c = cam();
+        for (u, v) in [(0.0, 0.0), (639.0, 479.0), (320.0, 240.0), (10.0, 400.0), (-0.5, -0.5)] {
+            let (x, y) = c.undistort(u, v);
+            let (u2, v2) = c.distort(x, y);
+            assert!((u - u2).abs() < 1e-8 && (v - v2).abs() < 1e-8, "({u},{v}) -> ({u2},{v2})");
+        }
+    }
+
+    #[test]
+    fn horizontal_field_of_view_is_83_degrees() {
+        let c = cam();
+        let (xl, _) = c.undistort(-0.5, c.cy);
+        let (xr, _) = c.undistort(639.5, c.cy);
+        let fov = (xr.atan() - xl.atan()).to_degrees();
+        assert!((fov - 83.0).abs() < 1.5, "{fov}");
+    }
+}
