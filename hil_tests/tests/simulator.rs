@@ -191,3 +191,42 @@ fn the_command_line_reports_bad_input() {
     let out = Command::new(bin).arg("--help").output().unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("--pattern"));
 }
+
+#[test]
+fn opencv_aruco_reads_the_rendered_board_with_our_ids_and_corner_order() {
+    use opencv::core::{Point2f, Vector};
+    use opencv::prelude::*;
+    let s = Session::open(session_file()).unwrap();
+    let frames = s.decode::<CompressedImage>(topics::CAM_LEFT_COMPRESSED).unwrap();
+    let truth = s.decode::<TagCorners>(topics::GT_CAM_LEFT_CORNERS).unwrap();
+    let (m, jpg) = &frames[frames.len() / 2];
+    let gt = &truth.iter().find(|(t, _)| t.sequence == m.sequence).unwrap().1;
+    let img = opencv::imgcodecs::imdecode(&Vector::from_slice(&jpg.data), opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
+    let dict = opencv::aruco::get_predefined_dictionary(opencv::aruco::PREDEFINED_DICTIONARY_NAME::DICT_APRILTAG_36h11).unwrap();
+    let mut corners = Vector::<Vector<Point2f>>::new();
+    let mut ids = Vector::<i32>::new();
+    let mut params = opencv::aruco::DetectorParameters::create().unwrap();
+    params.set_corner_refinement_method(opencv::aruco::CORNER_REFINE_SUBPIX);
+    let mut rejected = Vector::<Vector<Point2f>>::new();
+    opencv::aruco::detect_markers(&img, &dict, &mut corners, &mut ids, &params, &mut rejected).unwrap();
+    assert!(ids.len() >= 15, "OpenCV finds the board's tags: {}", ids.len());
+    let mut errors = Vec::new();
+    let mut bias = (0.0, 0.0);
+    for (id, c) in ids.iter().zip(corners.iter()) {
+        let k = gt.ids.iter().position(|&g| g as i32 == id).unwrap_or_else(|| panic!("tag {id} is not one the camera sees"));
+        for (j, p) in c.iter().enumerate() {
+            let (gx, gy) = (gt.corners[8 * k + 2 * j] as f64, gt.corners[8 * k + 2 * j + 1] as f64);
+            let e = ((p.x as f64 - gx).powi(2) + (p.y as f64 - gy).powi(2)).sqrt();
+            // A wrong corner order or a mirrored board would be tens of pixels off.
+            assert!(e < 2.0, "tag {id} corner {j}: OpenCV {p:?} against truth ({gx}, {gy})");
+            errors.push(e);
+            bias.0 += p.x as f64 - gx;
+            bias.1 += p.y as f64 - gy;
+        }
+    }
+    // Same pixel-centre convention as OpenCV: no offset on average (a half-pixel slip would show).
+    let n = errors.len() as f64;
+    assert!((bias.0 / n).abs() < 0.1 && (bias.1 / n).abs() < 0.1, "mean offset ({}, {}) px", bias.0 / n, bias.1 / n);
+    errors.sort_by(|a, b| a.total_cmp(b));
+    assert!(errors[errors.len() / 2] < 0.6, "median corner error {} px", errors[errors.len() / 2]);
+}
