@@ -11,6 +11,7 @@
 
 pub mod board;
 pub mod camera;
+pub mod image;
 pub mod se3;
 
 #[cfg(feature = "std")]

@@ -1,0 +1,90 @@
+//! Detection on the real photo from AprilTag 3's test suite, through the library and the CLI.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_edge::detect::TagDetector;
+use sonotrack_shared::image::GrayView;
+
+fn photo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/apriltag/34139872896_defdb2f8d9_c.jpg")
+}
+
+/// AprilTag 3's detections of the photo, moved to our pixel convention (centres at integers).
+fn reference() -> Vec<[[f64; 2]; 4]> {
+    let text = std::fs::read_to_string(photo().with_extension("txt")).unwrap();
+    text.lines()
+        .map(|l| {
+            let nums: Vec<f64> = l
+                .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+                .filter(|s| !s.is_empty())
+                .map(|s| s.parse().unwrap())
+                .collect();
+            assert_eq!(nums.len(), 9, "{l}");
+            let mut c = [[0.0; 2]; 4];
+            for k in 0..4 {
+                c[k] = [nums[1 + 2 * k] - 0.5, nums[2 + 2 * k] - 0.5];
+            }
+            c
+        })
+        .collect()
+}
+
+fn centre(c: &[[f64; 2]; 4]) -> [f64; 2] {
+    [c.iter().map(|p| p[0]).sum::<f64>() / 4.0, c.iter().map(|p| p[1]).sum::<f64>() / 4.0]
+}
+
+#[test]
+fn opencv_finds_most_of_the_real_photos_tags_where_apriltag_3_does() {
+    let img = opencv::imgcodecs::imread(&photo(), opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
+    use opencv::prelude::*;
+    let view = GrayView::packed(img.cols() as u32, img.rows() as u32, img.data_bytes().unwrap()).unwrap();
+    let found = OpenCvArucoDetector::tag36h11().unwrap().detect(&view).unwrap();
+    let reference = reference();
+    assert_eq!(reference.len(), 10);
+    let mut matched = 0;
+    let mut errors = Vec::new();
+    for r in &reference {
+        let rc = centre(r);
+        let Some(d) = found.iter().find(|d| {
+            let c = centre(&d.corners);
+            (c[0] - rc[0]).hypot(c[1] - rc[1]) < 5.0
+        }) else {
+            continue;
+        };
+        assert_eq!(d.id, 0);
+        matched += 1;
+        // AprilTag lists corners the other way round: compare each with its nearest.
+        for p in r {
+            errors.push(d.corners.iter().map(|q| (q[0] - p[0]).hypot(q[1] - p[1])).fold(f64::MAX, f64::min));
+        }
+    }
+    // Measured: OpenCV 4.6 finds 6 of AprilTag 3's 10 (plus one it alone reports).
+    assert!(matched >= 6, "{matched} of 10");
+    errors.sort_by(|a, b| a.total_cmp(b));
+    assert!(errors[errors.len() / 2] < 1.0, "median corner distance {} px", errors[errors.len() / 2]);
+}
+
+#[test]
+fn the_command_line_prints_detections_and_names_bad_files() {
+    let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
+    let out = Command::new(bin).arg("detect").arg(photo()).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["width"], 799);
+    assert_eq!(v["detector"], "opencv");
+    let dets = v["detections"].as_array().unwrap();
+    assert!(dets.len() >= 6);
+    assert_eq!(dets[0]["corners"].as_array().unwrap().len(), 4);
+
+    let out = Command::new(bin).args(["detect", "/no/such/image.png"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such/image.png"));
+    let not_image = std::env::temp_dir().join(format!("sonotrack-not-an-image-{}.png", std::process::id()));
+    std::fs::write(&not_image, b"this is text").unwrap();
+    let out = Command::new(bin).arg("detect").arg(&not_image).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not an image"));
+    std::fs::remove_file(&not_image).ok();
+}
