@@ -3,7 +3,15 @@
 //! Algorithms here are pure functions over plain data (frames, calibration in; detections and
 //! poses out); devices, the bus and files stay in the binary's adapters.
 //! - [`detect`]: the `TagDetector` seam and its implementations;
-//! - [`pose`]: one view's board pose by PnP (homography start, Huber-weighted LM, covariance).
+//! - [`bench`]: accuracy of the camera branch on recordings with ground truth;
+//! - [`pose`]: one view's board pose by PnP (homography start, Huber-weighted LM, covariance);
+//! - [`fuse`]: both views in one least-squares problem over a constant-twist piece of trajectory;
+//! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
+//! - [`recording`]: the adapter between session files and tracking (decode, detect, write back).
 
+pub mod bench;
 pub mod detect;
+pub mod fuse;
 pub mod pose;
+pub mod recording;
+pub mod track;

@@ -5,16 +5,23 @@
 //! detector finds in any photo or frame. Pose tracking, the live runtime and the links grow here
 //! next (see the open issues).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use sonotrack_edge::bench::{score_session, SessionScore, METHODS};
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::{TagDetection, TagDetector};
+use sonotrack_edge::recording::{camera_frames, us_captures, write_tracked};
+use sonotrack_edge::track::{track, TrackingConfig};
+use sonotrack_shared::bench::BenchSet;
+use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::summary::summarize;
 use sonotrack_shared::session::Session;
+use sonotrack_shared::session::CALIBRATION_ATTACHMENT;
 
 #[derive(Parser)]
 #[command(name = "sonotrack-edge", version, about = "sonotrack edge runtime")]
@@ -42,6 +49,32 @@ enum Command {
         /// One JSON object per image instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Track a recorded session offline: detect the board in every camera frame, solve each
+    /// view's pose and the joint dual-camera pose, give every ultrasound frame its pose, and
+    /// write the input plus /sonotrack/view_pose/{left,right}, /sonotrack/probe_pose,
+    /// /sonotrack/image_pose, /sonotrack/image_centre_pose and /sonotrack/tracking_quality.
+    Process {
+        session: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value = "opencv")]
+        detector: DetectorKind,
+    },
+    /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
+    /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
+    /// the time per frame.
+    BenchTracking {
+        #[arg(long)]
+        set: PathBuf,
+        /// Folder of the set's sessions (default: the set's out_dir).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+        /// Only the first N sessions.
+        #[arg(long)]
+        limit: Option<usize>,
+        #[arg(long, value_enum, default_value = "opencv")]
+        detector: DetectorKind,
     },
 }
 
@@ -118,12 +151,155 @@ fn inspect(path: &std::path::Path) -> Result<bool, String> {
     }
 }
 
+fn session_calibration(s: &Session) -> Result<Calibration, String> {
+    let a = s.attachment(CALIBRATION_ATTACHMENT).ok_or_else(|| format!("{}: no {CALIBRATION_ATTACHMENT} attached", s.file))?;
+    let text = std::str::from_utf8(&a.data).map_err(|_| format!("{}: {CALIBRATION_ATTACHMENT} is not UTF-8", s.file))?;
+    Calibration::from_toml_str(text, &format!("{}:{CALIBRATION_ATTACHMENT}", s.file)).map_err(|e| e.to_string())
+}
+
+fn bar(what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(0);
+    pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames ({eta} left)").unwrap().progress_chars("=> "));
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String> {
+    let DetectorKind::Opencv = kind;
+    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let cal = session_calibration(&session)?;
+    let cfg = TrackingConfig::from_calibration(&cal, 30.0);
+    let pb = bar("detecting");
+    let (frames, timing) = camera_frames(&session, &cal, OpenCvArucoDetector::tag36h11, Some(&pb)).map_err(|e| e.to_string())?;
+    pb.finish_and_clear();
+    let us = us_captures(&session).map_err(|e| e.to_string())?;
+    let result = track(&cfg, &frames, &us);
+    write_tracked(&session, &cfg, &result, out).map_err(|e| e.to_string())?;
+    let bad_frames: usize = frames.iter().flatten().filter(|f| f.error.is_some()).count();
+    let views: Vec<String> = result
+        .views
+        .iter()
+        .zip(["left", "right"])
+        .map(|(v, n)| format!("{n} {}/{}", v.iter().filter(|s| s.t_board_probe.is_some()).count(), v.len()))
+        .collect();
+    let fused_both = result.fused.iter().filter(|f| f.estimate.as_ref().is_some_and(|e| e.both_views())).count();
+    let fused_one = result.fused.iter().filter(|f| f.estimate.as_ref().is_some_and(|e| !e.both_views())).count();
+    let images_ok = result.images.iter().filter(|i| i.t_board_image.is_some()).count();
+    println!(
+        "{}: view poses {}; fused {} with both views, {} with one, {} without; {} frames unreadable",
+        out.display(),
+        views.join(", "),
+        fused_both,
+        fused_one,
+        result.fused.len() - fused_both - fused_one,
+        bad_frames
+    );
+    println!(
+        "ultrasound frames with a pose: {images_ok} of {}; detection {:.2} ms median, {:.2} ms p90 per frame",
+        result.images.len(),
+        timing.median_ms,
+        timing.p90_ms
+    );
+    let mut reasons: std::collections::BTreeMap<&str, usize> = Default::default();
+    for r in result
+        .images
+        .iter()
+        .filter(|i| i.t_board_image.is_none())
+        .map(|i| i.reason.as_str())
+        .chain(result.fused.iter().filter(|f| f.estimate.is_none()).map(|f| f.reason.as_str()))
+    {
+        *reasons.entry(r).or_default() += 1;
+    }
+    for (r, n) in reasons {
+        println!("  invalid ({n}): {r}");
+    }
+    Ok(true)
+}
+
+fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kind: DetectorKind) -> Result<bool, String> {
+    let DetectorKind::Opencv = kind;
+    let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
+    let dir = dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
+    let sessions: Vec<_> = set.sessions.iter().zip(set.paths(&dir)).take(limit.unwrap_or(usize::MAX)).collect();
+    let pb = ProgressBar::new(sessions.len() as u64);
+    pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} sessions ({eta} left)").unwrap().progress_chars("=> "));
+    let mut scores: Vec<(String, SessionScore)> = Vec::new();
+    for (s, path) in sessions {
+        pb.set_message(format!("{} {}", s.pattern, s.seed));
+        if !path.exists() {
+            return Err(format!(
+                "{}: missing; generate the set first: sonotrack-sim generate-set --set {}",
+                path.display(),
+                set_path.display()
+            ));
+        }
+        let session = Session::open(&path).map_err(|e| e.to_string())?;
+        let cal = session_calibration(&session)?;
+        let score = score_session(&session, &cal, OpenCvArucoDetector::tag36h11).map_err(|e| e.to_string())?;
+        scores.push((s.pattern.clone(), score));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    println!(
+        "benchmark set {} ({} sessions, {} s each), detector opencv, image-centre pose against ground truth",
+        set.name,
+        scores.len(),
+        set.duration_s
+    );
+    println!(
+        "{:<10} {:<9} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} {:>6}",
+        "pattern", "method", "x mm", "y mm", "z mm", "roll", "pitch", "yaw", "FDR%", "ADR%", "MD", "AD", "HD"
+    );
+    let mut groups: Vec<String> = scores.iter().map(|s| s.0.clone()).collect();
+    groups.dedup();
+    groups.push("overall".into());
+    for g in &groups {
+        let sel: Vec<&SessionScore> = scores.iter().filter(|(p, _)| g == "overall" || p == g).map(|(_, s)| s).collect();
+        let n = sel.len() as f64;
+        for (k, method) in METHODS.iter().enumerate() {
+            let mean =
+                |f: &dyn Fn(&sonotrack_shared::metrics::TrajectoryMetrics) -> f64| sel.iter().map(|s| f(&s.metrics[k])).sum::<f64>() / n;
+            let mae: Vec<f64> = (0..6).map(|c| mean(&|m| m.mae[c])).collect();
+            println!(
+                "{:<10} {:<9} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3}",
+                g,
+                method,
+                mae[0],
+                mae[1],
+                mae[2],
+                mae[3],
+                mae[4],
+                mae[5],
+                mean(&|m| m.fdr_percent),
+                mean(&|m| m.adr_percent),
+                mean(&|m| m.md_mm),
+                mean(&|m| m.ad_mm),
+                mean(&|m| m.hd_traj_mm)
+            );
+        }
+        let achieved = (sel.iter().map(|s| s.achieved_rms_mm.powi(2)).sum::<f64>() / n).sqrt();
+        let crlb = (sel.iter().map(|s| s.crlb_rms_mm.powi(2)).sum::<f64>() / n).sqrt();
+        let sigma = sel.iter().map(|s| s.corner_sigma_px).sum::<f64>() / n;
+        let det = sel.iter().map(|s| s.detect.median_ms).sum::<f64>() / n;
+        let det90 = sel.iter().map(|s| s.detect.p90_ms).sum::<f64>() / n;
+        let fuse = sel.iter().map(|s| s.fuse_ms).sum::<f64>() / n;
+        let invalid: usize = sel.iter().map(|s| s.invalid_images).sum();
+        println!(
+            "{:<10} Dual-Cam probe translation RMS {:.3} mm, CRLB {:.3} mm at corner noise {:.3} px: achieved/CRLB {:.2}; detection {:.2} ms median ({:.2} p90) per frame, joint solve {:.2} ms; {} US frames without a pose",
+            g, achieved, crlb, sigma, achieved / crlb, det, det90, fuse, invalid
+        );
+    }
+    Ok(true)
+}
+
 fn main() -> ExitCode {
     tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Inspect { session } => inspect(session),
         Command::Detect { images, detector, json } => detect(images, *detector, *json),
+        Command::Process { session, out, detector } => process(session, out, *detector),
+        Command::BenchTracking { set, dir, limit, detector } => bench_tracking(set, dir.as_deref(), *limit, *detector),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

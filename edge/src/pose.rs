@@ -81,8 +81,10 @@ fn initial_pose(board_pts: &[Point3<f64>], norm: &[(f64, f64)]) -> Option<Isomet
     let hm = hn * t;
     let (c1, c2, c3) = (hm.column(0).into_owned(), hm.column(1).into_owned(), hm.column(2).into_owned());
     let mut scale = 2.0 / (c1.norm() + c2.norm());
-    if c3.z * scale < 0.0 {
-        scale = -scale; // the board must be in front of the camera
+    // The observed corners must be in front of the camera (the board's origin need not be).
+    let depth: f64 = board_pts.iter().map(|p| (hm.row(2) * nalgebra::Vector3::new(p.x, p.y, 1.0))[0]).sum();
+    if depth * scale < 0.0 {
+        scale = -scale;
     }
     let (r1, r2, tr) = (c1 * scale, c2 * scale, c3 * scale);
     let r = Matrix3::from_columns(&[r1, r2, r1.cross(&r2)]);
@@ -284,6 +286,18 @@ mod tests {
         assert!(v.reprojection_rms_px < 0.2, "{}", v.reprojection_rms_px);
         // The covariance is consistent with the noise: sub-millimetre, positive definite.
         assert!(v.covariance.trace() > 0.0 && v.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt() < 1.0);
+    }
+
+    #[test]
+    fn the_board_origin_may_lie_behind_the_camera() {
+        // Near the far corner, looking away from tag 0: the homography's sign must come from the
+        // observed corners, not from the origin.
+        let truth = Isometry3::face_towards(&Point3::new(40.0, 40.0, -90.0), &Point3::new(330.0, 330.0, 0.0), &nalgebra::Vector3::z());
+        assert!((truth.inverse() * Point3::origin()).z < 0.0);
+        let dets = synthetic(&truth, 0.1);
+        assert!(dets.len() > 10);
+        let v = solve_view(&dets, &Board::default(), &cam(), &ViewPoseOptions::default()).unwrap();
+        assert!((v.t_board_cam.translation.vector - truth.translation.vector).norm() < 0.5, "{v:?}");
     }
 
     #[test]

@@ -15,6 +15,8 @@ pub mod image;
 pub mod se3;
 
 #[cfg(feature = "std")]
+pub mod bench;
+#[cfg(feature = "std")]
 pub mod calibration;
 #[cfg(feature = "std")]
 pub mod metrics;

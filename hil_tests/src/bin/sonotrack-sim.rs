@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use sonotrack_hil_tests::bench::BenchSet;
+use sonotrack_hil_tests::bench::{pattern_of, BenchSet};
 use sonotrack_hil_tests::checks;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::preview::{plot_speckle_curve, write_preview};
@@ -152,10 +152,7 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
 
 fn generate_set(set_path: &Path, out_dir: Option<&Path>, force: bool) -> Result<(), String> {
     let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
-    let dir = match out_dir {
-        Some(d) => d.to_path_buf(),
-        None => set_path.parent().unwrap_or(Path::new(".")).join(&set.out_dir),
-    };
+    let dir = out_dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let total = std::time::Instant::now();
     for (s, path) in set.sessions.iter().zip(set.paths(&dir)) {
@@ -163,8 +160,8 @@ fn generate_set(set_path: &Path, out_dir: Option<&Path>, force: bool) -> Result<
             println!("{}: exists (use --force to regenerate)", path.display());
             continue;
         }
-        let cfg = SimConfig::new(s.pattern, s.seed, set.duration_s);
-        let pb = progress(0, &format!("{} {} seed {}", set.name, s.pattern.name(), s.seed));
+        let cfg = SimConfig::new(pattern_of(s), s.seed, set.duration_s);
+        let pb = progress(0, &format!("{} {} seed {}", set.name, s.pattern, s.seed));
         // Write next to the target and rename, so an interrupted run leaves no half file behind.
         let tmp = path.with_extension("mcap.partial");
         let summary = simulate(&cfg, &tmp, Some(&pb)).map_err(|e| e.to_string())?;

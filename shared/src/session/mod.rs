@@ -44,6 +44,9 @@ pub mod topics {
     pub const GT_CAM_LEFT_CORNERS: &str = "/gt/cam_left/tag_corners";
     pub const GT_CAM_RIGHT_CORNERS: &str = "/gt/cam_right/tag_corners";
     pub const GT_PHANTOM: &str = "/gt/phantom";
+    pub const PROBE_POSE: &str = "/sonotrack/probe_pose";
+    pub const IMAGE_CENTRE_POSE: &str = "/sonotrack/image_centre_pose";
+    pub const TRACKING_QUALITY: &str = "/sonotrack/tracking_quality";
     /// Topics every simulated session carries.
     pub const SIMULATED: &[&str] = &[
         CAM_LEFT_COMPRESSED,
@@ -194,6 +197,37 @@ impl<W: Write + Seek> SessionWriter<W> {
         let data = msg.encode();
         let header = mcap::records::MessageHeader { channel_id, sequence, log_time: nonneg(log_time), publish_time: nonneg(publish_time) };
         self.writer().write_to_known_channel(&header, &data).map_err(|e| self.err(e))?;
+        self.close_chunk_if_due(log_time)
+    }
+
+    /// Copies a message read from another session unchanged (its channel, schema and all).
+    pub fn write_raw(&mut self, channel: &ChannelInfo, msg: &RawMessage) -> Result<(), SessionError> {
+        let channel_id = match self.channels.get(&channel.topic) {
+            Some(&id) => id,
+            None => {
+                let schema_id = if channel.schema_name.is_empty() {
+                    0
+                } else {
+                    let (name, enc, data) = (channel.schema_name.clone(), channel.schema_encoding.clone(), channel.schema.clone());
+                    self.writer().add_schema(&name, &enc, &data).map_err(|e| self.err(e))?
+                };
+                let (topic, enc, meta) = (channel.topic.clone(), channel.message_encoding.clone(), channel.metadata.clone());
+                let id = self.writer().add_channel(schema_id, &topic, &enc, &meta).map_err(|e| self.err(e))?;
+                self.channels.insert(topic, id);
+                id
+            }
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: msg.sequence,
+            log_time: nonneg(msg.log_time),
+            publish_time: nonneg(msg.publish_time),
+        };
+        self.writer().write_to_known_channel(&header, &msg.data).map_err(|e| self.err(e))?;
+        self.close_chunk_if_due(msg.log_time)
+    }
+
+    fn close_chunk_if_due(&mut self, log_time: Nanos) -> Result<(), SessionError> {
         match self.last_chunk_close {
             None => self.last_chunk_close = Some(log_time),
             Some(t) if log_time - t >= CHUNK_CLOSE_INTERVAL_NS => {

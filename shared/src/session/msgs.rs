@@ -76,6 +76,12 @@ pub const DEFINITIONS: &[Definition] = &[
         fields: "std_msgs/Header header\nuint16[] ids\nfloat32[] corners\nuint8[] visible\n",
         deps: &["std_msgs/Header"],
     },
+    Definition {
+        name: "sonotrack_msgs/TrackingQuality",
+        // source: "dual", "left", "right" (a probe pose) or "image" (a US frame's pose).
+        fields: "std_msgs/Header header\nstring source\nbool valid\nstring reason\nuint16 tags_left\nuint16 tags_right\nfloat64 reprojection_rms_px\nfloat64 covariance_trace\nfloat64 crlb_translation_mm\n",
+        deps: &["std_msgs/Header"],
+    },
     Definition { name: "sonotrack_msgs/TextDocument", fields: "std_msgs/Header header\nstring format\nstring text\n", deps: &["std_msgs/Header"] },
 ];
 
@@ -440,6 +446,52 @@ impl RosMessage for TagCorners {
             });
         }
         Ok(m)
+    }
+}
+
+/// `sonotrack_msgs/TrackingQuality`: how far a pose estimate can be trusted, and why not.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackingQuality {
+    pub header: Header,
+    pub source: String,
+    pub valid: bool,
+    pub reason: String,
+    pub tags_left: u16,
+    pub tags_right: u16,
+    pub reprojection_rms_px: f64,
+    /// Trace of the pose covariance (mm^2 and rad^2 summed, as the solver reports it).
+    pub covariance_trace: f64,
+    pub crlb_translation_mm: f64,
+}
+
+impl RosMessage for TrackingQuality {
+    const TYPE: &'static str = "sonotrack_msgs/msg/TrackingQuality";
+    fn encode(&self) -> Vec<u8> {
+        let mut w = CdrWriter::with_capacity(128);
+        self.header.write(&mut w);
+        w.string(&self.source);
+        w.bool(self.valid);
+        w.string(&self.reason);
+        w.u16(self.tags_left);
+        w.u16(self.tags_right);
+        w.f64(self.reprojection_rms_px);
+        w.f64(self.covariance_trace);
+        w.f64(self.crlb_translation_mm);
+        w.finish()
+    }
+    fn decode(b: &[u8]) -> Result<Self, CdrError> {
+        let mut r = CdrReader::new(b)?;
+        Ok(TrackingQuality {
+            header: Header::read(&mut r)?,
+            source: r.string()?,
+            valid: r.bool()?,
+            reason: r.string()?,
+            tags_left: r.u16()?,
+            tags_right: r.u16()?,
+            reprojection_rms_px: r.f64()?,
+            covariance_trace: r.f64()?,
+            crlb_translation_mm: r.f64()?,
+        })
     }
 }
 

@@ -1,0 +1,295 @@
+//! The rim between recordings and tracking: camera frames out of a session (decoded and detected
+//! in parallel, one detector per thread), and tracking results written back as session topics.
+
+use std::path::Path;
+use std::time::Instant;
+
+use indicatif::ProgressBar;
+use nalgebra::Isometry3;
+use opencv::core::Vector;
+use opencv::prelude::*;
+use rayon::prelude::*;
+use sonotrack_shared::calibration::Calibration;
+use sonotrack_shared::image::GrayView;
+use sonotrack_shared::session::msgs::{CompressedImage, Header, Image, PoseStamped, PoseWithCovarianceStamped, TrackingQuality};
+use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
+use sonotrack_shared::Nanos;
+
+use crate::detect::{DetectError, TagDetector};
+use crate::track::{CameraFrame, TrackResult, TrackingConfig};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    #[error(transparent)]
+    Detector(#[from] DetectError),
+    #[error("{file}: {what}")]
+    Content { file: String, what: String },
+}
+
+/// Detection time per frame (ms): median and 90th percentile.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DetectTiming {
+    pub median_ms: f64,
+    pub p90_ms: f64,
+    pub frames: usize,
+}
+
+/// A camera frame's pixels as recorded: MJPEG, or raw mono8.
+enum Pixels<'a> {
+    Jpeg(&'a [u8]),
+    Mono8 { width: u32, height: u32, step: u32, data: &'a [u8] },
+}
+
+const CAMERAS: [(&str, &str, &str); 2] =
+    [("left", topics::CAM_LEFT_COMPRESSED, "/cam_left/image_raw"), ("right", topics::CAM_RIGHT_COMPRESSED, "/cam_right/image_raw")];
+
+/// Decodes and detects every camera frame of a session. A frame that cannot be decoded or
+/// whose size is not the calibration's is kept, with the reason, and searched no further.
+pub fn camera_frames<D, F>(
+    session: &Session,
+    cal: &Calibration,
+    make_detector: F,
+    progress: Option<&ProgressBar>,
+) -> Result<([Vec<CameraFrame>; 2], DetectTiming), RecordingError>
+where
+    D: TagDetector,
+    F: Fn() -> Result<D, DetectError> + Sync,
+{
+    // Fail on a detector that cannot be made before any work.
+    make_detector()?;
+    let mut jobs: Vec<(usize, u32, Nanos, Pixels)> = Vec::new();
+    let mut decoded_compressed = Vec::new();
+    let mut decoded_raw = Vec::new();
+    for (cam, (_, compressed, raw)) in CAMERAS.iter().enumerate() {
+        if session.channel_by_topic(compressed).is_some() {
+            decoded_compressed.push((cam, session.decode::<CompressedImage>(compressed)?));
+        } else if session.channel_by_topic(raw).is_some() {
+            decoded_raw.push((cam, session.decode::<Image>(raw)?));
+        } else {
+            return Err(RecordingError::Content {
+                file: session.file.clone(),
+                what: format!("no {compressed} or {raw} topic for the {} camera", CAMERAS[cam].0),
+            });
+        }
+    }
+    for (cam, msgs) in &decoded_compressed {
+        for (m, c) in msgs {
+            jobs.push((*cam, m.sequence, c.header.stamp, Pixels::Jpeg(&c.data)));
+        }
+    }
+    for (cam, msgs) in &decoded_raw {
+        for (m, i) in msgs {
+            if i.encoding != "mono8" {
+                return Err(RecordingError::Content {
+                    file: session.file.clone(),
+                    what: format!("camera frames in {:?}: only mono8 raw frames are read", i.encoding),
+                });
+            }
+            jobs.push((*cam, m.sequence, i.header.stamp, Pixels::Mono8 { width: i.width, height: i.height, step: i.step, data: &i.data }));
+        }
+    }
+    if let Some(pb) = progress {
+        pb.set_length(jobs.len() as u64);
+    }
+    let results: Vec<(CameraFrame, f64)> = jobs
+        .par_iter()
+        .map_init(
+            || make_detector().expect("made once above"),
+            |det, (cam, seq, start, px)| {
+                let c = &cal.cameras[CAMERAS[*cam].0];
+                let begun = Instant::now();
+                let mut frame = CameraFrame { camera: *cam, sequence: *seq, start: *start, detections: Vec::new(), error: None };
+                let mat;
+                let view = match px {
+                    Pixels::Jpeg(bytes) => {
+                        mat = opencv::imgcodecs::imdecode(&Vector::from_slice(bytes), opencv::imgcodecs::IMREAD_GRAYSCALE);
+                        match &mat {
+                            Ok(m) if !m.empty() => {
+                                m.data_bytes().ok().and_then(|b| GrayView::packed(m.cols() as u32, m.rows() as u32, b).ok())
+                            }
+                            _ => None,
+                        }
+                    }
+                    Pixels::Mono8 { width, height, step, data } => GrayView::new(*width, *height, *step, data).ok(),
+                };
+                let decode_ms = begun.elapsed().as_secs_f64() * 1e3;
+                match view {
+                    None => frame.error = Some("frame does not decode as an image".into()),
+                    Some(v) if v.width != c.width || v.height != c.height => {
+                        frame.error = Some(format!(
+                            "frame is {}x{}, the calibration says {}x{} (cameras.{}.width/height)",
+                            v.width, v.height, c.width, c.height, CAMERAS[*cam].0
+                        ))
+                    }
+                    Some(v) if v.data.iter().all(|&p| p < 8) => frame.error = Some("frame is black".into()),
+                    Some(v) => match det.detect(&v) {
+                        Ok(d) => frame.detections = d,
+                        Err(e) => frame.error = Some(e.to_string()),
+                    },
+                }
+                if let Some(pb) = progress {
+                    pb.inc(1);
+                }
+                (frame, begun.elapsed().as_secs_f64() * 1e3 - decode_ms)
+            },
+        )
+        .collect();
+    let mut frames: [Vec<CameraFrame>; 2] = [Vec::new(), Vec::new()];
+    let mut ms: Vec<f64> = Vec::new();
+    for (f, t) in results {
+        if f.error.is_none() {
+            ms.push(t);
+        }
+        frames[f.camera].push(f);
+    }
+    for f in &mut frames {
+        f.sort_by_key(|c| c.start);
+    }
+    ms.sort_by(|a, b| a.total_cmp(b));
+    let pick = |q: f64| ms.get(((ms.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
+    Ok((frames, DetectTiming { median_ms: pick(0.5), p90_ms: pick(0.9), frames: ms.len() }))
+}
+
+/// Every ultrasound frame's (sequence, capture time).
+pub fn us_captures(session: &Session) -> Result<Vec<(u32, Nanos)>, RecordingError> {
+    let mut v: Vec<_> = session.decode::<Image>(topics::US_IMAGE)?.into_iter().map(|(m, i)| (m.sequence, i.header.stamp)).collect();
+    v.sort_by_key(|x| x.1);
+    Ok(v)
+}
+
+fn covariance36(c: &nalgebra::Matrix6<f64>) -> [f64; 36] {
+    let mut out = [0.0; 36];
+    for r in 0..6 {
+        for k in 0..6 {
+            out[6 * r + k] = c[(r, k)];
+        }
+    }
+    out
+}
+
+/// Writes the input session with the tracking results added.
+pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult, out: &Path) -> Result<(), RecordingError> {
+    let mut w = SessionWriter::create(out)?;
+    for a in &input.attachments {
+        w.attach(&a.name, &a.media_type, &a.data, input.messages.first().map_or(0, |m| m.log_time))?;
+    }
+    // New messages are logged when they could have been computed: with the frame they come from.
+    enum New {
+        View(usize, PoseWithCovarianceStamped),
+        Probe(PoseWithCovarianceStamped),
+        Image(PoseStamped, PoseStamped),
+        Quality(TrackingQuality),
+    }
+    let mut added: Vec<(Nanos, New)> = Vec::new();
+    let quality = |t: Nanos, source: &str, valid: bool, reason: &str, tags: [usize; 2], rms: f64, cov: f64, crlb: f64| TrackingQuality {
+        header: Header::new(t, "board"),
+        source: source.into(),
+        valid,
+        reason: reason.into(),
+        tags_left: tags[0] as u16,
+        tags_right: tags[1] as u16,
+        reprojection_rms_px: rms,
+        covariance_trace: cov,
+        crlb_translation_mm: crlb,
+    };
+    for (c, views) in result.views.iter().enumerate() {
+        for v in views {
+            let mut tags = [0, 0];
+            tags[c] = v.tags_used;
+            let name = ["left", "right"][c];
+            if let Some(p) = v.t_board_probe {
+                added.push((
+                    v.t,
+                    New::View(
+                        c,
+                        PoseWithCovarianceStamped { header: Header::new(v.t, "board"), pose: p, covariance: covariance36(&v.covariance) },
+                    ),
+                ));
+            }
+            added.push((
+                v.t,
+                New::Quality(quality(
+                    v.t,
+                    name,
+                    v.t_board_probe.is_some(),
+                    &v.reason,
+                    tags,
+                    v.reprojection_rms_px,
+                    v.covariance.trace(),
+                    f64::NAN,
+                )),
+            ));
+        }
+    }
+    for f in &result.fused {
+        match &f.estimate {
+            Some(e) => {
+                added.push((
+                    f.t,
+                    New::Probe(PoseWithCovarianceStamped {
+                        header: Header::new(f.t, "board"),
+                        pose: e.t_board_probe,
+                        covariance: covariance36(&e.covariance),
+                    }),
+                ));
+                added.push((
+                    f.t,
+                    New::Quality(quality(
+                        f.t,
+                        "dual",
+                        true,
+                        &f.reason,
+                        e.tags_used,
+                        e.reprojection_rms_px,
+                        e.covariance.trace(),
+                        e.crlb_translation_mm,
+                    )),
+                ));
+            }
+            None => added.push((f.t, New::Quality(quality(f.t, "dual", false, &f.reason, [0, 0], f64::NAN, f64::NAN, f64::NAN)))),
+        }
+    }
+    let centre = cfg.centre_offset();
+    for i in &result.images {
+        match i.t_board_image {
+            Some(p) => {
+                let origin = PoseStamped { header: Header::new(i.capture, "board"), pose: p };
+                let centre_pose: Isometry3<f64> = p * centre;
+                added.push((i.capture, New::Image(origin, PoseStamped { header: Header::new(i.capture, "board"), pose: centre_pose })));
+                added.push((i.capture, New::Quality(quality(i.capture, "image", true, "", [0, 0], f64::NAN, f64::NAN, f64::NAN))));
+            }
+            None => {
+                added.push((i.capture, New::Quality(quality(i.capture, "image", false, &i.reason, [0, 0], f64::NAN, f64::NAN, f64::NAN))))
+            }
+        }
+    }
+    added.sort_by_key(|a| a.0);
+    let mut k = 0;
+    let write_new = |w: &mut SessionWriter<_>, (t, n): &(Nanos, New)| -> Result<(), SessionError> {
+        match n {
+            New::View(c, m) => w.write([topics::VIEW_POSE_LEFT, topics::VIEW_POSE_RIGHT][*c], m, *t, *t, None),
+            New::Probe(m) => w.write(topics::PROBE_POSE, m, *t, *t, None),
+            New::Image(o, c) => {
+                w.write(topics::IMAGE_POSE, o, *t, *t, None)?;
+                w.write(topics::IMAGE_CENTRE_POSE, c, *t, *t, None)
+            }
+            New::Quality(q) => w.write(topics::TRACKING_QUALITY, q, *t, *t, None),
+        }
+    };
+    let mut inputs: Vec<&sonotrack_shared::session::RawMessage> = input.messages.iter().collect();
+    inputs.sort_by_key(|m| m.log_time);
+    for m in inputs {
+        while k < added.len() && added[k].0 <= m.log_time {
+            write_new(&mut w, &added[k])?;
+            k += 1;
+        }
+        w.write_raw(&input.channels[&m.channel], m)?;
+    }
+    for a in &added[k..] {
+        write_new(&mut w, a)?;
+    }
+    w.finish()?;
+    Ok(())
+}
