@@ -284,9 +284,10 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         let det90 = sel.iter().map(|s| s.detect.p90_ms).sum::<f64>() / n;
         let fuse = sel.iter().map(|s| s.fuse_ms).sum::<f64>() / n;
         let invalid: usize = sel.iter().map(|s| s.invalid_images).sum();
+        let worst_md = sel.iter().map(|s| s.metrics[2].md_mm).fold(0.0, f64::max);
         println!(
-            "{:<10} Dual-Cam probe translation RMS {:.3} mm, CRLB {:.3} mm at corner noise {:.3} px: achieved/CRLB {:.2}; detection {:.2} ms median ({:.2} p90) per frame, joint solve {:.2} ms; {} US frames without a pose",
-            g, achieved, crlb, sigma, achieved / crlb, det, det90, fuse, invalid
+            "{:<10} Dual-Cam worst session MD {:.3} mm; probe translation RMS {:.3} mm, CRLB {:.3} mm at corner noise {:.3} px: achieved/CRLB {:.2}; detection {:.2} ms median ({:.2} p90) per frame, joint solve {:.2} ms; {} US frames without a pose",
+            g, worst_md, achieved, crlb, sigma, achieved / crlb, det, det90, fuse, invalid
         );
     }
     Ok(true)

@@ -1,0 +1,93 @@
+//! `sonotrack-edge process` end to end on a simulated session: the written file passes the
+//! reference readers, every ultrasound frame gets a pose or a reason, and the camera branch's
+//! poses agree with ground truth (the small version of `bench-tracking`).
+
+use std::path::Path;
+use std::process::Command;
+
+use sonotrack_edge::bench::score_session;
+use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::simulate;
+use sonotrack_shared::calibration::Calibration;
+use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
+use sonotrack_shared::session::{topics, Session, CALIBRATION_ATTACHMENT};
+
+#[test]
+fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-process-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("c.mcap");
+    let output = dir.join("c_tracked.mcap");
+    let mut cfg = SimConfig::new(Pattern::C, 41, 4.0);
+    cfg.drop_rate = 0.02;
+    simulate(&cfg, &input, None).unwrap();
+    let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
+    let out = Command::new(bin).arg("process").arg(&input).arg("--out").arg(&output).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+
+    let check = Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(&output)
+        .arg("--require")
+        .args([
+            topics::VIEW_POSE_LEFT,
+            topics::VIEW_POSE_RIGHT,
+            topics::IMAGE_POSE,
+            topics::IMAGE_CENTRE_POSE,
+            topics::PROBE_POSE,
+            topics::TRACKING_QUALITY,
+            topics::US_IMAGE,
+        ])
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stdout));
+
+    let s = Session::open(&output).unwrap();
+    let us = s.raw(topics::US_IMAGE).count();
+    let images = s.decode::<PoseStamped>(topics::IMAGE_POSE).unwrap();
+    let quality = s.decode::<TrackingQuality>(topics::TRACKING_QUALITY).unwrap();
+    let image_quality: Vec<_> = quality.iter().filter(|(_, q)| q.source == "image").collect();
+    assert_eq!(image_quality.len(), us, "one quality record per ultrasound frame");
+    assert_eq!(images.len(), image_quality.iter().filter(|(_, q)| q.valid).count());
+    assert!(images.len() + 3 >= us, "{} of {us} frames have a pose", images.len());
+    assert!(image_quality.iter().all(|(_, q)| q.valid || !q.reason.is_empty()), "an invalid pose says why");
+    // The input is all still there.
+    let input_session = Session::open(&input).unwrap();
+    assert_eq!(
+        s.messages.len() - input_session.messages.len(),
+        images.len() * 2
+            + quality.len()
+            + s.raw(topics::PROBE_POSE).count()
+            + s.raw(topics::VIEW_POSE_LEFT).count()
+            + s.raw(topics::VIEW_POSE_RIGHT).count()
+    );
+
+    let cal = Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "a").unwrap();
+    let score = score_session(&input_session, &cal, OpenCvArucoDetector::tag36h11).unwrap();
+    let [left, right, dual] = &score.metrics;
+    println!(
+        "L AD {:.3} MD {:.3}, R AD {:.3} MD {:.3}, Dual AD {:.3} MD {:.3}; achieved {:.3} mm, CRLB {:.3} mm",
+        left.ad_mm, left.md_mm, right.ad_mm, right.md_mm, dual.ad_mm, dual.md_mm, score.achieved_rms_mm, score.crlb_rms_mm
+    );
+    assert!(dual.ad_mm < 0.5 && dual.md_mm < 1.5, "{dual:?}");
+    assert!(dual.ad_mm < left.ad_mm && dual.ad_mm < right.ad_mm, "both views beat either one");
+    // The bound is computed and below what OpenCV's corners achieve (their errors are not the
+    // white noise the bound assumes; closing that gap is the tracking detector's job).
+    assert!(score.crlb_rms_mm > 0.0 && score.crlb_rms_mm < score.achieved_rms_mm, "{} vs {}", score.achieved_rms_mm, score.crlb_rms_mm);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn process_reports_a_session_without_cameras() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-process-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
+    let talker = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/rosbag2/talker.mcap");
+    let out = Command::new(bin).arg("process").arg(&talker).arg("--out").arg(dir.join("x.mcap")).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("calibration.toml"), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}
