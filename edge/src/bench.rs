@@ -9,9 +9,8 @@ use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_T
 use sonotrack_shared::session::msgs::{PoseStamped, TagCorners};
 use sonotrack_shared::session::{topics, Session};
 
-use crate::detect::{DetectError, TagDetector};
 use crate::fuse::SampledTrajectory;
-use crate::recording::{camera_frames, us_captures, DetectTiming, RecordingError};
+use crate::recording::{detect_session, us_captures, DetectTiming, DetectorChoice, RecordingError};
 use crate::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
 
 /// The three estimators of Table 2 that the camera branch gives.
@@ -31,19 +30,39 @@ pub struct SessionScore {
     /// Fusion (joint solve) per fused sample, ms (median).
     pub fuse_ms: f64,
     pub invalid_images: usize,
+    /// Frames found by tracking, of all frames searched.
+    pub tracked_frames: usize,
+    pub searched_frames: usize,
+    /// Recall against the true corners: detected tags of all fully visible tags (cells >= 3 px).
+    pub recall: f64,
+    /// Corner error RMS against the truth (px), over detected tags.
+    pub corner_rms_px: f64,
 }
 
 fn centre_poses(samples: &[ImageSample], cfg: &TrackingConfig) -> Vec<(u32, nalgebra::Isometry3<f64>)> {
     samples.iter().filter_map(|s| s.t_board_image.map(|p| (s.sequence, p * cfg.centre_offset()))).collect()
 }
 
-fn corner_sigma(session: &Session, frames: &[Vec<CameraFrame>; 2]) -> Result<f64, RecordingError> {
+/// Corner noise (px per coordinate) of the detections against the truth, and recall: detected of
+/// the fully visible tags whose cells are at least 3 px.
+fn corner_stats(session: &Session, frames: &[Vec<CameraFrame>; 2]) -> Result<(f64, f64), RecordingError> {
     let (mut sum, mut n) = (0.0, 0usize);
+    let (mut visible_tags, mut found_tags) = (0usize, 0usize);
     for (c, topic) in [topics::GT_CAM_LEFT_CORNERS, topics::GT_CAM_RIGHT_CORNERS].iter().enumerate() {
         let truth: std::collections::HashMap<u32, TagCorners> =
             session.decode::<TagCorners>(topic)?.into_iter().map(|(m, t)| (m.sequence, t)).collect();
         for f in &frames[c] {
             let Some(gt) = truth.get(&f.sequence) else { continue };
+            for (k, id) in gt.ids.iter().enumerate() {
+                let c = &gt.corners[8 * k..8 * k + 8];
+                let side = (0..4)
+                    .map(|j| ((c[2 * j] - c[(2 * j + 2) % 8]) as f64).hypot((c[2 * j + 1] - c[(2 * j + 3) % 8]) as f64))
+                    .fold(f64::MAX, f64::min);
+                if gt.visible[4 * k..4 * k + 4].iter().all(|&v| v == 1) && side / 8.0 >= 3.0 {
+                    visible_tags += 1;
+                    found_tags += f.detections.iter().any(|d| d.id == *id as u32) as usize;
+                }
+            }
             for d in &f.detections {
                 let Some(k) = gt.ids.iter().position(|&i| i as u32 == d.id) else { continue };
                 if gt.visible[4 * k..4 * k + 4].iter().any(|&v| v == 0) {
@@ -61,18 +80,15 @@ fn corner_sigma(session: &Session, frames: &[Vec<CameraFrame>; 2]) -> Result<f64
             }
         }
     }
-    Ok(if n > 0 { (sum / n as f64).sqrt() } else { f64::NAN })
+    Ok((if n > 0 { (sum / n as f64).sqrt() } else { f64::NAN }, found_tags as f64 / visible_tags.max(1) as f64))
 }
 
 /// Tracks one recording and scores it against its ground truth.
-pub fn score_session<D, F>(session: &Session, cal: &Calibration, make_detector: F) -> Result<SessionScore, RecordingError>
-where
-    D: TagDetector,
-    F: Fn() -> Result<D, DetectError> + Sync,
-{
+pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorChoice) -> Result<SessionScore, RecordingError> {
     let mut cfg = TrackingConfig::from_calibration(cal, 30.0);
-    let (frames, detect) = camera_frames(session, cal, make_detector, None)?;
-    let sigma = corner_sigma(session, &frames)?;
+    let (frames, detect, tracked) = detect_session(session, cal, detector, None)?;
+    let corners = corner_stats(session, &frames)?;
+    let sigma = corners.0;
     cfg.fuse.corner_sigma_px = Some(sigma);
     let us = us_captures(session)?;
     let begun = Instant::now();
@@ -121,5 +137,9 @@ where
         detect,
         fuse_ms,
         invalid_images,
+        tracked_frames: tracked[0] + tracked[1],
+        searched_frames: frames.iter().flatten().filter(|f| f.error.is_none()).count(),
+        recall: corners.1,
+        corner_rms_px: corners.0 * std::f64::consts::SQRT_2,
     })
 }

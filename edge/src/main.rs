@@ -13,8 +13,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use sonotrack_edge::bench::{score_session, SessionScore, METHODS};
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_edge::detect::tracking::TrackingDetector;
 use sonotrack_edge::detect::{TagDetection, TagDetector};
-use sonotrack_edge::recording::{camera_frames, us_captures, write_tracked};
+use sonotrack_edge::recording::{detect_session, us_captures, write_tracked, DetectorChoice};
 use sonotrack_edge::track::{track, TrackingConfig};
 use sonotrack_shared::bench::BenchSet;
 use sonotrack_shared::calibration::Calibration;
@@ -78,10 +79,36 @@ enum Command {
     },
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum DetectorKind {
+    /// Ours: tracks the board from the previous poses, full-frame search (OpenCV's candidates,
+    /// our corners and code check) when lost; on single images, the full-frame mode.
+    Ours,
     /// OpenCV 4.6's aruco module, DICT_APRILTAG_36h11, sub-pixel corners.
     Opencv,
+}
+
+impl DetectorKind {
+    fn choice(self) -> DetectorChoice {
+        match self {
+            DetectorKind::Ours => DetectorChoice::Tracking,
+            DetectorKind::Opencv => DetectorChoice::OpenCv,
+        }
+    }
+}
+
+/// Our detector on a single image: no prediction, so the full-frame search (undistorted: a
+/// photo comes without a calibration).
+struct OursFullFrame(TrackingDetector<OpenCvArucoDetector>);
+
+impl TagDetector for OursFullFrame {
+    fn name(&self) -> &'static str {
+        "ours"
+    }
+    fn detect(&mut self, image: &GrayView) -> Result<Vec<TagDetection>, sonotrack_edge::detect::DetectError> {
+        self.0.set_camera(sonotrack_shared::camera::PinholeCamera::ideal(image.width, image.height));
+        self.0.detect_tracked(image, None).map(|(d, _)| d)
+    }
 }
 
 #[derive(Serialize)]
@@ -95,8 +122,17 @@ struct ImageDetections<'a> {
 
 fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Result<bool, String> {
     use opencv::prelude::*;
+    let board = sonotrack_shared::board::Board::default();
     let mut detector: Box<dyn TagDetector> = match kind {
         DetectorKind::Opencv => Box::new(OpenCvArucoDetector::tag36h11().map_err(|e| e.to_string())?),
+        DetectorKind::Ours => Box::new(OursFullFrame(
+            TrackingDetector::new(
+                OpenCvArucoDetector::tag36h11().map_err(|e| e.to_string())?,
+                board,
+                sonotrack_shared::camera::PinholeCamera::ideal(0, 0),
+            )
+            .map_err(|e| e.to_string())?,
+        )),
     };
     for path in images {
         let img = opencv::imgcodecs::imread(path, opencv::imgcodecs::IMREAD_GRAYSCALE).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -165,12 +201,11 @@ fn bar(what: &str) -> ProgressBar {
 }
 
 fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String> {
-    let DetectorKind::Opencv = kind;
     let session = Session::open(input).map_err(|e| e.to_string())?;
     let cal = session_calibration(&session)?;
     let cfg = TrackingConfig::from_calibration(&cal, 30.0);
     let pb = bar("detecting");
-    let (frames, timing) = camera_frames(&session, &cal, OpenCvArucoDetector::tag36h11, Some(&pb)).map_err(|e| e.to_string())?;
+    let (frames, timing, tracked) = detect_session(&session, &cal, kind.choice(), Some(&pb)).map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     let us = us_captures(&session).map_err(|e| e.to_string())?;
     let result = track(&cfg, &frames, &us);
@@ -195,10 +230,12 @@ fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String>
         bad_frames
     );
     println!(
-        "ultrasound frames with a pose: {images_ok} of {}; detection {:.2} ms median, {:.2} ms p90 per frame",
+        "ultrasound frames with a pose: {images_ok} of {}; detection {:.2} ms median, {:.2} ms p90 per frame; {} of {} frames found by tracking",
         result.images.len(),
         timing.median_ms,
-        timing.p90_ms
+        timing.p90_ms,
+        tracked[0] + tracked[1],
+        timing.frames
     );
     let mut reasons: std::collections::BTreeMap<&str, usize> = Default::default();
     for r in result
@@ -217,7 +254,6 @@ fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String>
 }
 
 fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kind: DetectorKind) -> Result<bool, String> {
-    let DetectorKind::Opencv = kind;
     let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
     let dir = dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
     let sessions: Vec<_> = set.sessions.iter().zip(set.paths(&dir)).take(limit.unwrap_or(usize::MAX)).collect();
@@ -235,7 +271,7 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         }
         let session = Session::open(&path).map_err(|e| e.to_string())?;
         let cal = session_calibration(&session)?;
-        let score = score_session(&session, &cal, OpenCvArucoDetector::tag36h11).map_err(|e| e.to_string())?;
+        let score = score_session(&session, &cal, kind.choice()).map_err(|e| e.to_string())?;
         scores.push((s.pattern.clone(), score));
         pb.inc(1);
     }
@@ -285,6 +321,11 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         let fuse = sel.iter().map(|s| s.fuse_ms).sum::<f64>() / n;
         let invalid: usize = sel.iter().map(|s| s.invalid_images).sum();
         let worst_md = sel.iter().map(|s| s.metrics[2].md_mm).fold(0.0, f64::max);
+        let recall = sel.iter().map(|s| s.recall).sum::<f64>() / n;
+        let corner_rms = (sel.iter().map(|s| s.corner_rms_px.powi(2)).sum::<f64>() / n).sqrt();
+        let tracked: usize = sel.iter().map(|s| s.tracked_frames).sum();
+        let searched: usize = sel.iter().map(|s| s.searched_frames).sum();
+        println!("{:<10} detector: recall {:.3}, corner RMS {:.3} px, {tracked} of {searched} frames tracked", g, recall, corner_rms);
         println!(
             "{:<10} Dual-Cam worst session MD {:.3} mm; probe translation RMS {:.3} mm, CRLB {:.3} mm at corner noise {:.3} px: achieved/CRLB {:.2}; detection {:.2} ms median ({:.2} p90) per frame, joint solve {:.2} ms; {} US frames without a pose",
             g, worst_md, achieved, crlb, sigma, achieved / crlb, det, det90, fuse, invalid

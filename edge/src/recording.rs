@@ -9,13 +9,16 @@ use nalgebra::Isometry3;
 use opencv::core::Vector;
 use opencv::prelude::*;
 use rayon::prelude::*;
-use sonotrack_shared::calibration::Calibration;
+use sonotrack_shared::calibration::{Calibration, CameraCalibration};
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::msgs::{CompressedImage, Header, Image, PoseStamped, PoseWithCovarianceStamped, TrackingQuality};
 use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
 use sonotrack_shared::Nanos;
 
+use crate::detect::opencv_aruco::OpenCvArucoDetector;
+use crate::detect::tracking::{SearchMode, TrackingDetector};
 use crate::detect::{DetectError, TagDetector};
+use crate::pose::{solve_view, ViewPoseOptions};
 use crate::track::{CameraFrame, TrackResult, TrackingConfig};
 
 #[derive(Debug, thiserror::Error)]
@@ -37,9 +40,9 @@ pub struct DetectTiming {
 }
 
 /// A camera frame's pixels as recorded: MJPEG, or raw mono8.
-enum Pixels<'a> {
-    Jpeg(&'a [u8]),
-    Mono8 { width: u32, height: u32, step: u32, data: &'a [u8] },
+enum Pixels {
+    Jpeg(Vec<u8>),
+    Mono8 { width: u32, height: u32, step: u32, data: Vec<u8> },
 }
 
 const CAMERAS: [(&str, &str, &str); 2] =
@@ -59,37 +62,7 @@ where
 {
     // Fail on a detector that cannot be made before any work.
     make_detector()?;
-    let mut jobs: Vec<(usize, u32, Nanos, Pixels)> = Vec::new();
-    let mut decoded_compressed = Vec::new();
-    let mut decoded_raw = Vec::new();
-    for (cam, (_, compressed, raw)) in CAMERAS.iter().enumerate() {
-        if session.channel_by_topic(compressed).is_some() {
-            decoded_compressed.push((cam, session.decode::<CompressedImage>(compressed)?));
-        } else if session.channel_by_topic(raw).is_some() {
-            decoded_raw.push((cam, session.decode::<Image>(raw)?));
-        } else {
-            return Err(RecordingError::Content {
-                file: session.file.clone(),
-                what: format!("no {compressed} or {raw} topic for the {} camera", CAMERAS[cam].0),
-            });
-        }
-    }
-    for (cam, msgs) in &decoded_compressed {
-        for (m, c) in msgs {
-            jobs.push((*cam, m.sequence, c.header.stamp, Pixels::Jpeg(&c.data)));
-        }
-    }
-    for (cam, msgs) in &decoded_raw {
-        for (m, i) in msgs {
-            if i.encoding != "mono8" {
-                return Err(RecordingError::Content {
-                    file: session.file.clone(),
-                    what: format!("camera frames in {:?}: only mono8 raw frames are read", i.encoding),
-                });
-            }
-            jobs.push((*cam, m.sequence, i.header.stamp, Pixels::Mono8 { width: i.width, height: i.height, step: i.step, data: &i.data }));
-        }
-    }
+    let jobs = frame_jobs(session)?;
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);
     }
@@ -98,41 +71,20 @@ where
         .map_init(
             || make_detector().expect("made once above"),
             |det, (cam, seq, start, px)| {
-                let c = &cal.cameras[CAMERAS[*cam].0];
-                let begun = Instant::now();
                 let mut frame = CameraFrame { camera: *cam, sequence: *seq, start: *start, detections: Vec::new(), error: None };
-                let mat;
-                let view = match px {
-                    Pixels::Jpeg(bytes) => {
-                        mat = opencv::imgcodecs::imdecode(&Vector::from_slice(bytes), opencv::imgcodecs::IMREAD_GRAYSCALE);
-                        match &mat {
-                            Ok(m) if !m.empty() => {
-                                m.data_bytes().ok().and_then(|b| GrayView::packed(m.cols() as u32, m.rows() as u32, b).ok())
-                            }
-                            _ => None,
-                        }
-                    }
-                    Pixels::Mono8 { width, height, step, data } => GrayView::new(*width, *height, *step, data).ok(),
-                };
-                let decode_ms = begun.elapsed().as_secs_f64() * 1e3;
-                match view {
-                    None => frame.error = Some("frame does not decode as an image".into()),
-                    Some(v) if v.width != c.width || v.height != c.height => {
-                        frame.error = Some(format!(
-                            "frame is {}x{}, the calibration says {}x{} (cameras.{}.width/height)",
-                            v.width, v.height, c.width, c.height, CAMERAS[*cam].0
-                        ))
-                    }
-                    Some(v) if v.data.iter().all(|&p| p < 8) => frame.error = Some("frame is black".into()),
-                    Some(v) => match det.detect(&v) {
+                let mut ms = f64::NAN;
+                with_view(px, &cal.cameras[CAMERAS[*cam].0], CAMERAS[*cam].0, |view| {
+                    let begun = Instant::now();
+                    match view.and_then(|v| det.detect(&v).map_err(|e| e.to_string())) {
                         Ok(d) => frame.detections = d,
-                        Err(e) => frame.error = Some(e.to_string()),
-                    },
-                }
+                        Err(e) => frame.error = Some(e),
+                    }
+                    ms = begun.elapsed().as_secs_f64() * 1e3;
+                });
                 if let Some(pb) = progress {
                     pb.inc(1);
                 }
-                (frame, begun.elapsed().as_secs_f64() * 1e3 - decode_ms)
+                (frame, ms)
             },
         )
         .collect();
@@ -147,9 +99,125 @@ where
     for f in &mut frames {
         f.sort_by_key(|c| c.start);
     }
+    Ok((frames, timing(ms)))
+}
+
+fn timing(mut ms: Vec<f64>) -> DetectTiming {
     ms.sort_by(|a, b| a.total_cmp(b));
     let pick = |q: f64| ms.get(((ms.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
-    Ok((frames, DetectTiming { median_ms: pick(0.5), p90_ms: pick(0.9), frames: ms.len() }))
+    DetectTiming { median_ms: pick(0.5), p90_ms: pick(0.9), frames: ms.len() }
+}
+
+/// Decodes a recorded frame and hands its grey view (or why there is none) to `f`.
+fn with_view(px: &Pixels, c: &CameraCalibration, name: &str, f: impl FnOnce(Result<GrayView, String>)) {
+    let mat;
+    let view = match px {
+        Pixels::Jpeg(bytes) => {
+            mat = opencv::imgcodecs::imdecode(&Vector::from_slice(bytes), opencv::imgcodecs::IMREAD_GRAYSCALE);
+            match &mat {
+                Ok(m) if !m.empty() => m.data_bytes().ok().and_then(|b| GrayView::packed(m.cols() as u32, m.rows() as u32, b).ok()),
+                _ => None,
+            }
+        }
+        Pixels::Mono8 { width, height, step, data } => GrayView::new(*width, *height, *step, data).ok(),
+    };
+    f(match view {
+        None => Err("frame does not decode as an image".into()),
+        Some(v) if v.width != c.width || v.height != c.height => {
+            Err(format!("frame is {}x{}, the calibration says {}x{} (cameras.{name}.width/height)", v.width, v.height, c.width, c.height))
+        }
+        Some(v) if v.data.iter().all(|&p| p < 8) => Err("frame is black".into()),
+        Some(v) => Ok(v),
+    })
+}
+
+/// As [`camera_frames`] with the tracking detector: each camera's frames in time order, every
+/// frame searched where the last view poses, carried forward at constant velocity, put the
+/// board; a full-frame search when that fails. Returns, per camera, how many frames were tracked.
+pub fn camera_frames_tracking(
+    session: &Session,
+    cal: &Calibration,
+    progress: Option<&ProgressBar>,
+) -> Result<([Vec<CameraFrame>; 2], DetectTiming, [usize; 2]), RecordingError> {
+    let jobs = frame_jobs(session)?;
+    if let Some(pb) = progress {
+        pb.set_length(jobs.len() as u64);
+    }
+    let board = cal.board();
+    let run = |cam: usize| -> Result<(Vec<CameraFrame>, Vec<f64>, usize), RecordingError> {
+        let c = &cal.cameras[CAMERAS[cam].0];
+        let mut det = TrackingDetector::new(OpenCvArucoDetector::tag36h11()?, board, c.pinhole())?;
+        let mut mine: Vec<&(usize, u32, Nanos, Pixels)> = jobs.iter().filter(|j| j.0 == cam).collect();
+        mine.sort_by_key(|j| j.2);
+        let (mut out, mut ms, mut tracked) = (Vec::new(), Vec::new(), 0);
+        let mut history: Vec<(Nanos, Isometry3<f64>)> = Vec::new();
+        let period = 40_000_000;
+        for (_, seq, start, px) in mine {
+            let mut frame = CameraFrame { camera: cam, sequence: *seq, start: *start, detections: Vec::new(), error: None };
+            let prediction = match history.as_slice() {
+                [.., (ta, a), (tb, b)] if start - tb < 3 * period => {
+                    let xi = sonotrack_shared::se3::log(&(a.inverse() * b)) / ((tb - ta) as f64 * 1e-9);
+                    Some(b * sonotrack_shared::se3::exp(&(xi * ((start - tb) as f64 * 1e-9))))
+                }
+                [.., (tb, b)] if start - tb < 3 * period => Some(*b),
+                _ => None,
+            };
+            with_view(px, c, CAMERAS[cam].0, |view| match view {
+                Err(e) => frame.error = Some(e),
+                Ok(v) => {
+                    let begun = Instant::now();
+                    match det.detect_tracked(&v, prediction.as_ref()) {
+                        Ok((d, mode)) => {
+                            ms.push(begun.elapsed().as_secs_f64() * 1e3);
+                            tracked += (mode == SearchMode::Tracked) as usize;
+                            frame.detections = d;
+                        }
+                        Err(e) => frame.error = Some(e.to_string()),
+                    }
+                }
+            });
+            match solve_view(&frame.detections, &board, &c.pinhole(), &ViewPoseOptions::default()) {
+                Ok(v) => history.push((*start, v.t_board_cam)),
+                Err(_) => history.clear(),
+            }
+            if history.len() > 2 {
+                history.remove(0);
+            }
+            if let Some(pb) = progress {
+                pb.inc(1);
+            }
+            out.push(frame);
+        }
+        Ok((out, ms, tracked))
+    };
+    let (l, r) = rayon::join(|| run(0), || run(1));
+    let (l, r) = (l?, r?);
+    let mut ms = l.1;
+    ms.extend(r.1);
+    Ok(([l.0, r.0], timing(ms), [l.2, r.2]))
+}
+
+/// Which detector searches a recording's frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DetectorChoice {
+    /// OpenCV's aruco on every frame (in parallel).
+    OpenCv,
+    /// Ours: tracking from the last poses, full-frame search when lost.
+    Tracking,
+}
+
+/// Detects every camera frame of a session with the chosen detector; the per-camera count of
+/// frames found by tracking (0 for OpenCV).
+pub fn detect_session(
+    session: &Session,
+    cal: &Calibration,
+    choice: DetectorChoice,
+    progress: Option<&ProgressBar>,
+) -> Result<([Vec<CameraFrame>; 2], DetectTiming, [usize; 2]), RecordingError> {
+    match choice {
+        DetectorChoice::OpenCv => camera_frames(session, cal, OpenCvArucoDetector::tag36h11, progress).map(|(f, t)| (f, t, [0, 0])),
+        DetectorChoice::Tracking => camera_frames_tracking(session, cal, progress),
+    }
 }
 
 /// Every ultrasound frame's (sequence, capture time).
@@ -292,4 +360,37 @@ pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult
     }
     w.finish()?;
     Ok(())
+}
+
+/// Every camera frame of a session, with its camera, sequence and capture time.
+fn frame_jobs(session: &Session) -> Result<Vec<(usize, u32, Nanos, Pixels)>, RecordingError> {
+    let mut jobs: Vec<(usize, u32, Nanos, Pixels)> = Vec::new();
+    for (cam, (_, compressed, raw)) in CAMERAS.iter().enumerate() {
+        if session.channel_by_topic(compressed).is_some() {
+            for (m, c) in session.decode::<CompressedImage>(compressed)? {
+                jobs.push((cam, m.sequence, c.header.stamp, Pixels::Jpeg(c.data)));
+            }
+        } else if session.channel_by_topic(raw).is_some() {
+            for (m, i) in session.decode::<Image>(raw)? {
+                if i.encoding != "mono8" {
+                    return Err(RecordingError::Content {
+                        file: session.file.clone(),
+                        what: format!("camera frames on {raw} in {:?}: only mono8 raw frames are read", i.encoding),
+                    });
+                }
+                jobs.push((
+                    cam,
+                    m.sequence,
+                    i.header.stamp,
+                    Pixels::Mono8 { width: i.width, height: i.height, step: i.step, data: i.data },
+                ));
+            }
+        } else {
+            return Err(RecordingError::Content {
+                file: session.file.clone(),
+                what: format!("no {compressed} or {raw} topic for the {} camera", CAMERAS[cam].0),
+            });
+        }
+    }
+    Ok(jobs)
 }

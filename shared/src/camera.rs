@@ -19,6 +19,12 @@ pub struct PinholeCamera {
 }
 
 impl PinholeCamera {
+    /// An undistorted camera of the given size (focal length 1 px; only for images whose
+    /// intrinsics are unknown, where nothing is undistorted).
+    pub fn ideal(width: u32, height: u32) -> Self {
+        PinholeCamera { width, height, fx: 1.0, fy: 1.0, cx: 0.0, cy: 0.0, d: [0.0; 5] }
+    }
+
     /// Normalised image coordinates to pixels.
     pub fn distort(&self, x: f64, y: f64) -> (f64, f64) {
         let [k1, k2, p1, p2, k3] = self.d;

@@ -6,6 +6,7 @@
 //! [`sonotrack_shared::board::Board::tag_corners`].
 
 pub mod opencv_aruco;
+pub mod tracking;
 
 use serde::Serialize;
 use sonotrack_shared::image::{GrayView, ImageError};
