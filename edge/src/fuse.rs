@@ -127,17 +127,9 @@ pub fn solve_joint(
     for (f, v) in frames.iter().zip(&views) {
         let Ok(v) = v else { continue };
         let cam = &rig[f.camera];
-        let bad = |d: &TagDetection| {
-            // Keep what the single-view fit kept: corners within the rejection distance.
-            let t_cam_board = v.t_board_cam.inverse();
-            board.tag_corners(d.id).is_none_or(|c3| {
-                c3.iter().zip(&d.corners).any(|(p, o)| {
-                    cam.model.project(&(t_cam_board * p)).is_none_or(|(u, w)| (u - o[0]).hypot(w - o[1]) > opts.view.reject_px * 2.0)
-                })
-            })
-        };
         let mut seen = Vec::new();
-        for d in f.detections.iter().filter(|d| !bad(d)) {
+        // Exactly the tags the single-view fit kept.
+        for d in f.detections.iter().filter(|d| v.tag_ids.contains(&d.id)) {
             if seen.contains(&d.id) {
                 continue;
             }

@@ -45,7 +45,7 @@ enum Command {
     Detect {
         #[arg(required = true)]
         images: Vec<PathBuf>,
-        #[arg(long, value_enum, default_value = "opencv")]
+        #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
         /// One JSON object per image instead of text.
         #[arg(long)]
@@ -59,7 +59,7 @@ enum Command {
         session: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, value_enum, default_value = "opencv")]
+        #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
     },
     /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
@@ -74,7 +74,7 @@ enum Command {
         /// Only the first N sessions.
         #[arg(long)]
         limit: Option<usize>,
-        #[arg(long, value_enum, default_value = "opencv")]
+        #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
     },
 }
@@ -107,6 +107,8 @@ impl TagDetector for OursFullFrame {
     }
     fn detect(&mut self, image: &GrayView) -> Result<Vec<TagDetection>, sonotrack_edge::detect::DetectError> {
         self.0.set_camera(sonotrack_shared::camera::PinholeCamera::ideal(image.width, image.height));
+        // A photo's tone curve is unknown: locate edges in its pixel values as they are.
+        self.0.options.gamma = 1.0;
         self.0.detect_tracked(image, None).map(|(d, _)| d)
     }
 }

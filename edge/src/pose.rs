@@ -21,15 +21,17 @@ use crate::detect::TagDetection;
 pub struct ViewPoseOptions {
     /// Residuals beyond this many pixels are down-weighted (Huber).
     pub huber_px: f64,
-    /// A tag with a corner this far off after the first fit is dropped, px.
+    /// A tag with a corner further off after the first fit than 4 median corner residuals is
+    /// dropped, but never for less than `reject_floor_px`, always beyond `reject_px`.
     pub reject_px: f64,
+    pub reject_floor_px: f64,
     /// Fewer tags than this and the view gives no pose.
     pub min_tags: usize,
 }
 
 impl Default for ViewPoseOptions {
     fn default() -> Self {
-        ViewPoseOptions { huber_px: 1.0, reject_px: 3.0, min_tags: 2 }
+        ViewPoseOptions { huber_px: 1.0, reject_px: 3.0, reject_floor_px: 1.0, min_tags: 2 }
     }
 }
 
@@ -39,6 +41,8 @@ pub struct ViewPose {
     pub t_board_cam: Isometry3<f64>,
     pub tags_used: usize,
     pub tags_rejected: usize,
+    /// The tags the pose rests on (the rest were rejected).
+    pub tag_ids: Vec<u32>,
     pub reprojection_rms_px: f64,
     /// Over `[translation mm (camera axes); rotation rad]` of the right perturbation.
     pub covariance: Matrix6<f64>,
@@ -209,12 +213,16 @@ pub fn solve_view(
     let norm: Vec<(f64, f64)> = obs.iter().map(|&(u, v)| cam.undistort(u, v)).collect();
     let start = initial_pose(&pts, &norm).ok_or(ViewPoseError::Degenerate)?.inverse();
     let first = refine(cam, &pts, &obs, start, opts.huber_px);
-    // Drop whole tags with a corner far off the fitted board (a misread or a half-hidden tag).
+    // Drop whole tags with a corner far off the fitted board (a misread or a half-hidden tag),
+    // "far" relative to how well the detector's corners fit in general.
     let before = tags.len();
+    let mut corner_res: Vec<f64> = first.residuals.chunks(2).map(|r| r[0].hypot(r[1])).collect();
+    corner_res.sort_by(|a, b| a.total_cmp(b));
+    let reject = (4.0 * corner_res[corner_res.len() / 2]).clamp(opts.reject_floor_px, opts.reject_px);
     let kept: Vec<_> = tags
         .iter()
         .enumerate()
-        .filter(|(i, _)| (0..4).all(|k| first.residuals[8 * i + 2 * k].hypot(first.residuals[8 * i + 2 * k + 1]) <= opts.reject_px))
+        .filter(|(i, _)| (0..4).all(|k| first.residuals[8 * i + 2 * k].hypot(first.residuals[8 * i + 2 * k + 1]) <= reject))
         .map(|(_, t)| *t)
         .collect();
     if kept.len() < opts.min_tags {
@@ -230,6 +238,7 @@ pub fn solve_view(
         t_board_cam: fit.t_board_cam,
         tags_used: kept.len(),
         tags_rejected: before - kept.len(),
+        tag_ids: kept.iter().map(|t| t.0).collect(),
         reprojection_rms_px: rms,
         covariance,
     })

@@ -67,9 +67,43 @@ fn opencv_finds_most_of_the_real_photos_tags_where_apriltag_3_does() {
 }
 
 #[test]
-fn the_command_line_prints_detections_and_names_bad_files() {
+fn our_full_frame_mode_puts_corners_within_half_a_pixel_of_apriltag_3() {
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
     let out = Command::new(bin).arg("detect").arg(photo()).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["detector"], "ours");
+    let found: Vec<[[f64; 2]; 4]> = v["detections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            let c = d["corners"].as_array().unwrap();
+            std::array::from_fn(|k| [c[k][0].as_f64().unwrap(), c[k][1].as_f64().unwrap()])
+        })
+        .collect();
+    let mut matched = 0;
+    let mut errors = Vec::new();
+    for r in reference() {
+        let rc = centre(&r);
+        let Some(d) = found.iter().find(|d| (centre(d)[0] - rc[0]).hypot(centre(d)[1] - rc[1]) < 5.0) else { continue };
+        matched += 1;
+        for p in &r {
+            errors.push(d.iter().map(|q| (q[0] - p[0]).hypot(q[1] - p[1])).fold(f64::MAX, f64::min));
+        }
+    }
+    // Every tag reported is one AprilTag 3 found (OpenCV's extra one fails our code check).
+    assert_eq!(matched, found.len());
+    // Measured: 6 of AprilTag 3's 10; the candidates still come from OpenCV's full-frame search.
+    assert!(matched >= 6, "{matched}");
+    let worst = errors.iter().cloned().fold(0.0, f64::max);
+    assert!(worst < 0.5, "worst corner {worst} px from AprilTag 3's");
+}
+
+#[test]
+fn the_command_line_prints_detections_and_names_bad_files() {
+    let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
+    let out = Command::new(bin).arg("detect").arg(photo()).args(["--json", "--detector", "opencv"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["width"], 799);

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 use sonotrack_edge::bench::score_session;
-use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_edge::recording::DetectorChoice;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
@@ -66,7 +66,7 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
     );
 
     let cal = Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "a").unwrap();
-    let score = score_session(&input_session, &cal, OpenCvArucoDetector::tag36h11).unwrap();
+    let score = score_session(&input_session, &cal, DetectorChoice::Tracking).unwrap();
     let [left, right, dual] = &score.metrics;
     println!(
         "L AD {:.3} MD {:.3}, R AD {:.3} MD {:.3}, Dual AD {:.3} MD {:.3}; achieved {:.3} mm, CRLB {:.3} mm",

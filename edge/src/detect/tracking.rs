@@ -36,11 +36,13 @@ pub struct TrackingOptions {
     pub min_verified: usize,
     /// Data bits that may read wrong in a verified tag.
     pub max_bit_errors: u32,
+    /// The camera's response, `value = linear^(1/gamma)`: edges are located in linear light.
+    pub gamma: f64,
 }
 
 impl Default for TrackingOptions {
     fn default() -> Self {
-        TrackingOptions { search_px: 5.0, min_cell_px: 3.0, min_verified: 8, max_bit_errors: 2 }
+        TrackingOptions { search_px: 5.0, min_cell_px: 3.0, min_verified: 8, max_bit_errors: 2, gamma: 2.2 }
     }
 }
 
@@ -206,11 +208,25 @@ impl<F: TagDetector> TrackingDetector<F> {
                 if normal.dot(&(seed - centre)) < 0.0 {
                     normal = -normal;
                 }
-                if let Some(p) = self.edge_point(img, &seed, &normal, half) {
-                    pts.push(self.undistort(&p));
+                if let Some(e) = self.edge_point(img, &seed, &normal, half) {
+                    pts.push(e);
                 }
             }
-            lines.push(fit_line(&pts)?);
+            // Every edge point of a clean side sees the same black and the same white; where the
+            // hand or the arm covers part of the side or the gap beside it, they differ.
+            let median = |mut v: Vec<f64>| {
+                v.sort_by(|a, b| a.total_cmp(b));
+                v.get(v.len() / 2).copied().unwrap_or(0.0)
+            };
+            let dark = median(pts.iter().map(|e| e.1).collect());
+            let bright = median(pts.iter().map(|e| e.2).collect());
+            let tol = 0.25 * (bright - dark);
+            let good: Vec<Vector2<f64>> =
+                pts.iter().filter(|e| (e.1 - dark).abs() <= tol && (e.2 - bright).abs() <= tol).map(|e| self.undistort(&e.0)).collect();
+            if good.len() < 9 {
+                return None;
+            }
+            lines.push(fit_line(&good)?);
         }
         let mut corners_und = [Vector2::zeros(); 4];
         for i in 0..4 {
@@ -228,7 +244,8 @@ impl<F: TagDetector> TrackingDetector<F> {
     /// The position of the dark-to-bright step crossing `seed` along `normal` (pointing out of
     /// the tag): strongest gradient within the search distance, then its sub-pixel position by
     /// area along the pixel row or column that best follows the normal.
-    fn edge_point(&self, img: &GrayView, seed: &Vector2<f64>, normal: &Vector2<f64>, half: i64) -> Option<Vector2<f64>> {
+    /// Returns the point with the linear dark and bright levels on either side.
+    fn edge_point(&self, img: &GrayView, seed: &Vector2<f64>, normal: &Vector2<f64>, half: i64) -> Option<(Vector2<f64>, f64, f64)> {
         let r = self.options.search_px;
         let steps = (2.0 * r / 0.5) as i32;
         let mut best = (0.0, 0.0);
@@ -256,8 +273,8 @@ impl<F: TagDetector> TrackingDetector<F> {
             if x < 0 || y < 0 || x >= img.width as i64 || y >= img.height as i64 {
                 return None;
             }
-            // The camera's gamma: the area method needs linear intensity.
-            vals[j] = (img.at(x as u32, y as u32) as f64 / 255.0).powf(2.2);
+            // The area method needs linear intensity.
+            vals[j] = (img.at(x as u32, y as u32) as f64 / 255.0).powf(self.options.gamma);
         }
         let (dark, bright) = (vals[0], vals[vals.len() - 1]);
         if bright - dark < 0.05 {
@@ -265,7 +282,8 @@ impl<F: TagDetector> TrackingDetector<F> {
         }
         let bright_len: f64 = vals.iter().map(|v| ((v - dark) / (bright - dark)).clamp(0.0, 1.0)).sum();
         let along = (vals.len() as f64 - 0.5 - bright_len - half as f64) * dir as f64;
-        Some(if horizontal { Vector2::new(x0 as f64 + along, y0 as f64) } else { Vector2::new(x0 as f64, y0 as f64 + along) })
+        let p = if horizontal { Vector2::new(x0 as f64 + along, y0 as f64) } else { Vector2::new(x0 as f64, y0 as f64 + along) };
+        Some((p, dark, bright))
     }
 
     /// Reads the tag's cells through its corners; the margin (0-100) if it is `id` with a black
@@ -292,10 +310,12 @@ impl<F: TagDetector> TrackingDetector<F> {
                 }
             }
         }
-        // Half a cell outside the border is the white gap between tags.
+        // A cell outside the border is the middle of the white gap between tags (where the
+        // forearm lies over the gap it is not white, but the tag is still good: the mean is
+        // only the threshold's white level).
         for k in 0..cells {
             let s = (k as f64 + 0.5) * cell;
-            for (u, v) in [(s, -0.5 * cell), (s, 1.0 + 0.5 * cell), (-0.5 * cell, s), (1.0 + 0.5 * cell, s)] {
+            for (u, v) in [(s, -cell), (s, 1.0 + cell), (-cell, s), (1.0 + cell, s)] {
                 if let Some(x) = sample(u, v) {
                     white.push(x);
                 }
@@ -307,6 +327,7 @@ impl<F: TagDetector> TrackingDetector<F> {
         if contrast < 20.0 || white.len() < 16 {
             return None;
         }
+        // The white gap all round the tag must be white: a hand or an arm over part of it is not.
         let threshold = black_level + contrast / 2.0;
         if border.iter().any(|&v| v > threshold) {
             return None;

@@ -1,0 +1,79 @@
+//! The tracking detector on rendered frames: corners against the simulator's truth, on
+//! noise-free renders and at the default noise and blur, and half-hidden tags kept out.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_edge::detect::tracking::{SearchMode, TrackingDetector};
+use sonotrack_hil_tests::camera::SensorOptions;
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::{schedule, World};
+use sonotrack_shared::image::GrayView;
+
+/// Corner errors (px) of the tracking detector over some frames of both cameras: of fully
+/// visible tags, and of the reported tags that were partly hidden.
+fn corner_errors(samples: usize, sensor: SensorOptions) -> (Vec<f64>, Vec<f64>, usize) {
+    let mut cfg = SimConfig::new(Pattern::Zigzag, 17, 3.0);
+    cfg.samples = samples;
+    let world = World::new(&cfg).unwrap();
+    let sched = schedule(&world);
+    let (mut errors, mut hidden, mut reported) = (Vec::new(), Vec::new(), 0);
+    for cam in 0..2 {
+        let name = ["left", "right"][cam];
+        let mut det = TrackingDetector::new(
+            OpenCvArucoDetector::tag36h11().unwrap(),
+            world.calibration.board(),
+            world.calibration.cameras[name].pinhole(),
+        )
+        .unwrap();
+        for e in sched.cameras[cam].iter().step_by(30).take(3) {
+            let (frame, truth) = world.render_camera(e, &sensor);
+            let view = GrayView::packed(frame.width, frame.height, &frame.pixels).unwrap();
+            // A prediction 1.5 mm and 0.3 deg off, as carrying the last poses forward gives.
+            let t_board_cam = world.probe_at(e.exposure_start) * world.t_probe_cam[cam];
+            let off = Isometry3::from_parts(
+                Translation3::new(1.0, -1.0, 0.5),
+                UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.1).normalize() * 0.3f64.to_radians()),
+            );
+            let (found, mode) = det.detect_tracked(&view, Some(&(t_board_cam * off))).unwrap();
+            assert_eq!(mode, SearchMode::Tracked);
+            for d in &found {
+                let t = truth.iter().find(|t| t.id == d.id).expect("a reported tag is one the camera sees");
+                reported += 1;
+                let bucket = if t.visible.iter().all(|v| *v) { &mut errors } else { &mut hidden };
+                for (c, g) in d.corners.iter().zip(&t.corners) {
+                    bucket.push((c[0] - g.0).hypot(c[1] - g.1));
+                }
+            }
+        }
+    }
+    (errors, hidden, reported)
+}
+
+fn rms(e: &[f64]) -> f64 {
+    (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
+}
+
+#[test]
+fn noise_free_corners_within_a_tenth_of_a_pixel() {
+    let (errors, hidden, reported) = corner_errors(16, SensorOptions::clean());
+    println!("noise-free: {} corners, RMS {:.3} px; {} of {reported} tags partly hidden", errors.len(), rms(&errors), hidden.len() / 4);
+    assert!(errors.len() > 400);
+    assert!(rms(&errors) <= 0.1, "{}", rms(&errors));
+}
+
+#[test]
+fn default_noise_and_blur_corners_within_a_quarter_pixel_and_half_hidden_tags_harmless() {
+    let (errors, hidden, reported) = corner_errors(4, SensorOptions::default());
+    let worst_hidden = hidden.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "default noise: {} corners, RMS {:.3} px; {} of {reported} tags partly hidden, worst corner {worst_hidden:.3} px",
+        errors.len(),
+        rms(&errors),
+        hidden.len() / 4
+    );
+    assert!(rms(&errors) <= 0.25, "{}", rms(&errors));
+    // A tag the hand or the arm half covers mostly fails its checks; one that slips through is
+    // at most a pixel or two off, which the pose's geometric check drops.
+    assert!(worst_hidden < 2.0, "{hidden:?}");
+}
