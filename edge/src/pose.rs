@@ -31,7 +31,7 @@ pub struct ViewPoseOptions {
 
 impl Default for ViewPoseOptions {
     fn default() -> Self {
-        ViewPoseOptions { huber_px: 1.0, reject_px: 3.0, reject_floor_px: 1.0, min_tags: 2 }
+        ViewPoseOptions { huber_px: 1.0, reject_px: 3.0, reject_floor_px: 1.0, min_tags: 3 }
     }
 }
 
@@ -314,7 +314,7 @@ mod tests {
         let truth = from_report_vector(&[300.0, 420.0, -230.0, 8.0, 12.0, 95.0]);
         let dets = synthetic(&truth, 0.0);
         let e = solve_view(&dets[..1], &Board::default(), &cam(), &ViewPoseOptions::default()).unwrap_err();
-        assert_eq!(e, ViewPoseError::TooFewTags { found: 1, needed: 2 });
+        assert_eq!(e, ViewPoseError::TooFewTags { found: 1, needed: 3 });
         let unknown = vec![TagDetection { id: 400, corners: [[0.0; 2]; 4], decision_margin: None }];
         assert!(solve_view(&unknown, &Board::default(), &cam(), &ViewPoseOptions::default()).is_err());
     }

@@ -358,11 +358,14 @@ impl<F: TagDetector> TrackingDetector<F> {
                 return Ok((found, SearchMode::Tracked));
             }
         }
+        // Lost: the full-frame search. A tag it found that our refinement cannot confirm (motion
+        // blur in a fast turn, a code read through glare) is kept with the full-frame corners, so
+        // tracking can start again; the pose's geometric check still judges it.
         let candidates = self.full_frame.detect(img)?;
         let refined = candidates
-            .iter()
+            .into_iter()
             .filter(|d| d.id < self.board.tag_count())
-            .filter_map(|d| self.refine(img, d.id, &d.corners.map(|p| Vector2::new(p[0], p[1]))))
+            .map(|d| self.refine(img, d.id, &d.corners.map(|p| Vector2::new(p[0], p[1]))).unwrap_or(d))
             .collect();
         Ok((refined, SearchMode::FullFrame))
     }
