@@ -109,6 +109,8 @@ impl TagDetector for OursFullFrame {
         self.0.set_camera(sonotrack_shared::camera::PinholeCamera::ideal(image.width, image.height));
         // A photo's tone curve is unknown: locate edges in its pixel values as they are.
         self.0.options.gamma = 1.0;
+        // No pose checks a bare detection: report only what our code check confirmed.
+        self.0.options.keep_unconfirmed = false;
         self.0.detect_tracked(image, None).map(|(d, _)| d)
     }
 }

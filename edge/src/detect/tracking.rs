@@ -38,11 +38,14 @@ pub struct TrackingOptions {
     pub max_bit_errors: u32,
     /// The camera's response, `value = linear^(1/gamma)`: edges are located in linear light.
     pub gamma: f64,
+    /// In a full-frame search, keep the tags our refinement cannot confirm, with the full-frame
+    /// detector's corners (for a pose solver that checks geometry; not for a bare detection).
+    pub keep_unconfirmed: bool,
 }
 
 impl Default for TrackingOptions {
     fn default() -> Self {
-        TrackingOptions { search_px: 5.0, min_cell_px: 3.0, min_verified: 8, max_bit_errors: 2, gamma: 2.2 }
+        TrackingOptions { search_px: 5.0, min_cell_px: 3.0, min_verified: 8, max_bit_errors: 2, gamma: 2.2, keep_unconfirmed: true }
     }
 }
 
@@ -362,10 +365,11 @@ impl<F: TagDetector> TrackingDetector<F> {
         // blur in a fast turn, a code read through glare) is kept with the full-frame corners, so
         // tracking can start again; the pose's geometric check still judges it.
         let candidates = self.full_frame.detect(img)?;
+        let keep = self.options.keep_unconfirmed;
         let refined = candidates
             .into_iter()
             .filter(|d| d.id < self.board.tag_count())
-            .map(|d| self.refine(img, d.id, &d.corners.map(|p| Vector2::new(p[0], p[1]))).unwrap_or(d))
+            .filter_map(|d| self.refine(img, d.id, &d.corners.map(|p| Vector2::new(p[0], p[1]))).or(keep.then_some(d)))
             .collect();
         Ok((refined, SearchMode::FullFrame))
     }
