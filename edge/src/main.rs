@@ -280,8 +280,9 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         pb.inc(1);
     }
     pb.finish_and_clear();
+    let name = if kind == DetectorKind::Ours { "ours (tracking)" } else { "opencv" };
     println!(
-        "benchmark set {} ({} sessions, {} s each), detector opencv, image-centre pose against ground truth",
+        "benchmark set {} ({} sessions, {} s each), detector {name}, image-centre pose against ground truth",
         set.name,
         scores.len(),
         set.duration_s
