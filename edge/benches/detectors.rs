@@ -11,7 +11,7 @@ use clap::Parser;
 use opencv::core::Vector;
 use opencv::prelude::*;
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
-use sonotrack_edge::detect::tracking::TrackingDetector;
+use sonotrack_edge::detect::tracking::{PosePredictor, TrackingDetector};
 use sonotrack_edge::detect::{TagDetection, TagDetector};
 use sonotrack_edge::pose::{solve_view, ViewPoseOptions};
 use sonotrack_shared::bench::BenchSet;
@@ -117,29 +117,17 @@ fn main() {
             let truth: std::collections::HashMap<u32, TagCorners> =
                 s.decode::<TagCorners>(gt_topic).unwrap().into_iter().map(|(m, t)| (m.sequence, t)).collect();
             let mut tracker = TrackingDetector::new(OpenCvArucoDetector::tag36h11().unwrap(), cal.board(), model.clone()).unwrap();
-            let mut history: Vec<(i64, nalgebra::Isometry3<f64>)> = Vec::new();
+            let mut predictor = PosePredictor::default();
             for (m, jpg) in s.decode::<CompressedImage>(img_topic).unwrap().into_iter().take(args.frames) {
                 let Some(gt) = truth.get(&m.sequence) else { continue };
                 let mat = opencv::imgcodecs::imdecode(&Vector::from_slice(&jpg.data), opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
                 let view = GrayView::packed(mat.cols() as u32, mat.rows() as u32, mat.data_bytes().unwrap()).unwrap();
                 let t = jpg.header.stamp;
-                let prediction = match history.as_slice() {
-                    [.., (ta, a), (tb, b)] => {
-                        let xi = sonotrack_shared::se3::log(&(a.inverse() * b)) / ((tb - ta) as f64 * 1e-9);
-                        Some(b * sonotrack_shared::se3::exp(&(xi * ((t - tb) as f64 * 1e-9))))
-                    }
-                    _ => None,
-                };
+                let prediction = predictor.predict(t);
                 let begun = Instant::now();
                 let (tracked, _) = tracker.detect_tracked(&view, prediction.as_ref()).unwrap();
                 scores[0].add(begun.elapsed().as_secs_f64() * 1e3, &corners_of(&tracked), gt);
-                match solve_view(&tracked, &cal.board(), &model, &ViewPoseOptions::default()) {
-                    Ok(v) => history.push((t, v.t_board_cam)),
-                    Err(_) => history.clear(),
-                }
-                if history.len() > 2 {
-                    history.remove(0);
-                }
+                predictor.update(t, solve_view(&tracked, &cal.board(), &model, &ViewPoseOptions::default()).ok().map(|v| v.t_board_cam));
                 let begun = Instant::now();
                 let (full, _) = tracker.detect_tracked(&view, None).unwrap();
                 scores[1].add(begun.elapsed().as_secs_f64() * 1e3, &corners_of(&full), gt);

@@ -16,7 +16,7 @@ use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
 use sonotrack_shared::Nanos;
 
 use crate::detect::opencv_aruco::OpenCvArucoDetector;
-use crate::detect::tracking::{SearchMode, TrackingDetector};
+use crate::detect::tracking::{PosePredictor, SearchMode, TrackingDetector};
 use crate::detect::{DetectError, TagDetector};
 use crate::pose::{solve_view, ViewPoseOptions};
 use crate::track::{CameraFrame, TrackResult, TrackingConfig};
@@ -150,18 +150,10 @@ pub fn camera_frames_tracking(
         let mut mine: Vec<&(usize, u32, Nanos, Pixels)> = jobs.iter().filter(|j| j.0 == cam).collect();
         mine.sort_by_key(|j| j.2);
         let (mut out, mut ms, mut tracked) = (Vec::new(), Vec::new(), 0);
-        let mut history: Vec<(Nanos, Isometry3<f64>)> = Vec::new();
-        let period = 40_000_000;
+        let mut predictor = PosePredictor::default();
         for (_, seq, start, px) in mine {
             let mut frame = CameraFrame { camera: cam, sequence: *seq, start: *start, detections: Vec::new(), error: None };
-            let prediction = match history.as_slice() {
-                [.., (ta, a), (tb, b)] if start - tb < 3 * period => {
-                    let xi = sonotrack_shared::se3::log(&(a.inverse() * b)) / ((tb - ta) as f64 * 1e-9);
-                    Some(b * sonotrack_shared::se3::exp(&(xi * ((start - tb) as f64 * 1e-9))))
-                }
-                [.., (tb, b)] if start - tb < 3 * period => Some(*b),
-                _ => None,
-            };
+            let prediction = predictor.predict(*start);
             with_view(px, c, CAMERAS[cam].0, |view| match view {
                 Err(e) => frame.error = Some(e),
                 Ok(v) => {
@@ -176,13 +168,10 @@ pub fn camera_frames_tracking(
                     }
                 }
             });
-            match solve_view(&frame.detections, &board, &c.pinhole(), &ViewPoseOptions::default()) {
-                Ok(v) => history.push((*start, v.t_board_cam)),
-                Err(_) => history.clear(),
-            }
-            if history.len() > 2 {
-                history.remove(0);
-            }
+            predictor.update(
+                *start,
+                solve_view(&frame.detections, &board, &c.pinhole(), &ViewPoseOptions::default()).ok().map(|v| v.t_board_cam),
+            );
             if let Some(pb) = progress {
                 pb.inc(1);
             }

@@ -169,17 +169,18 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
                 .as_ref()
                 .and_then(|r| r.as_ref().ok())
                 .and_then(|(_, views)| view_frames.iter().position(|v| v.camera == f.camera).and_then(|k| views.get(k).cloned()));
+            let failed = |reason: String| ViewSample {
+                camera: f.camera,
+                sequence: f.sequence,
+                t,
+                t_board_probe: None,
+                covariance: Matrix6::zeros(),
+                tags_used: 0,
+                reprojection_rms_px: f64::NAN,
+                reason,
+            };
             let sample = match (&f.error, view) {
-                (Some(e), _) => ViewSample {
-                    camera: f.camera,
-                    sequence: f.sequence,
-                    t,
-                    t_board_probe: None,
-                    covariance: Matrix6::zeros(),
-                    tags_used: 0,
-                    reprojection_rms_px: f64::NAN,
-                    reason: e.clone(),
-                },
+                (Some(e), _) => failed(e.clone()),
                 (None, Some(Ok(v))) => {
                     let t_probe_cam = cfg.rig[f.camera].t_probe_cam;
                     let ad = adjoint(&t_probe_cam);
@@ -194,26 +195,8 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
                         reason: String::new(),
                     }
                 }
-                (None, Some(Err(e))) => ViewSample {
-                    camera: f.camera,
-                    sequence: f.sequence,
-                    t,
-                    t_board_probe: None,
-                    covariance: Matrix6::zeros(),
-                    tags_used: 0,
-                    reprojection_rms_px: f64::NAN,
-                    reason: e.to_string(),
-                },
-                (None, None) => ViewSample {
-                    camera: f.camera,
-                    sequence: f.sequence,
-                    t,
-                    t_board_probe: None,
-                    covariance: Matrix6::zeros(),
-                    tags_used: 0,
-                    reprojection_rms_px: f64::NAN,
-                    reason: "no view pose".into(),
-                },
+                (None, Some(Err(e))) => failed(e.to_string()),
+                (None, None) => failed("no view pose".into()),
             };
             out.views[f.camera].push(sample);
         }

@@ -49,6 +49,44 @@ impl Default for TrackingOptions {
     }
 }
 
+/// Carries a camera's last two board poses forward at constant velocity: the tracking
+/// detector's prediction for the next frame. Forgets after a failed frame or a long gap.
+#[derive(Clone, Debug, Default)]
+pub struct PosePredictor {
+    history: Vec<(sonotrack_shared::Nanos, Isometry3<f64>)>,
+}
+
+impl PosePredictor {
+    /// Longest gap to carry a pose across.
+    const MAX_GAP_NS: sonotrack_shared::Nanos = 120_000_000;
+
+    /// Records the pose solved for the frame at `t` (`None` when the frame gave none).
+    pub fn update(&mut self, t: sonotrack_shared::Nanos, t_board_cam: Option<Isometry3<f64>>) {
+        match t_board_cam {
+            Some(p) => {
+                self.history.push((t, p));
+                if self.history.len() > 2 {
+                    self.history.remove(0);
+                }
+            }
+            None => self.history.clear(),
+        }
+    }
+
+    /// The pose expected at `t`, if the history is recent enough.
+    pub fn predict(&self, t: sonotrack_shared::Nanos) -> Option<Isometry3<f64>> {
+        use sonotrack_shared::se3::{exp, log};
+        match self.history.as_slice() {
+            [.., (ta, a), (tb, b)] if t - tb < Self::MAX_GAP_NS && tb > ta => {
+                let xi = log(&(a.inverse() * b)) / ((tb - ta) as f64 * 1e-9);
+                Some(b * exp(&(xi * ((t - tb) as f64 * 1e-9))))
+            }
+            [.., (tb, b)] if t - tb < Self::MAX_GAP_NS => Some(*b),
+            _ => None,
+        }
+    }
+}
+
 /// Tracks the board in one camera's frames.
 pub struct TrackingDetector<F: TagDetector> {
     full_frame: F,
@@ -392,6 +430,20 @@ impl<F: TagDetector> TrackingDetector<F> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn predictor_carries_the_motion_forward_and_forgets_after_a_failure() {
+        use sonotrack_shared::se3::from_report_vector;
+        let mut p = PosePredictor::default();
+        assert!(p.predict(0).is_none());
+        p.update(0, Some(from_report_vector(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0])));
+        p.update(33_000_000, Some(from_report_vector(&[1.0, 0.0, 0.0, 0.0, 0.0, 2.0])));
+        let next = p.predict(66_000_000).unwrap();
+        assert!((next.translation.x - 2.0).abs() < 0.05 && (sonotrack_shared::se3::to_report_vector(&next)[5] - 4.0).abs() < 1e-6);
+        assert!(p.predict(33_000_000 + 200_000_000).is_none(), "too long a gap");
+        p.update(66_000_000, None);
+        assert!(p.predict(70_000_000).is_none());
+    }
 
     #[test]
     fn square_homography_maps_the_unit_square_to_the_quad() {
