@@ -196,7 +196,7 @@ impl<F: TagDetector> TrackingDetector<F> {
         let t_cam_board = t_board_cam.inverse();
         let (w, h) = (self.camera.width as f64, self.camera.height as f64);
         // Sides near the image border lose only the seeds whose search leaves the image.
-        let margin = 2.0;
+        let margin = 0.5;
         (0..self.board.tag_count())
             .filter_map(|id| {
                 let c3 = self.board.tag_corners(id)?;
@@ -264,7 +264,7 @@ impl<F: TagDetector> TrackingDetector<F> {
             let tol = 0.25 * (bright - dark);
             let good: Vec<Vector2<f64>> =
                 pts.iter().filter(|e| (e.1 - dark).abs() <= tol && (e.2 - bright).abs() <= tol).map(|e| self.undistort(&e.0)).collect();
-            if good.len() < 9 {
+            if good.len() < 6 {
                 return None;
             }
             lines.push(fit_line(&good)?);
