@@ -69,6 +69,11 @@ impl ProbeEstimate {
     pub fn both_views(&self) -> bool {
         self.tags_used[0] > 0 && self.tags_used[1] > 0
     }
+    /// 1 sigma of the translation, mm (root of the covariance's translation trace).
+    pub fn translation_sigma_mm(&self) -> f64 {
+        self.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt()
+    }
+
     /// The pose at `t` along the fitted twist.
     pub fn at(&self, t: Nanos) -> Isometry3<f64> {
         self.t_board_probe * se3::exp(&(self.velocity * ((t - self.t_ref) as f64 * 1e-9)))

@@ -26,6 +26,10 @@ pub struct TrackingConfig {
     pub image_centre_mm: [f64; 2],
     /// Nominal camera frame period.
     pub camera_period_ns: Nanos,
+    /// A fused pose less certain than this (1 sigma of its translation, mm) is not trusted: a
+    /// fast turn that blurred most tags away leaves a few, and a pose on a few is worse than
+    /// interpolating across it.
+    pub max_translation_sigma_mm: f64,
     pub fuse: FuseOptions,
 }
 
@@ -45,6 +49,7 @@ impl TrackingConfig {
                 (u.output_height as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[1],
             ],
             camera_period_ns: (1e9 / camera_fps) as Nanos,
+            max_translation_sigma_mm: 0.3,
             fuse: FuseOptions::default(),
         }
     }
@@ -201,6 +206,17 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
             out.views[f.camera].push(sample);
         }
         match result {
+            Some(Ok((est, _))) if est.translation_sigma_mm() > cfg.max_translation_sigma_mm => out.fused.push(FusedSample {
+                t: est.t_ref,
+                estimate: None,
+                reason: format!(
+                    "uncertain: translation sigma {:.2} mm > {} mm ({} + {} tags)",
+                    est.translation_sigma_mm(),
+                    cfg.max_translation_sigma_mm,
+                    est.tags_used[0],
+                    est.tags_used[1]
+                ),
+            }),
             Some(Ok((est, _))) => {
                 prior = Some((est.t_ref, est.velocity));
                 let reason = if est.both_views() {
