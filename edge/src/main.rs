@@ -1,9 +1,8 @@
 //! `sonotrack-edge`: the edge runtime on the probe holder's board.
 //!
-//! Today it inspects recordings (what the edge wrote, or the simulator): topics, rates, the frames
-//! each device lost, and how much of a damaged file is still readable; and it shows what a tag
-//! detector finds in any photo or frame. Pose tracking, the live runtime and the links grow here
-//! next (see the open issues).
+//! Today: offline tracking of recorded sessions (`process`), its accuracy on a benchmark set
+//! (`bench-tracking`), what a detector sees in a photo (`detect`), and what a recording holds
+//! (`inspect`). The live runtime (capture, shared-memory bus, links) grows here next.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -21,8 +20,7 @@ use sonotrack_shared::bench::BenchSet;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::summary::summarize;
-use sonotrack_shared::session::Session;
-use sonotrack_shared::session::CALIBRATION_ATTACHMENT;
+use sonotrack_shared::session::{Session, CALIBRATION_ATTACHMENT};
 
 #[derive(Parser)]
 #[command(name = "sonotrack-edge", version, about = "sonotrack edge runtime")]
