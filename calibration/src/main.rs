@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::se3::to_report_vector;
-use sonotrack_shared::session::{Session, CALIBRATION_ATTACHMENT};
+use sonotrack_shared::session::Session;
 
 #[derive(Parser)]
 #[command(name = "sonotrack-calib", version, about = "sonotrack calibration toolkit")]
@@ -32,10 +32,7 @@ enum Command {
 
 fn load(file: &Path) -> Result<Calibration, String> {
     if file.extension().is_some_and(|e| e == "mcap") {
-        let s = Session::open(file).map_err(|e| e.to_string())?;
-        let a = s.attachment(CALIBRATION_ATTACHMENT).ok_or_else(|| format!("{}: no {CALIBRATION_ATTACHMENT} attached", file.display()))?;
-        let text = std::str::from_utf8(&a.data).map_err(|_| format!("{}: {CALIBRATION_ATTACHMENT} is not UTF-8", file.display()))?;
-        Calibration::from_toml_str(text, &format!("{}:{CALIBRATION_ATTACHMENT}", file.display())).map_err(|e| e.to_string())
+        Session::open(file).and_then(|s| s.calibration()).map_err(|e| e.to_string())
     } else {
         Calibration::load(file).map_err(|e| e.to_string())
     }

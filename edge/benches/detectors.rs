@@ -15,10 +15,9 @@ use sonotrack_edge::detect::tracking::{PosePredictor, TrackingDetector};
 use sonotrack_edge::detect::{TagDetection, TagDetector};
 use sonotrack_edge::pose::{solve_view, ViewPoseOptions};
 use sonotrack_shared::bench::BenchSet;
-use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::msgs::{CompressedImage, TagCorners};
-use sonotrack_shared::session::{topics, Session, CALIBRATION_ATTACHMENT};
+use sonotrack_shared::session::{topics, Session};
 
 #[derive(Parser)]
 struct Args {
@@ -104,9 +103,7 @@ fn main() {
     let (mut at2, mut at1) = (at(2.0), at(1.0));
     for path in set.paths(&dir).into_iter().take(args.sessions) {
         let s = Session::open(&path).unwrap_or_else(|e| panic!("{e}; generate the set with sonotrack-sim generate-set"));
-        let cal =
-            Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "attachment")
-                .unwrap();
+        let cal = s.calibration().unwrap();
         for (cam, (img_topic, gt_topic)) in
             [(topics::CAM_LEFT_COMPRESSED, topics::GT_CAM_LEFT_CORNERS), (topics::CAM_RIGHT_COMPRESSED, topics::GT_CAM_RIGHT_CORNERS)]
                 .iter()

@@ -10,7 +10,7 @@ use sonotrack_shared::session::msgs::{PoseStamped, TagCorners};
 use sonotrack_shared::session::{topics, Session};
 
 use crate::fuse::SampledTrajectory;
-use crate::recording::{detect_session, us_captures, DetectTiming, DetectorChoice, RecordingError};
+use crate::recording::{detect_session, us_captures, DetectTiming, DetectedFrames, DetectorChoice, RecordingError};
 use crate::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
 
 /// The three estimators of Table 2 that the camera branch gives.
@@ -86,7 +86,7 @@ fn corner_stats(session: &Session, frames: &[Vec<CameraFrame>; 2]) -> Result<(f6
 /// Tracks one recording and scores it against its ground truth.
 pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorChoice) -> Result<SessionScore, RecordingError> {
     let mut cfg = TrackingConfig::from_calibration(cal, 30.0);
-    let (frames, detect, tracked) = detect_session(session, cal, detector, None)?;
+    let DetectedFrames { frames, timing: detect, tracked } = detect_session(session, cal, detector, None)?;
     let corners = corner_stats(session, &frames)?;
     let sigma = corners.0;
     cfg.fuse.corner_sigma_px = Some(sigma);

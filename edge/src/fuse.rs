@@ -73,11 +73,6 @@ impl ProbeEstimate {
     pub fn translation_sigma_mm(&self) -> f64 {
         self.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt()
     }
-
-    /// The pose at `t` along the fitted twist.
-    pub fn at(&self, t: Nanos) -> Isometry3<f64> {
-        self.t_board_probe * se3::exp(&(self.velocity * ((t - self.t_ref) as f64 * 1e-9)))
-    }
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -114,17 +109,20 @@ pub fn adjoint(t: &Isometry3<f64>) -> Matrix6<f64> {
     a
 }
 
-/// Solves the probe's motion from one frame of each camera (either may be missing).
+/// One view's own pose, or why it gives none.
+pub type ViewResult = Result<ViewPose, ViewPoseError>;
+
+/// Solves the probe's motion from one frame of each camera (either may be missing); also returns
+/// each view's own solution, in the order of `frames`.
 pub fn solve_joint(
     frames: &[ViewFrame],
     rig: &[RigCamera; 2],
     board: &Board,
     velocity_prior: Option<Vector6<f64>>,
     opts: &FuseOptions,
-) -> Result<(ProbeEstimate, Vec<Result<ViewPose, ViewPoseError>>), FuseError> {
+) -> Result<(ProbeEstimate, Vec<ViewResult>), FuseError> {
     // Each view alone first: it rejects misread tags and gives the starting pose.
-    let views: Vec<Result<ViewPose, ViewPoseError>> =
-        frames.iter().map(|f| solve_view(f.detections, board, &rig[f.camera].model, &opts.view)).collect();
+    let views: Vec<ViewResult> = frames.iter().map(|f| solve_view(f.detections, board, &rig[f.camera].model, &opts.view)).collect();
     let mut obs: Vec<(usize, Nanos, Point3<f64>, (f64, f64))> = Vec::new();
     let mut tags_used = [0usize; 2];
     let mut start_pose = None;

@@ -14,13 +14,12 @@ use sonotrack_edge::bench::{score_session, SessionScore, METHODS};
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::tracking::TrackingDetector;
 use sonotrack_edge::detect::{TagDetection, TagDetector};
-use sonotrack_edge::recording::{detect_session, us_captures, write_tracked, DetectorChoice};
+use sonotrack_edge::recording::{detect_session, us_captures, write_tracked, DetectedFrames, DetectorChoice};
 use sonotrack_edge::track::{track, TrackingConfig};
 use sonotrack_shared::bench::BenchSet;
-use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::summary::summarize;
-use sonotrack_shared::session::{Session, CALIBRATION_ATTACHMENT};
+use sonotrack_shared::session::Session;
 
 #[derive(Parser)]
 #[command(name = "sonotrack-edge", version, about = "sonotrack edge runtime")]
@@ -189,12 +188,6 @@ fn inspect(path: &std::path::Path) -> Result<bool, String> {
     }
 }
 
-fn session_calibration(s: &Session) -> Result<Calibration, String> {
-    let a = s.attachment(CALIBRATION_ATTACHMENT).ok_or_else(|| format!("{}: no {CALIBRATION_ATTACHMENT} attached", s.file))?;
-    let text = std::str::from_utf8(&a.data).map_err(|_| format!("{}: {CALIBRATION_ATTACHMENT} is not UTF-8", s.file))?;
-    Calibration::from_toml_str(text, &format!("{}:{CALIBRATION_ATTACHMENT}", s.file)).map_err(|e| e.to_string())
-}
-
 fn bar(what: &str) -> ProgressBar {
     let pb = ProgressBar::new(0);
     pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames ({eta} left)").unwrap().progress_chars("=> "));
@@ -204,10 +197,10 @@ fn bar(what: &str) -> ProgressBar {
 
 fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String> {
     let session = Session::open(input).map_err(|e| e.to_string())?;
-    let cal = session_calibration(&session)?;
+    let cal = session.calibration().map_err(|e| e.to_string())?;
     let cfg = TrackingConfig::from_calibration(&cal, 30.0);
     let pb = bar("detecting");
-    let (frames, timing, tracked) = detect_session(&session, &cal, kind.choice(), Some(&pb)).map_err(|e| e.to_string())?;
+    let DetectedFrames { frames, timing, tracked } = detect_session(&session, &cal, kind.choice(), Some(&pb)).map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     let us = us_captures(&session).map_err(|e| e.to_string())?;
     let result = track(&cfg, &frames, &us);
@@ -272,7 +265,7 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
             ));
         }
         let session = Session::open(&path).map_err(|e| e.to_string())?;
-        let cal = session_calibration(&session)?;
+        let cal = session.calibration().map_err(|e| e.to_string())?;
         let score = score_session(&session, &cal, kind.choice()).map_err(|e| e.to_string())?;
         scores.push((s.pattern.clone(), score));
         pb.inc(1);

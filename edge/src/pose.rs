@@ -188,6 +188,9 @@ fn refine(cam: &PinholeCamera, pts: &[Point3<f64>], obs: &[(f64, f64)], start: I
     Fit { t_board_cam: t, weighted_sq: cost(&r, &w), residuals: r, jtwj }
 }
 
+/// One tag seen: its id, its corners on the board, where they were found in the image.
+type TagObservation = (u32, [Point3<f64>; 4], [(f64, f64); 4]);
+
 /// Solves `T_board_cam` from one view's detections.
 pub fn solve_view(
     detections: &[TagDetection],
@@ -195,7 +198,7 @@ pub fn solve_view(
     cam: &PinholeCamera,
     opts: &ViewPoseOptions,
 ) -> Result<ViewPose, ViewPoseError> {
-    let mut tags: Vec<(u32, [Point3<f64>; 4], [(f64, f64); 4])> = Vec::new();
+    let mut tags: Vec<TagObservation> = Vec::new();
     for d in detections {
         if let Some(c3) = board.tag_corners(d.id) {
             if tags.iter().all(|t| t.0 != d.id) {
@@ -206,7 +209,7 @@ pub fn solve_view(
     if tags.len() < opts.min_tags {
         return Err(ViewPoseError::TooFewTags { found: tags.len(), needed: opts.min_tags });
     }
-    let flatten = |tags: &[(u32, [Point3<f64>; 4], [(f64, f64); 4])]| -> (Vec<Point3<f64>>, Vec<(f64, f64)>) {
+    let flatten = |tags: &[TagObservation]| -> (Vec<Point3<f64>>, Vec<(f64, f64)>) {
         (tags.iter().flat_map(|t| t.1).collect(), tags.iter().flat_map(|t| t.2).collect())
     };
     let (pts, obs) = flatten(&tags);

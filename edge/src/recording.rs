@@ -133,12 +133,12 @@ fn with_view(px: &Pixels, c: &CameraCalibration, name: &str, f: impl FnOnce(Resu
 
 /// As [`camera_frames`] with the tracking detector: each camera's frames in time order, every
 /// frame searched where the last view poses, carried forward at constant velocity, put the
-/// board; a full-frame search when that fails. Returns, per camera, how many frames were tracked.
+/// board; a full-frame search when that fails.
 pub fn camera_frames_tracking(
     session: &Session,
     cal: &Calibration,
     progress: Option<&ProgressBar>,
-) -> Result<([Vec<CameraFrame>; 2], DetectTiming, [usize; 2]), RecordingError> {
+) -> Result<DetectedFrames, RecordingError> {
     let jobs = frame_jobs(session)?;
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);
@@ -183,7 +183,17 @@ pub fn camera_frames_tracking(
     let (l, r) = (l?, r?);
     let mut ms = l.1;
     ms.extend(r.1);
-    Ok(([l.0, r.0], timing(ms), [l.2, r.2]))
+    Ok(DetectedFrames { frames: [l.0, r.0], timing: timing(ms), tracked: [l.2, r.2] })
+}
+
+/// Every camera frame of a recording, detected.
+#[derive(Clone, Debug)]
+pub struct DetectedFrames {
+    /// Per camera (left, right), in time order.
+    pub frames: [Vec<CameraFrame>; 2],
+    pub timing: DetectTiming,
+    /// Per camera, the frames found by tracking (0 for OpenCV).
+    pub tracked: [usize; 2],
 }
 
 /// Which detector searches a recording's frames.
@@ -195,16 +205,16 @@ pub enum DetectorChoice {
     Tracking,
 }
 
-/// Detects every camera frame of a session with the chosen detector; the per-camera count of
-/// frames found by tracking (0 for OpenCV).
+/// Detects every camera frame of a session with the chosen detector.
 pub fn detect_session(
     session: &Session,
     cal: &Calibration,
     choice: DetectorChoice,
     progress: Option<&ProgressBar>,
-) -> Result<([Vec<CameraFrame>; 2], DetectTiming, [usize; 2]), RecordingError> {
+) -> Result<DetectedFrames, RecordingError> {
     match choice {
-        DetectorChoice::OpenCv => camera_frames(session, cal, OpenCvArucoDetector::tag36h11, progress).map(|(f, t)| (f, t, [0, 0])),
+        DetectorChoice::OpenCv => camera_frames(session, cal, OpenCvArucoDetector::tag36h11, progress)
+            .map(|(frames, timing)| DetectedFrames { frames, timing, tracked: [0, 0] }),
         DetectorChoice::Tracking => camera_frames_tracking(session, cal, progress),
     }
 }

@@ -29,7 +29,7 @@ fn bad_frames_give_reasons_and_invalid_poses() {
     w.finish().unwrap();
 
     let s = Session::open(&path).unwrap();
-    let (frames, _, _) = detect_session(&s, &cal, DetectorChoice::Tracking, None).unwrap();
+    let frames = detect_session(&s, &cal, DetectorChoice::Tracking, None).unwrap().frames;
     assert!(
         frames[0].iter().all(|f| f.error.as_deref().is_some_and(|e| e.contains("320x240") && e.contains("cameras.left"))),
         "{:?}",

@@ -10,9 +10,8 @@ use sonotrack_edge::recording::DetectorChoice;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
-use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
-use sonotrack_shared::session::{topics, Session, CALIBRATION_ATTACHMENT};
+use sonotrack_shared::session::{topics, Session};
 
 #[test]
 fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
@@ -65,7 +64,7 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
             + s.raw(topics::VIEW_POSE_RIGHT).count()
     );
 
-    let cal = Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "a").unwrap();
+    let cal = s.calibration().unwrap();
     let score = score_session(&input_session, &cal, DetectorChoice::Tracking).unwrap();
     let [left, right, dual] = &score.metrics;
     println!(

@@ -9,11 +9,10 @@ use sonotrack_edge::pose::{solve_view, ViewPoseOptions};
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
-use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::se3::rotation_angle;
 use sonotrack_shared::session::msgs::{CompressedImage, PoseStamped};
-use sonotrack_shared::session::{topics, Session, CALIBRATION_ATTACHMENT};
+use sonotrack_shared::session::{topics, Session};
 
 #[test]
 fn view_poses_match_ground_truth_on_simulated_frames() {
@@ -22,8 +21,7 @@ fn view_poses_match_ground_truth_on_simulated_frames() {
     let path = dir.join("s.mcap");
     simulate(&SimConfig::new(Pattern::S, 31, 1.0), &path, None).unwrap();
     let s = Session::open(&path).unwrap();
-    let cal = Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "attachment")
-        .unwrap();
+    let cal = s.calibration().unwrap();
     let mut detector = OpenCvArucoDetector::tag36h11().unwrap();
     for (name, img_topic, gt_topic) in [
         ("left", topics::CAM_LEFT_COMPRESSED, topics::GT_CAM_LEFT_POSE),

@@ -12,9 +12,8 @@ use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::{schedule, simulate, World, SESSION_T0_NS};
 use sonotrack_hil_tests::ultrasound::{render_us, Content};
-use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::session::msgs::*;
-use sonotrack_shared::session::{topics, Session, CALIBRATION_ATTACHMENT};
+use sonotrack_shared::session::{topics, Session};
 
 fn scratch() -> PathBuf {
     let dir = std::env::temp_dir().join(format!("sonotrack-sim-tests-{}", std::process::id()));
@@ -67,8 +66,7 @@ fn streams_rates_drops_and_attachments() {
     }
     let tracker = counts[topics::TRACKER_PROBE_POSE];
     assert!((220..=241).contains(&tracker), "{tracker}");
-    let cal = s.attachment(CALIBRATION_ATTACHMENT).expect("calibration attached");
-    let cal = Calibration::from_toml_str(std::str::from_utf8(&cal.data).unwrap(), "attachment").unwrap();
+    let cal = s.calibration().unwrap();
     assert_eq!(cal.cameras["left"].width, 640);
     let gt = s.attachment("ground_truth.toml").expect("ground truth attached");
     let gt: toml::Value = toml::from_str(std::str::from_utf8(&gt.data).unwrap()).unwrap();
@@ -86,7 +84,7 @@ fn streams_rates_drops_and_attachments() {
 #[test]
 fn stamps_follow_the_devices_and_ground_truth_pairs_with_frames() {
     let s = Session::open(session_file()).unwrap();
-    let cal = Calibration::from_toml_str(std::str::from_utf8(&s.attachment(CALIBRATION_ATTACHMENT).unwrap().data).unwrap(), "a").unwrap();
+    let cal = s.calibration().unwrap();
     let gt_img: BTreeMap<u32, i64> =
         s.decode::<PoseStamped>(topics::GT_IMAGE_POSE).unwrap().iter().map(|(m, p)| (m.sequence, p.header.stamp)).collect();
     for (m, img) in s.decode::<Image>(topics::US_IMAGE).unwrap() {

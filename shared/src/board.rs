@@ -24,12 +24,6 @@ impl TagFamily {
             TagFamily::Tag36h11 => 8,
         }
     }
-    /// Data bits along one edge (inside the black border).
-    pub const fn data_bits_across(self) -> u32 {
-        match self {
-            TagFamily::Tag36h11 => 6,
-        }
-    }
     /// How many distinct codes the family has.
     pub const fn code_count(self) -> u32 {
         match self {

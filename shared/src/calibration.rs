@@ -317,7 +317,7 @@ fn transform(t: &TransformEntry, field: &str, origin: &str) -> Result<(), Calibr
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::se3::from_report_vector;
 

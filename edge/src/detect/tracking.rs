@@ -10,7 +10,7 @@
 //! verify, or there is no prediction, the full-frame detector runs and its tags are refined and
 //! verified the same way.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Vector2, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
 use opencv::prelude::*;
 use sonotrack_shared::board::Board;
 use sonotrack_shared::camera::PinholeCamera;
@@ -415,15 +415,6 @@ impl<F: TagDetector> TrackingDetector<F> {
     /// Another camera model (for images that come without a calibration).
     pub fn set_camera(&mut self, camera: PinholeCamera) {
         self.camera = camera;
-    }
-
-    pub fn board(&self) -> &Board {
-        &self.board
-    }
-
-    /// A board point in this camera's pixels from `t_board_cam` (for tests and overlays).
-    pub fn project(&self, t_board_cam: &Isometry3<f64>, p: &Point3<f64>) -> Option<(f64, f64)> {
-        self.camera.project(&(t_board_cam.inverse() * p))
     }
 }
 

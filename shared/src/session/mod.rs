@@ -85,6 +85,10 @@ pub enum SessionError {
     Corrupt { file: String, offset: u64, what: String },
     #[error("{file}: topic {topic}: {what}")]
     Topic { file: String, topic: String, what: String },
+    #[error("{file}: no {name} attached")]
+    MissingAttachment { file: String, name: String },
+    #[error(transparent)]
+    Calibration(#[from] crate::calibration::CalibrationError),
     #[error("{file}: message {index} on {topic} does not decode as {ty}: {source}")]
     Decode { file: String, topic: String, index: usize, ty: &'static str, source: cdr::CdrError },
 }
@@ -385,6 +389,17 @@ impl Session {
 
     pub fn attachment(&self, name: &str) -> Option<&AttachmentData> {
         self.attachments.iter().find(|a| a.name == name)
+    }
+
+    /// The attached `calibration.toml`, validated; errors name the session file and the field.
+    pub fn calibration(&self) -> Result<crate::calibration::Calibration, SessionError> {
+        let a = self
+            .attachment(CALIBRATION_ATTACHMENT)
+            .ok_or_else(|| SessionError::MissingAttachment { file: self.file.clone(), name: CALIBRATION_ATTACHMENT.into() })?;
+        let origin = format!("{}:{CALIBRATION_ATTACHMENT}", self.file);
+        let text = std::str::from_utf8(&a.data)
+            .map_err(|_| crate::calibration::CalibrationError::Syntax { file: origin.clone(), message: "not UTF-8".into() })?;
+        Ok(crate::calibration::Calibration::from_toml_str(text, &origin)?)
     }
 }
 

@@ -99,6 +99,25 @@ fn the_python_reference_readers_accept_our_files() {
 }
 
 #[test]
+fn the_attached_calibration_is_read_and_checked() {
+    let cal = crate::calibration::tests::example();
+    let write = |data: &[u8]| {
+        let mut w = SessionWriter::new(Cursor::new(Vec::new()), "mem.mcap").unwrap();
+        w.attach(CALIBRATION_ATTACHMENT, "application/toml", data, 0).unwrap();
+        Session::read_recovering(&w.finish().unwrap().into_inner(), "probe.mcap").session
+    };
+    assert_eq!(write(cal.to_toml_string().unwrap().as_bytes()).calibration().unwrap(), cal);
+    let bad = cal.to_toml_string().unwrap().replacen("fx = 361.3", "fx = -2.0", 1);
+    let e = write(bad.as_bytes()).calibration().unwrap_err().to_string();
+    assert!(e.contains("probe.mcap:calibration.toml") && e.contains("cameras.left.fx"), "{e}");
+    let e = write(&[0xff, 0xfe, 0x00]).calibration().unwrap_err().to_string();
+    assert!(e.contains("not UTF-8"), "{e}");
+    let e = Session::read_recovering(&sample_session(1), "bare.mcap").session;
+    let e = Session { attachments: vec![], ..e }.calibration().unwrap_err().to_string();
+    assert!(e.contains("bare.mcap") && e.contains("no calibration.toml"), "{e}");
+}
+
+#[test]
 fn reads_a_real_rosbag2_recording() {
     let s = Session::open(&shared_data("rosbag2/talker.mcap")).unwrap();
     assert_eq!(s.profile, "ros2");
