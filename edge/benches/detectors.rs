@@ -113,7 +113,7 @@ fn main() {
             let model = cal.cameras[name].pinhole();
             let truth: std::collections::HashMap<u32, TagCorners> =
                 s.decode::<TagCorners>(gt_topic).unwrap().into_iter().map(|(m, t)| (m.sequence, t)).collect();
-            let mut tracker = TrackingDetector::new(OpenCvArucoDetector::tag36h11().unwrap(), cal.board(), model.clone()).unwrap();
+            let mut tracker = TrackingDetector::new(cal.board(), model.clone()).unwrap();
             let mut predictor = PosePredictor::default();
             for (m, jpg) in s.decode::<CompressedImage>(img_topic).unwrap().into_iter().take(args.frames) {
                 let Some(gt) = truth.get(&m.sequence) else { continue };

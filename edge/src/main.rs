@@ -11,8 +11,9 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use sonotrack_edge::bench::{score_session, SessionScore, METHODS};
+use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
-use sonotrack_edge::detect::tracking::TrackingDetector;
+use sonotrack_edge::detect::quad::QuadDetector;
 use sonotrack_edge::detect::{TagDetection, TagDetector};
 use sonotrack_edge::recording::{detect_session, us_captures, write_tracked, DetectedFrames, DetectorChoice};
 use sonotrack_edge::track::{track, TrackingConfig};
@@ -78,11 +79,13 @@ enum Command {
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum DetectorKind {
-    /// Ours: tracks the board from the previous poses, full-frame search (OpenCV's candidates,
-    /// our corners and code check) when lost; on single images, the full-frame mode.
+    /// Ours: tracks the board from the previous poses, our quad search over the whole frame
+    /// when lost; on single images, the quad search at full resolution.
     Ours,
     /// OpenCV 4.6's aruco module, DICT_APRILTAG_36h11, sub-pixel corners.
     Opencv,
+    /// AprilTag 3's C library, tag36h11, decimate 2 (1 on single images).
+    Apriltag3,
 }
 
 impl DetectorKind {
@@ -90,25 +93,8 @@ impl DetectorKind {
         match self {
             DetectorKind::Ours => DetectorChoice::Tracking,
             DetectorKind::Opencv => DetectorChoice::OpenCv,
+            DetectorKind::Apriltag3 => DetectorChoice::AprilTag3,
         }
-    }
-}
-
-/// Our detector on a single image: no prediction, so the full-frame search (undistorted: a
-/// photo comes without a calibration).
-struct OursFullFrame(TrackingDetector<OpenCvArucoDetector>);
-
-impl TagDetector for OursFullFrame {
-    fn name(&self) -> &'static str {
-        "ours"
-    }
-    fn detect(&mut self, image: &GrayView) -> Result<Vec<TagDetection>, sonotrack_edge::detect::DetectError> {
-        self.0.set_camera(sonotrack_shared::camera::PinholeCamera::ideal(image.width, image.height));
-        // A photo's tone curve is unknown: locate edges in its pixel values as they are.
-        self.0.options.gamma = 1.0;
-        // No pose checks a bare detection: report only what our code check confirmed.
-        self.0.options.keep_unconfirmed = false;
-        self.0.detect_tracked(image, None).map(|(d, _)| d)
     }
 }
 
@@ -123,17 +109,16 @@ struct ImageDetections<'a> {
 
 fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Result<bool, String> {
     use opencv::prelude::*;
-    let board = sonotrack_shared::board::Board::default();
     let mut detector: Box<dyn TagDetector> = match kind {
         DetectorKind::Opencv => Box::new(OpenCvArucoDetector::tag36h11().map_err(|e| e.to_string())?),
-        DetectorKind::Ours => Box::new(OursFullFrame(
-            TrackingDetector::new(
-                OpenCvArucoDetector::tag36h11().map_err(|e| e.to_string())?,
-                board,
-                sonotrack_shared::camera::PinholeCamera::ideal(0, 0),
-            )
-            .map_err(|e| e.to_string())?,
-        )),
+        // A single photo has no prediction: the full-frame search, and at full resolution,
+        // where time matters less than the smallest tag.
+        DetectorKind::Ours => {
+            let mut quads = QuadDetector::tag36h11().map_err(|e| e.to_string())?;
+            quads.options.decimate = 1;
+            Box::new(quads)
+        }
+        DetectorKind::Apriltag3 => Box::new(AprilTag3Detector::tag36h11(1.0).map_err(|e| e.to_string())?),
     };
     for path in images {
         let img = opencv::imgcodecs::imread(path, opencv::imgcodecs::IMREAD_GRAYSCALE).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -271,7 +256,11 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         pb.inc(1);
     }
     pb.finish_and_clear();
-    let name = if kind == DetectorKind::Ours { "ours (tracking)" } else { "opencv" };
+    let name = match kind {
+        DetectorKind::Ours => "ours (tracking)",
+        DetectorKind::Opencv => "opencv",
+        DetectorKind::Apriltag3 => "apriltag3 (decimate 2)",
+    };
     println!(
         "benchmark set {} ({} sessions, {} s each), detector {name}, image-centre pose against ground truth",
         set.name,

@@ -15,6 +15,7 @@ use sonotrack_shared::session::msgs::{CompressedImage, Header, Image, PoseStampe
 use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
 use sonotrack_shared::Nanos;
 
+use crate::detect::apriltag3::AprilTag3Detector;
 use crate::detect::opencv_aruco::OpenCvArucoDetector;
 use crate::detect::tracking::{PosePredictor, SearchMode, TrackingDetector};
 use crate::detect::{DetectError, TagDetector};
@@ -146,7 +147,7 @@ pub fn camera_frames_tracking(
     let board = cal.board();
     let run = |cam: usize| -> Result<(Vec<CameraFrame>, Vec<f64>, usize), RecordingError> {
         let c = &cal.cameras[CAMERAS[cam].0];
-        let mut det = TrackingDetector::new(OpenCvArucoDetector::tag36h11()?, board, c.pinhole())?;
+        let mut det = TrackingDetector::new(board, c.pinhole())?;
         let mut mine: Vec<&(usize, u32, Nanos, Pixels)> = jobs.iter().filter(|j| j.0 == cam).collect();
         mine.sort_by_key(|j| j.2);
         let (mut out, mut ms, mut tracked) = (Vec::new(), Vec::new(), 0);
@@ -192,7 +193,7 @@ pub struct DetectedFrames {
     /// Per camera (left, right), in time order.
     pub frames: [Vec<CameraFrame>; 2],
     pub timing: DetectTiming,
-    /// Per camera, the frames found by tracking (0 for OpenCV).
+    /// Per camera, the frames found by tracking (0 for the detectors that do not track).
     pub tracked: [usize; 2],
 }
 
@@ -203,6 +204,8 @@ pub enum DetectorChoice {
     OpenCv,
     /// Ours: tracking from the last poses, full-frame search when lost.
     Tracking,
+    /// AprilTag 3's C library at decimate 2 on every frame (in parallel).
+    AprilTag3,
 }
 
 /// Detects every camera frame of a session with the chosen detector.
@@ -216,6 +219,8 @@ pub fn detect_session(
         DetectorChoice::OpenCv => camera_frames(session, cal, OpenCvArucoDetector::tag36h11, progress)
             .map(|(frames, timing)| DetectedFrames { frames, timing, tracked: [0, 0] }),
         DetectorChoice::Tracking => camera_frames_tracking(session, cal, progress),
+        DetectorChoice::AprilTag3 => camera_frames(session, cal, || AprilTag3Detector::tag36h11(2.0), progress)
+            .map(|(frames, timing)| DetectedFrames { frames, timing, tracked: [0, 0] }),
     }
 }
 

@@ -66,22 +66,27 @@ fn opencv_finds_most_of_the_real_photos_tags_where_apriltag_3_does() {
     assert!(errors[errors.len() / 2] < 1.0, "median corner distance {} px", errors[errors.len() / 2]);
 }
 
-#[test]
-fn our_full_frame_mode_puts_corners_within_half_a_pixel_of_apriltag_3() {
+/// The detections the command line prints for the photo.
+fn cli_detections(detector: &str) -> Vec<[[f64; 2]; 4]> {
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
-    let out = Command::new(bin).arg("detect").arg(photo()).arg("--json").output().unwrap();
+    let out = Command::new(bin).arg("detect").arg(photo()).args(["--json", "--detector", detector]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["detector"], "ours");
-    let found: Vec<[[f64; 2]; 4]> = v["detections"]
+    assert_eq!(v["detector"], detector);
+    v["detections"]
         .as_array()
         .unwrap()
         .iter()
         .map(|d| {
+            assert_eq!(d["id"], 0);
             let c = d["corners"].as_array().unwrap();
             std::array::from_fn(|k| [c[k][0].as_f64().unwrap(), c[k][1].as_f64().unwrap()])
         })
-        .collect();
+        .collect()
+}
+
+/// How many of the recorded tags were found, and every corner's distance from its recorded one.
+fn against_reference(found: &[[[f64; 2]; 4]]) -> (usize, Vec<f64>) {
     let mut matched = 0;
     let mut errors = Vec::new();
     for r in reference() {
@@ -92,12 +97,33 @@ fn our_full_frame_mode_puts_corners_within_half_a_pixel_of_apriltag_3() {
             errors.push(d.iter().map(|q| (q[0] - p[0]).hypot(q[1] - p[1])).fold(f64::MAX, f64::min));
         }
     }
-    // Every tag reported is one AprilTag 3 found (OpenCV's extra one fails our code check).
-    assert_eq!(matched, found.len());
-    // Measured: 6 of AprilTag 3's 10; the candidates still come from OpenCV's full-frame search.
-    assert!(matched >= 6, "{matched}");
-    let worst = errors.iter().cloned().fold(0.0, f64::max);
-    assert!(worst < 0.5, "worst corner {worst} px from AprilTag 3's");
+    errors.sort_by(|a, b| a.total_cmp(b));
+    (matched, errors)
+}
+
+#[test]
+fn our_full_frame_mode_finds_apriltag_3s_ten_tags_with_its_corners() {
+    let ours = cli_detections("ours");
+    let (matched, errors) = against_reference(&ours);
+    assert_eq!((matched, ours.len()), (10, 10), "every recorded tag and nothing else");
+    // The same library run here (a later AprilTag 3, at full resolution) is as far from the
+    // recorded corners as we are: on the three tags seen almost edge-on, corners where two sides
+    // meet at 15 degrees move along the sides with the slightest change of a line.
+    let (at3_matched, at3_errors) = against_reference(&cli_detections("apriltag3"));
+    assert_eq!(at3_matched, 10);
+    let q = |e: &[f64], p: f64| e[((e.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "corner distance from the recorded corners, median / 90th percentile / worst: ours {:.3} / {:.3} / {:.3} px, AprilTag 3 here {:.3} / {:.3} / {:.3} px",
+        q(&errors, 0.5),
+        q(&errors, 0.9),
+        q(&errors, 1.0),
+        q(&at3_errors, 0.5),
+        q(&at3_errors, 0.9),
+        q(&at3_errors, 1.0)
+    );
+    // Measured: 0.257 / 0.465 / 0.729 px (AprilTag 3 here: 0.257 / 0.617 / 2.348).
+    assert!(q(&errors, 0.5) < 0.3 && q(&errors, 0.9) <= 0.5, "{errors:?}");
+    assert!(q(&errors, 1.0) < 0.8 && q(&errors, 1.0) < q(&at3_errors, 1.0), "{errors:?}");
 }
 
 #[test]

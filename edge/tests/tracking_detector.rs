@@ -2,7 +2,6 @@
 //! noise-free renders and at the default noise and blur, and half-hidden tags kept out.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::tracking::{SearchMode, TrackingDetector};
 use sonotrack_hil_tests::camera::SensorOptions;
 use sonotrack_hil_tests::motion::Pattern;
@@ -20,12 +19,7 @@ fn corner_errors(samples: usize, sensor: SensorOptions) -> (Vec<f64>, Vec<f64>, 
     let (mut errors, mut hidden, mut reported) = (Vec::new(), Vec::new(), 0);
     for cam in 0..2 {
         let name = ["left", "right"][cam];
-        let mut det = TrackingDetector::new(
-            OpenCvArucoDetector::tag36h11().unwrap(),
-            world.calibration.board(),
-            world.calibration.cameras[name].pinhole(),
-        )
-        .unwrap();
+        let mut det = TrackingDetector::new(world.calibration.board(), world.calibration.cameras[name].pinhole()).unwrap();
         for e in sched.cameras[cam].iter().step_by(30).take(3) {
             let (frame, truth) = world.render_camera(e, &sensor);
             let view = GrayView::packed(frame.width, frame.height, &frame.pixels).unwrap();
@@ -76,4 +70,50 @@ fn default_noise_and_blur_corners_within_a_quarter_pixel_and_half_hidden_tags_ha
     // A tag the hand or the arm half covers mostly fails its checks; one that slips through is
     // at most a pixel or two off, which the pose's geometric check drops.
     assert!(worst_hidden < 2.0, "{hidden:?}");
+}
+
+/// With no prediction, the quad search finds the board in rendered frames at the default noise
+/// and blur, at least as often as AprilTag 3 does on the same frames, with sub-pixel corners.
+#[test]
+fn full_frame_search_finds_what_apriltag_3_finds() {
+    use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
+    use sonotrack_edge::detect::TagDetector;
+    let mut cfg = SimConfig::new(Pattern::S, 23, 3.0);
+    cfg.samples = 4;
+    let world = World::new(&cfg).unwrap();
+    let sched = schedule(&world);
+    let mut at3 = AprilTag3Detector::tag36h11(2.0).unwrap();
+    let (mut visible, mut ours_found, mut at3_found, mut errors) = (0, 0, 0, Vec::new());
+    for cam in 0..2 {
+        let name = ["left", "right"][cam];
+        let mut det = TrackingDetector::new(world.calibration.board(), world.calibration.cameras[name].pinhole()).unwrap();
+        for e in sched.cameras[cam].iter().step_by(20).take(4) {
+            let (frame, truth) = world.render_camera(e, &SensorOptions::default());
+            let view = GrayView::packed(frame.width, frame.height, &frame.pixels).unwrap();
+            let (ours, mode) = det.detect_tracked(&view, None).unwrap();
+            assert_eq!(mode, SearchMode::FullFrame);
+            let theirs = at3.detect(&view).unwrap();
+            for t in truth.iter().filter(|t| t.visible.iter().all(|v| *v)) {
+                let side = (0..4).map(|k| (t.corners[k].0 - t.corners[(k + 1) % 4].0).hypot(t.corners[k].1 - t.corners[(k + 1) % 4].1));
+                if side.fold(f64::MAX, f64::min) / 8.0 < 3.0 {
+                    continue;
+                }
+                visible += 1;
+                at3_found += theirs.iter().any(|d| d.id == t.id) as usize;
+                if let Some(d) = ours.iter().find(|d| d.id == t.id) {
+                    ours_found += 1;
+                    for (c, g) in d.corners.iter().zip(&t.corners) {
+                        errors.push((c[0] - g.0).hypot(c[1] - g.1));
+                    }
+                }
+            }
+            for d in &ours {
+                assert!(truth.iter().any(|t| t.id == d.id), "tag {} is not in view", d.id);
+            }
+        }
+    }
+    println!("full frame: ours {ours_found}, AprilTag 3 {at3_found} of {visible} tags; corner RMS {:.3} px", rms(&errors));
+    assert!(visible > 150);
+    assert!(ours_found >= at3_found, "ours {ours_found}, AprilTag 3 {at3_found} of {visible}");
+    assert!(rms(&errors) <= 0.25, "{}", rms(&errors));
 }

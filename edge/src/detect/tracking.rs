@@ -16,6 +16,7 @@ use sonotrack_shared::board::Board;
 use sonotrack_shared::camera::PinholeCamera;
 use sonotrack_shared::image::GrayView;
 
+use super::quad::{refine_edges, QuadDetector};
 use super::{DetectError, TagDetection, TagDetector};
 
 /// How a frame was searched.
@@ -88,8 +89,9 @@ impl PosePredictor {
 }
 
 /// Tracks the board in one camera's frames.
-pub struct TrackingDetector<F: TagDetector> {
-    full_frame: F,
+pub struct TrackingDetector {
+    /// The search when there is no prediction or it failed.
+    pub full_frame: QuadDetector,
     board: Board,
     camera: PinholeCamera,
     /// Expected 6x6 data bits of every tag, bit `r * 6 + c` set where black.
@@ -102,7 +104,7 @@ fn backend(e: opencv::Error) -> DetectError {
 }
 
 /// The data bits of every tag36h11 code, from OpenCV's dictionary.
-fn tag36h11_codes(count: u32) -> Result<Vec<u64>, DetectError> {
+pub(super) fn tag36h11_codes(count: u32) -> Result<Vec<u64>, DetectError> {
     let dict = opencv::aruco::get_predefined_dictionary(opencv::aruco::PREDEFINED_DICTIONARY_NAME::DICT_APRILTAG_36h11).map_err(backend)?;
     let bytes = dict.bytes_list();
     (0..count as i32)
@@ -124,7 +126,7 @@ fn tag36h11_codes(count: u32) -> Result<Vec<u64>, DetectError> {
         .collect()
 }
 
-fn bilinear(img: &GrayView, x: f64, y: f64) -> Option<f64> {
+pub(super) fn bilinear(img: &GrayView, x: f64, y: f64) -> Option<f64> {
     if x < 0.0 || y < 0.0 || x >= (img.width - 1) as f64 || y >= (img.height - 1) as f64 {
         return None;
     }
@@ -172,7 +174,7 @@ fn intersect(a: &(Vector2<f64>, Vector2<f64>), b: &(Vector2<f64>, Vector2<f64>))
 
 /// The homography from the unit tag square (0..1, 0..1, corners in board order) to the plane of
 /// undistorted coordinates.
-fn square_homography(c: &[Vector2<f64>; 4]) -> Option<Matrix3<f64>> {
+pub(super) fn square_homography(c: &[Vector2<f64>; 4]) -> Option<Matrix3<f64>> {
     // Solve with the fourth corner normalised (the standard square-to-quad mapping).
     let (x0, y0, x1, y1, x2, y2, x3, y3) = (c[0].x, c[0].y, c[1].x, c[1].y, c[2].x, c[2].y, c[3].x, c[3].y);
     let (dx1, dx2, dx3) = (x1 - x2, x3 - x2, x0 - x1 + x2 - x3);
@@ -186,8 +188,11 @@ fn square_homography(c: &[Vector2<f64>; 4]) -> Option<Matrix3<f64>> {
     Some(Matrix3::new(x1 - x0 + g * x1, x3 - x0 + h * x3, x0, y1 - y0 + g * y1, y3 - y0 + h * y3, y0, g, h, 1.0))
 }
 
-impl<F: TagDetector> TrackingDetector<F> {
-    pub fn new(full_frame: F, board: Board, camera: PinholeCamera) -> Result<Self, DetectError> {
+impl TrackingDetector {
+    pub fn new(board: Board, camera: PinholeCamera) -> Result<Self, DetectError> {
+        let mut full_frame = QuadDetector::tag36h11()?;
+        // Our own refinement follows; the quad search's is only the fallback for what it rejects.
+        full_frame.options.refine_edges = false;
         Ok(TrackingDetector { codes: tag36h11_codes(board.tag_count())?, full_frame, board, camera, options: TrackingOptions::default() })
     }
 
@@ -404,10 +409,18 @@ impl<F: TagDetector> TrackingDetector<F> {
         // tracking can start again; the pose's geometric check still judges it.
         let candidates = self.full_frame.detect(img)?;
         let keep = self.options.keep_unconfirmed;
+        let reach = self.full_frame.options.decimate as f64 + 1.0;
         let refined = candidates
             .into_iter()
             .filter(|d| d.id < self.board.tag_count())
-            .filter_map(|d| self.refine(img, d.id, &d.corners.map(|p| Vector2::new(p[0], p[1]))).or(keep.then_some(d)))
+            .filter_map(|d| {
+                let coarse = d.corners.map(|p| Vector2::new(p[0], p[1]));
+                self.refine(img, d.id, &coarse).or_else(|| {
+                    let fine =
+                        if self.full_frame.options.refine_edges { coarse } else { refine_edges(img, &coarse, reach).unwrap_or(coarse) };
+                    keep.then(|| TagDetection { corners: fine.map(|p| [p.x, p.y]), ..d })
+                })
+            })
             .collect();
         Ok((refined, SearchMode::FullFrame))
     }
