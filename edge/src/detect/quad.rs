@@ -641,20 +641,22 @@ pub fn refine_edges(img: &GrayView, corners: &[Vector2<f64>; 4], reach: f64) -> 
         let mut pts = Vec::with_capacity(samples);
         for k in 0..samples {
             let p = a + along * ((k as f64 + 0.5) / samples as f64);
-            // The profile across the side in quarter pixels; the gradient spans two pixels.
-            let steps = (4.0 * reach).round() as usize;
+            // The profile across the side in quarter pixels (half pixels for a wide search);
+            // the gradient spans two pixels.
+            let q = if reach > 2.5 { 0.5 } else { 0.25 };
+            let (steps, span) = ((reach / q).round() as usize, (1.0 / q) as usize);
             profile.clear();
-            profile.extend((0..2 * steps + 9).map(|k| {
-                let n = (k as f64 - steps as f64 - 4.0) * 0.25;
+            profile.extend((0..2 * steps + 2 * span + 1).map(|k| {
+                let n = (k as f64 - (steps + span) as f64) * q;
                 bilinear(img, p.x + normal.x * n, p.y + normal.y * n)
             }));
             let (mut w, mut wn) = (0.0, 0.0);
             for k in 0..=2 * steps {
-                if let (Some(o), Some(i)) = (profile[k + 8], profile[k]) {
+                if let (Some(o), Some(i)) = (profile[k + 2 * span], profile[k]) {
                     if o > i {
                         let g = (o - i) * (o - i);
                         w += g;
-                        wn += g * (k as f64 - steps as f64) * 0.25;
+                        wn += g * (k as f64 - steps as f64) * q;
                     }
                 }
             }

@@ -46,7 +46,7 @@ pub struct TrackingOptions {
 
 impl Default for TrackingOptions {
     fn default() -> Self {
-        TrackingOptions { search_px: 5.0, min_cell_px: 3.0, min_verified: 8, max_bit_errors: 2, gamma: 2.2, keep_unconfirmed: true }
+        TrackingOptions { search_px: 5.0, min_cell_px: 2.5, min_verified: 8, max_bit_errors: 2, gamma: 2.2, keep_unconfirmed: true }
     }
 }
 
@@ -96,6 +96,9 @@ pub struct TrackingDetector {
     camera: PinholeCamera,
     /// Expected 6x6 data bits of every tag, bit `r * 6 + c` set where black.
     codes: Vec<u64>,
+    /// Linear intensity of each grey level, for `linear_gamma`.
+    linear: Box<[f64; 256]>,
+    linear_gamma: f64,
     pub options: TrackingOptions,
 }
 
@@ -193,7 +196,15 @@ impl TrackingDetector {
         let mut full_frame = QuadDetector::tag36h11()?;
         // Our own refinement follows; the quad search's is only the fallback for what it rejects.
         full_frame.options.refine_edges = false;
-        Ok(TrackingDetector { codes: tag36h11_codes(board.tag_count())?, full_frame, board, camera, options: TrackingOptions::default() })
+        Ok(TrackingDetector {
+            codes: tag36h11_codes(board.tag_count())?,
+            linear: Box::new([0.0; 256]),
+            linear_gamma: f64::NAN,
+            full_frame,
+            board,
+            camera,
+            options: TrackingOptions::default(),
+        })
     }
 
     /// Where each tag's corners should be in a view from `t_board_cam`.
@@ -201,7 +212,7 @@ impl TrackingDetector {
         let t_cam_board = t_board_cam.inverse();
         let (w, h) = (self.camera.width as f64, self.camera.height as f64);
         // Sides near the image border lose only the seeds whose search leaves the image.
-        let margin = 0.5;
+        let margin = -1.0;
         (0..self.board.tag_count())
             .filter_map(|id| {
                 let c3 = self.board.tag_corners(id)?;
@@ -235,7 +246,7 @@ impl TrackingDetector {
     }
 
     /// Finds a tag's corners near `guess` and checks its code; `None` when it does not verify.
-    pub fn refine(&self, img: &GrayView, id: u32, guess: &[Vector2<f64>; 4]) -> Option<TagDetection> {
+    fn refine(&self, img: &GrayView, id: u32, guess: &[Vector2<f64>; 4]) -> Option<TagDetection> {
         let und: Vec<Vector2<f64>> = guess.iter().map(|p| self.undistort(p)).collect();
         let centre = guess.iter().sum::<Vector2<f64>>() / 4.0;
         let cell_px = (0..4).map(|k| (guess[k] - guess[(k + 1) % 4]).norm()).fold(f64::MAX, f64::min) / 8.0;
@@ -266,7 +277,7 @@ impl TrackingDetector {
             };
             let dark = median(pts.iter().map(|e| e.1).collect());
             let bright = median(pts.iter().map(|e| e.2).collect());
-            let tol = 0.25 * (bright - dark);
+            let tol = 0.35 * (bright - dark);
             let good: Vec<Vector2<f64>> =
                 pts.iter().filter(|e| (e.1 - dark).abs() <= tol && (e.2 - bright).abs() <= tol).map(|e| self.undistort(&e.0)).collect();
             if good.len() < 6 {
@@ -320,7 +331,7 @@ impl TrackingDetector {
                 return None;
             }
             // The area method needs linear intensity.
-            vals[j] = (img.at(x as u32, y as u32) as f64 / 255.0).powf(self.options.gamma);
+            vals[j] = self.linear[img.at(x as u32, y as u32) as usize];
         }
         let (dark, bright) = (vals[0], vals[vals.len() - 1]);
         if bright - dark < 0.05 {
@@ -392,14 +403,36 @@ impl TrackingDetector {
         (errors <= self.options.max_bit_errors).then_some(100.0 * margin.min(1.0))
     }
 
+    /// A tag whose sides the strict refinement could not all confirm (motion blur smears the
+    /// step; a short side has few points): the quad search's gradient-centroid edges from the
+    /// prediction, kept only if the code, the black border and the white gap still verify.
+    fn rescue(&self, img: &GrayView, id: u32, guess: &[Vector2<f64>; 4]) -> Option<TagDetection> {
+        // Wide enough to reach the edge from the prediction, then narrow, so the neighbouring
+        // tags' edges do not pull the centroid.
+        let near = refine_edges(img, guess, self.options.search_px)?;
+        let corners = refine_edges(img, &near, 1.5)?;
+        let und = corners.map(|p| self.undistort(&p));
+        let margin = self.verify(img, id, &und)?;
+        Some(TagDetection { id, corners: corners.map(|p| [p.x, p.y]), decision_margin: Some(margin) })
+    }
+
     /// Detects the board's tags, tracking from `prediction` when given.
     pub fn detect_tracked(
         &mut self,
         img: &GrayView,
         prediction: Option<&Isometry3<f64>>,
     ) -> Result<(Vec<TagDetection>, SearchMode), DetectError> {
+        if self.linear_gamma != self.options.gamma {
+            let g = self.options.gamma;
+            self.linear.iter_mut().enumerate().for_each(|(v, l)| *l = (v as f64 / 255.0).powf(g));
+            self.linear_gamma = g;
+        }
         if let Some(t) = prediction {
-            let found: Vec<TagDetection> = self.predict(t).iter().filter_map(|(id, guess)| self.refine(img, *id, guess)).collect();
+            let found: Vec<TagDetection> = self
+                .predict(t)
+                .iter()
+                .filter_map(|(id, guess)| self.refine(img, *id, guess).or_else(|| self.rescue(img, *id, guess)))
+                .collect();
             if found.len() >= self.options.min_verified {
                 return Ok((found, SearchMode::Tracked));
             }
