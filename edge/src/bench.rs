@@ -113,15 +113,18 @@ pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorCho
                 .map_err(|e| RecordingError::Content { file: session.file.clone(), what: e.to_string() })?,
         );
     }
-    // Fused probe poses against the truth at the same instants.
-    let gt_probe = SampledTrajectory::new(
-        session.decode::<PoseStamped>(topics::GT_PROBE_POSE)?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect(),
-    );
+    // Fused probe poses against the truth at the same instants: the millisecond trajectory
+    // where the session has it (interpolating the per-frame truth across the tremor is itself
+    // off by 0.05 mm), the per-frame truth otherwise.
+    let truth_topic =
+        if session.channel_by_topic(topics::GT_PROBE_TRAJECTORY).is_some() { topics::GT_PROBE_TRAJECTORY } else { topics::GT_PROBE_POSE };
+    let gt_probe =
+        SampledTrajectory::new(session.decode::<PoseStamped>(truth_topic)?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect());
     let (mut err2, mut crlb2, mut n) = (0.0, 0.0, 0usize);
     for f in &result.fused {
         let Some(e) = &f.estimate else { continue };
         let Some(g) = gt_probe.at(e.t_ref, 40_000_000, 0) else { continue };
-        if !e.both_views() || !e.crlb_translation_mm.is_finite() {
+        if !e.both_views() {
             continue;
         }
         err2 += (e.t_board_probe.translation.vector - g.translation.vector).norm_squared();

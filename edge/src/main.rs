@@ -86,6 +86,9 @@ enum DetectorKind {
     Opencv,
     /// AprilTag 3's C library, tag36h11, decimate 2 (1 on single images).
     Apriltag3,
+    /// No detector: a simulated session's true corners (process and bench-tracking only), to
+    /// see what the pose and the fusion alone make of perfect corners.
+    Truth,
 }
 
 impl DetectorKind {
@@ -94,6 +97,7 @@ impl DetectorKind {
             DetectorKind::Ours => DetectorChoice::Tracking,
             DetectorKind::Opencv => DetectorChoice::OpenCv,
             DetectorKind::Apriltag3 => DetectorChoice::AprilTag3,
+            DetectorKind::Truth => DetectorChoice::Truth,
         }
     }
 }
@@ -119,6 +123,7 @@ fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Result<bool, St
             Box::new(quads)
         }
         DetectorKind::Apriltag3 => Box::new(AprilTag3Detector::tag36h11(1.0).map_err(|e| e.to_string())?),
+        DetectorKind::Truth => return Err("--detector truth reads a simulated session's true corners: use it with process or bench-tracking".into()),
     };
     for path in images {
         let img = opencv::imgcodecs::imread(path, opencv::imgcodecs::IMREAD_GRAYSCALE).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -260,6 +265,7 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         DetectorKind::Ours => "ours (tracking)",
         DetectorKind::Opencv => "opencv",
         DetectorKind::Apriltag3 => "apriltag3 (decimate 2)",
+        DetectorKind::Truth => "none: true corners",
     };
     println!(
         "benchmark set {} ({} sessions, {} s each), detector {name}, image-centre pose against ground truth",

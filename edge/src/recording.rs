@@ -11,14 +11,14 @@ use opencv::prelude::*;
 use rayon::prelude::*;
 use sonotrack_shared::calibration::{Calibration, CameraCalibration};
 use sonotrack_shared::image::GrayView;
-use sonotrack_shared::session::msgs::{CompressedImage, Header, Image, PoseStamped, PoseWithCovarianceStamped, TrackingQuality};
+use sonotrack_shared::session::msgs::{CompressedImage, Header, Image, PoseStamped, PoseWithCovarianceStamped, TagCorners, TrackingQuality};
 use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
 use sonotrack_shared::Nanos;
 
 use crate::detect::apriltag3::AprilTag3Detector;
 use crate::detect::opencv_aruco::OpenCvArucoDetector;
 use crate::detect::tracking::{PosePredictor, SearchMode, TrackingDetector};
-use crate::detect::{DetectError, TagDetector};
+use crate::detect::{DetectError, TagDetection, TagDetector};
 use crate::pose::{solve_view, ViewPoseOptions};
 use crate::track::{CameraFrame, TrackResult, TrackingConfig};
 
@@ -206,6 +206,9 @@ pub enum DetectorChoice {
     Tracking,
     /// AprilTag 3's C library at decimate 2 on every frame (in parallel).
     AprilTag3,
+    /// The simulator's true corners of the fully visible tags (/gt/.../tag_corners), no
+    /// detector at all: what the pose and the fusion make of perfect corners.
+    Truth,
 }
 
 /// Detects every camera frame of a session with the chosen detector.
@@ -221,7 +224,31 @@ pub fn detect_session(
         DetectorChoice::Tracking => camera_frames_tracking(session, cal, progress),
         DetectorChoice::AprilTag3 => camera_frames(session, cal, || AprilTag3Detector::tag36h11(2.0), progress)
             .map(|(frames, timing)| DetectedFrames { frames, timing, tracked: [0, 0] }),
+        DetectorChoice::Truth => true_corner_frames(session),
     }
+}
+
+/// Every camera frame with the simulator's true corners of its fully visible tags.
+fn true_corner_frames(session: &Session) -> Result<DetectedFrames, RecordingError> {
+    let mut frames: [Vec<CameraFrame>; 2] = [Vec::new(), Vec::new()];
+    for (cam, topic) in [topics::GT_CAM_LEFT_CORNERS, topics::GT_CAM_RIGHT_CORNERS].iter().enumerate() {
+        if session.channel_by_topic(topic).is_none() {
+            return Err(RecordingError::Content { file: session.file.clone(), what: format!("no {topic}: not a simulated session") });
+        }
+        for (m, t) in session.decode::<TagCorners>(topic)? {
+            let detections = (0..t.ids.len())
+                .filter(|&k| t.visible[4 * k..4 * k + 4].iter().all(|&v| v == 1))
+                .map(|k| TagDetection {
+                    id: t.ids[k] as u32,
+                    corners: std::array::from_fn(|j| [t.corners[8 * k + 2 * j] as f64, t.corners[8 * k + 2 * j + 1] as f64]),
+                    decision_margin: None,
+                })
+                .collect();
+            frames[cam].push(CameraFrame { camera: cam, sequence: m.sequence, start: t.header.stamp, detections, error: None });
+        }
+        frames[cam].sort_by_key(|f| f.start);
+    }
+    Ok(DetectedFrames { frames, timing: DetectTiming::default(), tracked: [0, 0] })
 }
 
 /// Every ultrasound frame's (sequence, capture time).

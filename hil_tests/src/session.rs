@@ -165,10 +165,16 @@ struct Timed {
     out: Out,
 }
 
+/// The dense true trajectory: a pose every millisecond, rendered 100 at a time.
+const TRAJECTORY_STEP_NS: i64 = 1_000_000;
+const TRAJECTORY_BATCH: i64 = 100;
+
 enum Job<'a> {
     Cam(&'a CameraEvent),
     Us(&'a UsEvent),
     Tracker(&'a TrackerEvent),
+    /// The dense true trajectory over the 100 ms from this time.
+    Trajectory(i64),
 }
 
 impl Job<'_> {
@@ -177,6 +183,7 @@ impl Job<'_> {
             Job::Cam(e) => e.log_time,
             Job::Us(e) => e.log_time,
             Job::Tracker(e) => e.log_time,
+            Job::Trajectory(t) => *t,
         }
     }
 }
@@ -305,6 +312,15 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
                 },
             }]
         }
+        Job::Trajectory(t0) => (0..TRAJECTORY_BATCH)
+            .map(|k| t0 + k * TRAJECTORY_STEP_NS)
+            .map(|t| Timed {
+                log_time: t,
+                publish_time: t,
+                sequence: None,
+                out: Out::Pose { topic: topics::GT_PROBE_TRAJECTORY, msg: PoseStamped { header: Header::new(t, "board"), pose: w.probe_at(t) } },
+            })
+            .collect(),
     })
 }
 
@@ -340,6 +356,8 @@ pub fn simulate(config: &SimConfig, out: &Path, progress: Option<&ProgressBar>) 
     jobs.extend(sched.cameras.iter().flatten().filter(|e| !e.dropped).map(Job::Cam));
     jobs.extend(sched.us.iter().filter(|e| !e.dropped).map(Job::Us));
     jobs.extend(sched.tracker.iter().filter(|e| !e.dropped).map(Job::Tracker));
+    let end = SESSION_T0_NS + (config.duration_s * 1e9) as i64;
+    jobs.extend((SESSION_T0_NS..end).step_by((TRAJECTORY_BATCH * TRAJECTORY_STEP_NS) as usize).map(Job::Trajectory));
     jobs.sort_by_key(|j| j.log_time());
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);

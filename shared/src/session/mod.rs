@@ -38,6 +38,9 @@ pub mod topics {
     pub const IMAGE_POSE: &str = "/sonotrack/image_pose";
     pub const GT_IMAGE_POSE: &str = "/gt/image_pose";
     pub const GT_PROBE_POSE: &str = "/gt/probe_pose";
+    /// The true probe pose every millisecond: errors of an estimate at any instant, without
+    /// interpolating the truth across the hand's tremor.
+    pub const GT_PROBE_TRAJECTORY: &str = "/gt/probe_trajectory";
     pub const GT_CAM_LEFT_POSE: &str = "/gt/cam_left/pose";
     pub const GT_CAM_RIGHT_POSE: &str = "/gt/cam_right/pose";
     pub const GT_US_LABEL: &str = "/gt/us_label";
@@ -58,6 +61,7 @@ pub mod topics {
         TF_STATIC,
         GT_IMAGE_POSE,
         GT_PROBE_POSE,
+        GT_PROBE_TRAJECTORY,
         GT_CAM_LEFT_POSE,
         GT_CAM_RIGHT_POSE,
         GT_US_LABEL,
