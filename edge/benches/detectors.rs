@@ -49,7 +49,7 @@ impl Score {
             let g: Vec<(f64, f64)> =
                 (0..4).map(|j| (truth.corners[8 * k + 2 * j] as f64, truth.corners[8 * k + 2 * j + 1] as f64)).collect();
             let side = (0..4).map(|j| (g[j].0 - g[(j + 1) % 4].0).hypot(g[j].1 - g[(j + 1) % 4].1)).fold(f64::MAX, f64::min);
-            if truth.visible[4 * k..4 * k + 4].iter().any(|&v| v == 0) || side / 8.0 < 3.0 {
+            if truth.visible[4 * k..4 * k + 4].contains(&0) || side / 8.0 < 3.0 {
                 continue;
             }
             self.visible += 1;

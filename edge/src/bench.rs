@@ -65,7 +65,7 @@ fn corner_stats(session: &Session, frames: &[Vec<CameraFrame>; 2]) -> Result<(f6
             }
             for d in &f.detections {
                 let Some(k) = gt.ids.iter().position(|&i| i as u32 == d.id) else { continue };
-                if gt.visible[4 * k..4 * k + 4].iter().any(|&v| v == 0) {
+                if gt.visible[4 * k..4 * k + 4].contains(&0) {
                     continue;
                 }
                 for j in 0..4 {

@@ -123,7 +123,9 @@ fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Result<bool, St
             Box::new(quads)
         }
         DetectorKind::Apriltag3 => Box::new(AprilTag3Detector::tag36h11(1.0).map_err(|e| e.to_string())?),
-        DetectorKind::Truth => return Err("--detector truth reads a simulated session's true corners: use it with process or bench-tracking".into()),
+        DetectorKind::Truth => {
+            return Err("--detector truth reads a simulated session's true corners: use it with process or bench-tracking".into())
+        }
     };
     for path in images {
         let img = opencv::imgcodecs::imread(path, opencv::imgcodecs::IMREAD_GRAYSCALE).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -132,7 +134,7 @@ fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Result<bool, St
         }
         let (w, h) = (img.cols() as u32, img.rows() as u32);
         let bytes = img.data_bytes().map_err(|e| format!("{}: {e}", path.display()))?;
-        let view = GrayView::new(w, h, img.mat_step().get(0).copied().unwrap_or(w as usize) as u32, bytes)
+        let view = GrayView::new(w, h, img.mat_step().first().copied().unwrap_or(w as usize) as u32, bytes)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         let detections = detector.detect(&view).map_err(|e| format!("{}: {e}", path.display()))?;
         if json {

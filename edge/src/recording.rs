@@ -11,7 +11,9 @@ use opencv::prelude::*;
 use rayon::prelude::*;
 use sonotrack_shared::calibration::{Calibration, CameraCalibration};
 use sonotrack_shared::image::GrayView;
-use sonotrack_shared::session::msgs::{CompressedImage, Header, Image, PoseStamped, PoseWithCovarianceStamped, TagCorners, TrackingQuality};
+use sonotrack_shared::session::msgs::{
+    CompressedImage, Header, Image, PoseStamped, PoseWithCovarianceStamped, TagCorners, TrackingQuality,
+};
 use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
 use sonotrack_shared::Nanos;
 

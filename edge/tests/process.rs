@@ -73,9 +73,15 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
     );
     assert!(dual.ad_mm < 0.5 && dual.md_mm < 1.5, "{dual:?}");
     assert!(dual.ad_mm < left.ad_mm && dual.ad_mm < right.ad_mm, "both views beat either one");
-    // The bound is computed and below what OpenCV's corners achieve (their errors are not the
-    // white noise the bound assumes; closing that gap is the tracking detector's job).
+    // The bound is computed and below what the detected corners achieve (their errors are not
+    // the white noise the bound assumes).
     assert!(score.crlb_rms_mm > 0.0 && score.crlb_rms_mm < score.achieved_rms_mm, "{} vs {}", score.achieved_rms_mm, score.crlb_rms_mm);
+    // On the true corners what is left is the fusion's own model error (tremor within the two
+    // unsynchronised frames, the auto-exposure the calibration does not know): measured 0.029 mm
+    // on bench sessions, below the detected corners' figure.
+    let perfect = score_session(&input_session, &cal, DetectorChoice::Truth).unwrap();
+    println!("on the true corners: Dual AD {:.3} mm, achieved {:.3} mm", perfect.metrics[2].ad_mm, perfect.achieved_rms_mm);
+    assert!(perfect.achieved_rms_mm < 0.05 && perfect.achieved_rms_mm < score.achieved_rms_mm, "{}", perfect.achieved_rms_mm);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -318,7 +318,10 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
                 log_time: t,
                 publish_time: t,
                 sequence: None,
-                out: Out::Pose { topic: topics::GT_PROBE_TRAJECTORY, msg: PoseStamped { header: Header::new(t, "board"), pose: w.probe_at(t) } },
+                out: Out::Pose {
+                    topic: topics::GT_PROBE_TRAJECTORY,
+                    msg: PoseStamped { header: Header::new(t, "board"), pose: w.probe_at(t) },
+                },
             })
             .collect(),
     })

@@ -6,9 +6,11 @@
 //! connected components, and the boundary between every black and white component pair becomes
 //! one cluster of edge points. A cluster that is a tag's outer border is fitted with four
 //! straight segments (corners where a line fit over a sliding window fails most), and the
-//! tag36h11 code is read through the quad in all four rotations. Corners come out at the
-//! decimated image's accuracy; [`super::tracking::TrackingDetector`] refines and verifies them
-//! at full resolution.
+//! tag36h11 code is read through the quad in all four rotations. The quad's corners, good to
+//! the decimated pixel, are then moved onto the full-resolution edges ([`refine_edges`]); the
+//! tracking detector ([`super::tracking::TrackingDetector`]) refines and verifies them its own
+//! way instead. Corners follow the crate's convention (pixel centres at integers, top-left,
+//! top-right, bottom-right, bottom-left of the tag).
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -85,6 +87,8 @@ struct EdgePoint {
     angle: f64,
 }
 
+/// Hashes a component pair's key with one multiply: the keys are already distinct integers, and
+/// the default SipHash would take most of the clustering time.
 #[derive(Default)]
 struct KeyHasher(u64);
 
@@ -369,8 +373,9 @@ impl QuadDetector {
         }
     }
 
-    /// The edge points between every pair of black and white components that touch, grouped
-    /// in `self.clusters` (the first `count` entries).
+    /// The edge points between every pair of black and white components that touch (each pixel
+    /// against its right and lower neighbours), grouped in `self.clusters` (the first `count`
+    /// entries, reused between frames).
     fn clusters(&mut self, w: usize, h: usize) -> usize {
         let mut root = vec![0u32; self.runs.len()];
         for (i, r) in root.iter_mut().enumerate() {

@@ -88,46 +88,6 @@ impl PosePredictor {
     }
 }
 
-/// A row or column of pixels across a tag's side, in linear light, dark inside to bright outside.
-struct EdgeWindow {
-    /// The middle pixel.
-    centre: Vector2<f64>,
-    /// Unit step from one pixel to the next, outwards.
-    axis: Vector2<f64>,
-    half: usize,
-    vals: [f64; 7],
-    /// The end pixels' levels.
-    dark: f64,
-    bright: f64,
-}
-
-impl EdgeWindow {
-    /// Where the step lies: each pixel's value is its bright share (the pixel integrates the
-    /// light), so the window's bright length is the sum of the shares, taken between its end
-    /// pixels and clipped to 0..1 against their noise. The clip drops the noise of a plateau
-    /// pixel one way only, `sigma / sqrt(2 pi)` on average, and the bright side's shot noise is
-    /// the larger: uncorrected, every edge moves outwards (by about 0.02 px here), the board
-    /// looks nearer than it is and the error no longer averages out over the tags.
-    fn step_at(&self, noise_dark: f64, noise_bright: f64) -> Vector2<f64> {
-        let n = 2 * self.half + 1;
-        let range = self.bright - self.dark;
-        // Against an end pixel that is itself noisy: the difference has twice the variance.
-        let (sd, sb) = (std::f64::consts::SQRT_2 * noise_dark / range, std::f64::consts::SQRT_2 * noise_bright / range);
-        let (mut bright_len, mut dark_plateau, mut bright_plateau) = (0.0, 0usize, 0usize);
-        for (j, v) in self.vals[..n].iter().enumerate() {
-            let f = (v - self.dark) / range;
-            if j > 0 && j < n - 1 {
-                dark_plateau += usize::from(f < 2.0 * sd);
-                bright_plateau += usize::from(f > 1.0 - 2.0 * sb);
-            }
-            bright_len += f.clamp(0.0, 1.0);
-        }
-        let k = 1.0 / (2.0 * std::f64::consts::PI).sqrt();
-        bright_len += k * (bright_plateau as f64 * sb - dark_plateau as f64 * sd);
-        self.centre + self.axis * (self.half as f64 + 0.5 - bright_len)
-    }
-}
-
 /// Tracks the board in one camera's frames.
 pub struct TrackingDetector {
     /// The search when there is no prediction or it failed.
@@ -315,21 +275,14 @@ impl TrackingDetector {
                 v.sort_by(|a, b| a.total_cmp(b));
                 v.get(v.len() / 2).copied().unwrap_or(0.0)
             };
-            let dark = median(pts.iter().map(|e| e.dark).collect());
-            let bright = median(pts.iter().map(|e| e.bright).collect());
+            let dark = median(pts.iter().map(|e| e.1).collect());
+            let bright = median(pts.iter().map(|e| e.2).collect());
             let tol = 0.35 * (bright - dark);
-            let clean: Vec<&EdgeWindow> = pts.iter().filter(|e| (e.dark - dark).abs() <= tol && (e.bright - bright).abs() <= tol).collect();
-            if clean.len() < 6 {
+            let good: Vec<Vector2<f64>> =
+                pts.iter().filter(|e| (e.1 - dark).abs() <= tol && (e.2 - bright).abs() <= tol).map(|e| self.undistort(&e.0)).collect();
+            if good.len() < 6 {
                 return None;
             }
-            // The noise of each end's level across the side's windows (robust spread).
-            let spread = |v: Vec<f64>| {
-                let m = median(v.clone());
-                1.4826 * median(v.iter().map(|x| (x - m).abs()).collect())
-            };
-            let noise_dark = spread(clean.iter().map(|e| e.dark).collect());
-            let noise_bright = spread(clean.iter().map(|e| e.bright).collect());
-            let good: Vec<Vector2<f64>> = clean.iter().map(|e| self.undistort(&e.step_at(noise_dark, noise_bright))).collect();
             lines.push(fit_line(&good)?);
         }
         let mut corners_und = [Vector2::zeros(); 4];
@@ -345,10 +298,11 @@ impl TrackingDetector {
         Some(TagDetection { id, corners: corners_px.map(|p| [p.x, p.y]), decision_margin: Some(margin) })
     }
 
-    /// The pixels across the dark-to-bright step crossing `seed` along `normal` (pointing out of
-    /// the tag): the strongest gradient within the search distance, then the row or column of
-    /// pixels through it that best follows the normal, in linear light.
-    fn edge_point(&self, img: &GrayView, seed: &Vector2<f64>, normal: &Vector2<f64>, half: i64) -> Option<EdgeWindow> {
+    /// The position of the dark-to-bright step crossing `seed` along `normal` (pointing out of
+    /// the tag): strongest gradient within the search distance, then its sub-pixel position by
+    /// area along the pixel row or column that best follows the normal.
+    /// Returns the point with the linear dark and bright levels on either side.
+    fn edge_point(&self, img: &GrayView, seed: &Vector2<f64>, normal: &Vector2<f64>, half: i64) -> Option<(Vector2<f64>, f64, f64)> {
         let r = self.options.search_px;
         let steps = (2.0 * r / 0.5) as i32;
         let mut best = (0.0, 0.0);
@@ -383,10 +337,10 @@ impl TrackingDetector {
         if bright - dark < 0.05 {
             return None;
         }
-        let axis = if horizontal { Vector2::new(dir as f64, 0.0) } else { Vector2::new(0.0, dir as f64) };
-        let mut window = [0.0; 7];
-        window[..vals.len()].copy_from_slice(vals);
-        Some(EdgeWindow { centre: Vector2::new(x0 as f64, y0 as f64), axis, half: half as usize, vals: window, dark, bright })
+        let bright_len: f64 = vals.iter().map(|v| ((v - dark) / (bright - dark)).clamp(0.0, 1.0)).sum();
+        let along = (vals.len() as f64 - 0.5 - bright_len - half as f64) * dir as f64;
+        let p = if horizontal { Vector2::new(x0 as f64 + along, y0 as f64) } else { Vector2::new(x0 as f64, y0 as f64 + along) };
+        Some((p, dark, bright))
     }
 
     /// Reads the tag's cells through its corners; the margin (0-100) if it is `id` with a black
