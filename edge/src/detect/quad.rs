@@ -756,6 +756,36 @@ mod tests {
         }
     }
 
+    /// Frames with nothing to find, of any size: no tag, no panic.
+    #[test]
+    fn empty_flat_noisy_and_tiny_frames_give_nothing() {
+        let mut det = QuadDetector::tag36h11().unwrap();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = |n: usize| -> Vec<u8> {
+            (0..n)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 56) as u8
+                })
+                .collect()
+        };
+        for (w, h, pixels) in [
+            (640, 480, vec![0u8; 640 * 480]),
+            (640, 480, vec![255u8; 640 * 480]),
+            (641, 479, noise(641 * 479)),
+            (3, 3, vec![0u8; 9]),
+            (17, 1, vec![128u8; 17]),
+        ] {
+            for decimate in [1, 2, 3] {
+                det.options.decimate = decimate;
+                let found = det.detect(&GrayView::packed(w, h, &pixels).unwrap()).unwrap();
+                assert!(found.is_empty(), "{w}x{h} at decimate {decimate}: {found:?}");
+            }
+        }
+    }
+
     #[test]
     fn pseudo_angle_increases_with_the_angle() {
         let angles: Vec<f64> = (0..64).map(|k| k as f64 * std::f64::consts::TAU / 64.0).collect();

@@ -4,11 +4,12 @@
 //! tag that should be in view is projected; each of its four sides is found again near the
 //! prediction (the strongest dark-to-bright step along the side's normal, then its sub-pixel
 //! position by area, exact for an anti-aliased step), the side points are undistorted and fitted
-//! with straight lines, and the lines' intersections are the corners. The tag is kept only if its
-//! 6x6 code, sampled through those corners, reads as the expected id (few bit errors, a clear
-//! margin) and its border is black: a tag half hidden by the hand fails here. When too few tags
-//! verify, or there is no prediction, the full-frame detector runs and its tags are refined and
-//! verified the same way.
+//! with straight lines, and the lines' intersections are the corners. A tag whose sides are too
+//! blurred for that is found again by the quad search's gradient-centroid edges. Either way the
+//! tag is kept only if its 6x6 code, sampled through those corners, reads as the expected id (few
+//! bit errors, a clear margin) and its border is black: a tag half hidden by the hand fails here.
+//! When too few tags verify, or there is no prediction, our full-frame quad search
+//! ([`super::quad::QuadDetector`]) runs and its tags are refined and verified the same way.
 
 use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
 use opencv::prelude::*;
@@ -39,8 +40,9 @@ pub struct TrackingOptions {
     pub max_bit_errors: u32,
     /// The camera's response, `value = linear^(1/gamma)`: edges are located in linear light.
     pub gamma: f64,
-    /// In a full-frame search, keep the tags our refinement cannot confirm, with the full-frame
-    /// detector's corners (for a pose solver that checks geometry; not for a bare detection).
+    /// In a full-frame search, keep the tags the quad search read but our refinement cannot
+    /// confirm (motion blur in a fast turn), with the quad search's gradient-centroid corners, so
+    /// tracking can start again; the pose's geometric check still judges them.
     pub keep_unconfirmed: bool,
 }
 
@@ -211,7 +213,8 @@ impl TrackingDetector {
     pub fn predict(&self, t_board_cam: &Isometry3<f64>) -> Vec<(u32, [Vector2<f64>; 4])> {
         let t_cam_board = t_board_cam.inverse();
         let (w, h) = (self.camera.width as f64, self.camera.height as f64);
-        // Sides near the image border lose only the seeds whose search leaves the image.
+        // A tag with a corner up to a pixel outside the image still has most of both its sides
+        // inside; they lose only the seeds whose search leaves the image.
         let margin = -1.0;
         (0..self.board.tag_count())
             .filter_map(|id| {
@@ -437,9 +440,8 @@ impl TrackingDetector {
                 return Ok((found, SearchMode::Tracked));
             }
         }
-        // Lost: the full-frame search. A tag it found that our refinement cannot confirm (motion
-        // blur in a fast turn, a code read through glare) is kept with the full-frame corners, so
-        // tracking can start again; the pose's geometric check still judges it.
+        // Lost: the full-frame search (see `keep_unconfirmed` for what it found that our
+        // refinement cannot confirm).
         let candidates = self.full_frame.detect(img)?;
         let keep = self.options.keep_unconfirmed;
         let reach = self.full_frame.options.decimate as f64 + 1.0;
@@ -456,11 +458,6 @@ impl TrackingDetector {
             })
             .collect();
         Ok((refined, SearchMode::FullFrame))
-    }
-
-    /// Another camera model (for images that come without a calibration).
-    pub fn set_camera(&mut self, camera: PinholeCamera) {
-        self.camera = camera;
     }
 }
 
