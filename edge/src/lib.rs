@@ -7,11 +7,13 @@
 //! - [`pose`]: one view's board pose by PnP (homography start, Huber-weighted LM, covariance);
 //! - [`fuse`]: both views in one least-squares problem over a constant-twist piece of trajectory;
 //! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
-//! - [`recording`]: the adapter between session files and tracking (decode, detect, write back).
+//! - [`recording`]: the adapter between session files and tracking (decode, detect, write back);
+//! - [`links`]: the adapters that carry poses off the edge (the serial pose link).
 
 pub mod bench;
 pub mod detect;
 pub mod fuse;
+pub mod links;
 pub mod pose;
 pub mod recording;
 pub mod track;

@@ -60,6 +60,20 @@ enum Command {
         #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
     },
+    /// Stream a tracked recording's US image poses (the output of `process`) over a serial port
+    /// at the recorded pace, as the live edge would, in the serial pose link's framing (COBS,
+    /// CRC-32); prints the probe holder's events that come back and the link's damage counts.
+    SerialReplay {
+        session: PathBuf,
+        /// The port (e.g. /dev/ttyACM0 or /dev/serial/by-id/...).
+        #[arg(long)]
+        port: PathBuf,
+        #[arg(long, default_value_t = 115_200)]
+        baud: u32,
+        /// Replay speed: 1.0 is the recorded pace, `max` as fast as the port takes it.
+        #[arg(long, default_value = "1.0")]
+        speed: String,
+    },
     /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
     /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
     /// the time per frame.
@@ -185,6 +199,61 @@ fn bar(what: &str) -> ProgressBar {
     pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames ({eta} left)").unwrap().progress_chars("=> "));
     pb.set_message(what.to_string());
     pb
+}
+
+fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bool, String> {
+    use sonotrack_edge::links::serial::{open_port, SerialLink};
+    let speed: Option<f64> = match speed {
+        "max" => None,
+        s => match s.parse::<f64>() {
+            Ok(v) if v > 0.0 && v.is_finite() => Some(v),
+            _ => return Err(format!("--speed {s}: expected a positive number or max")),
+        },
+    };
+    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let poses = sonotrack_edge::recording::image_pose_stream(&session).map_err(|e| e.to_string())?;
+    let mut link =
+        SerialLink::new(open_port(port, baud, std::time::Duration::from_millis(1)).map_err(|e| e.to_string())?, port.display().to_string());
+    let pb = bar("sending");
+    pb.set_length(poses.len() as u64);
+    let begun = std::time::Instant::now();
+    let first = poses.first().map_or(0, |p| p.capture_ns);
+    let mut events = 0;
+    for p in &poses {
+        if let Some(s) = speed {
+            let due = std::time::Duration::from_nanos(((p.capture_ns - first) as f64 / s) as u64);
+            if let Some(wait) = due.checked_sub(begun.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        link.send_pose(p).map_err(|e| e.to_string())?;
+        for e in link.events().map_err(|e| e.to_string())? {
+            events += 1;
+            pb.println(format!(
+                "holder event {} (#{})",
+                match e.kind {
+                    sonotrack_shared::wire::EventKind::RecordButton => "record button",
+                },
+                e.sequence
+            ));
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let valid = poses.iter().filter(|p| p.valid).count();
+    let stats = link.stats();
+    println!(
+        "{}: sent {} US frame poses ({} valid, {} invalid) in {:.1} s; {} holder events; {} damaged frames received ({} bytes dropped)",
+        port.display(),
+        poses.len(),
+        valid,
+        poses.len() - valid,
+        begun.elapsed().as_secs_f64(),
+        events,
+        stats.damaged(),
+        stats.bytes_discarded
+    );
+    Ok(true)
 }
 
 fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String> {
@@ -335,6 +404,7 @@ fn main() -> ExitCode {
         Command::Detect { images, detector, json } => detect(images, *detector, *json),
         Command::Process { session, out, detector } => process(session, out, *detector),
         Command::BenchTracking { set, dir, limit, detector } => bench_tracking(set, dir.as_deref(), *limit, *detector),
+        Command::SerialReplay { session, port, baud, speed } => serial_replay(session, port, *baud, speed),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

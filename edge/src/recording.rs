@@ -427,3 +427,31 @@ fn frame_jobs(session: &Session) -> Result<Vec<(usize, u32, Nanos, Pixels)>, Rec
     }
     Ok(jobs)
 }
+
+/// Every US frame's pose in a tracked recording (what `process` wrote), in capture order, as the
+/// serial link carries it: valid with `T_board_image` where `/sonotrack/image_pose` has one,
+/// invalid where the tracking quality says the frame has none.
+pub fn image_pose_stream(session: &Session) -> Result<Vec<sonotrack_shared::wire::ImagePose>, RecordingError> {
+    use sonotrack_shared::wire::ImagePose;
+    if session.channel_by_topic(topics::TRACKING_QUALITY).is_none() {
+        return Err(RecordingError::Content {
+            file: session.file.clone(),
+            what: format!("no {}: not a tracked recording (run sonotrack-edge process first)", topics::TRACKING_QUALITY),
+        });
+    }
+    let poses: std::collections::HashMap<Nanos, Isometry3<f64>> =
+        session.decode::<PoseStamped>(topics::IMAGE_POSE)?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
+    let sequence: std::collections::HashMap<Nanos, u32> = us_captures(session)?.into_iter().map(|(s, t)| (t, s)).collect();
+    let mut out: Vec<ImagePose> = session
+        .decode::<TrackingQuality>(topics::TRACKING_QUALITY)?
+        .into_iter()
+        .filter(|(_, q)| q.source == "image")
+        .map(|(_, q)| {
+            let t = q.header.stamp;
+            let pose = if q.valid { poses.get(&t) } else { None };
+            ImagePose::new(sequence.get(&t).copied().unwrap_or(0), t, pose)
+        })
+        .collect();
+    out.sort_by_key(|p| p.capture_ns);
+    Ok(out)
+}

@@ -64,6 +64,8 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
             + s.raw(topics::VIEW_POSE_RIGHT).count()
     );
 
+    serial_replay_sends_every_frame(&output, us, images.len());
+
     let cal = s.calibration().unwrap();
     let score = score_session(&input_session, &cal, DetectorChoice::Tracking).unwrap();
     let [left, right, dual] = &score.metrics;
@@ -85,6 +87,37 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `serial-replay` of the tracked file into one end of a pseudo-terminal pair: every US frame's
+/// pose arrives on the other, the valid ones as many as the file has image poses.
+fn serial_replay_sends_every_frame(tracked: &Path, us_frames: usize, valid_frames: usize) {
+    use serialport::SerialPort;
+    use sonotrack_shared::wire::{FrameDecoder, Message};
+    let (mut master, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    master.set_timeout(std::time::Duration::from_millis(50)).unwrap();
+    let port = slave.name().expect("the pty's path");
+    let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
+    let mut child = Command::new(bin).arg("serial-replay").arg(tracked).args(["--port", &port, "--speed", "max"]).spawn().unwrap();
+    let mut decoder = FrameDecoder::new();
+    let (mut poses, mut valid) = (0, 0);
+    let mut buf = [0u8; 4096];
+    let begun = std::time::Instant::now();
+    while begun.elapsed() < std::time::Duration::from_secs(30) {
+        let n = std::io::Read::read(&mut master, &mut buf).unwrap_or(0);
+        for &b in &buf[..n] {
+            if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
+                poses += 1;
+                valid += usize::from(p.valid);
+            }
+        }
+        if n == 0 && child.try_wait().unwrap().is_some() {
+            break;
+        }
+    }
+    assert!(child.wait().unwrap().success());
+    assert_eq!((poses, valid), (us_frames, valid_frames));
+    assert_eq!(decoder.stats.damaged(), 0);
+}
+
 #[test]
 fn process_reports_a_session_without_cameras() {
     let dir = std::env::temp_dir().join(format!("sonotrack-process-bad-{}", std::process::id()));
@@ -94,5 +127,11 @@ fn process_reports_a_session_without_cameras() {
     let out = Command::new(bin).arg("process").arg(&talker).arg("--out").arg(dir.join("x.mcap")).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("calibration.toml"), "{}", String::from_utf8_lossy(&out.stderr));
+    // Nothing tracked in it to send, and a speed that is not one.
+    let out = Command::new(bin).arg("serial-replay").arg(&talker).args(["--port", "/dev/null"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("talker.mcap") && err.contains("not a tracked recording"), "{err}");
+    let out = Command::new(bin).arg("serial-replay").arg(&talker).args(["--port", "/dev/null", "--speed", "fast"]).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--speed fast"));
     std::fs::remove_dir_all(&dir).ok();
 }

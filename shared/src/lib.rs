@@ -1,7 +1,8 @@
 //! The core every sonotrack crate shares.
 //!
 //! The `no_std` part (always built) is what firmware on the probe holder may share with the edge:
-//! SE(3) math on `nalgebra::Isometry3<f64>` and the AprilTag board model. With the `std` feature
+//! SE(3) math on `nalgebra::Isometry3<f64>`, the AprilTag board model and the serial pose link's
+//! wire format (COBS, CRC-32, fixed-size buffers). With the `std` feature
 //! come the parts that need an allocator or files: the calibration file, trajectory metrics and
 //! the session (MCAP) format.
 //!
@@ -13,6 +14,7 @@ pub mod board;
 pub mod camera;
 pub mod image;
 pub mod se3;
+pub mod wire;
 
 #[cfg(feature = "std")]
 pub mod bench;

@@ -1,0 +1,4 @@
+//! Links from the edge to whatever consumes its poses: adapters at the rim, around the pure wire
+//! codecs in `sonotrack_shared`.
+
+pub mod serial;
