@@ -8,7 +8,7 @@
 //! - [`fuse`]: both views in one least-squares problem over a constant-twist piece of trajectory;
 //! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
 //! - [`recording`]: the adapter between session files and tracking (decode, detect, write back);
-//! - [`links`]: the adapters that carry poses off the edge (the serial pose link).
+//! - [`links`]: the adapters that carry poses off the edge (OpenIGTLink server, serial pose link).
 
 pub mod bench;
 pub mod detect;

@@ -74,6 +74,24 @@ enum Command {
         #[arg(long, default_value = "1.0")]
         speed: String,
     },
+    /// Serve a tracked recording (the output of `process`) over OpenIGTLink at the recorded pace,
+    /// as the live edge does: ProbeToReference, ImageToReference and each US frame as an IMAGE
+    /// placed by it (connect 3D Slicer's OpenIGTLinkIF, or any client), STATUS when tracking turns
+    /// invalid or valid again. Prints what each client was sent and missed.
+    IgtlReplay {
+        session: PathBuf,
+        #[arg(long, default_value_t = sonotrack_shared::igtl::DEFAULT_PORT)]
+        port: u16,
+        /// Address to listen on: loopback unless the stream is meant for other machines.
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: std::net::IpAddr,
+        /// Replay speed: 1.0 is the recorded pace, `max` as fast as the clients take it.
+        #[arg(long, default_value = "1.0")]
+        speed: String,
+        /// Wait for this many clients before streaming.
+        #[arg(long, default_value_t = 0)]
+        wait_clients: usize,
+    },
     /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
     /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
     /// the time per frame.
@@ -201,31 +219,89 @@ fn bar(what: &str) -> ProgressBar {
     pb
 }
 
+/// `--speed`: a factor on the recorded pace, or `None` for as fast as possible.
+fn parse_speed(speed: &str) -> Result<Option<f64>, String> {
+    match speed {
+        "max" => Ok(None),
+        s => match s.parse::<f64>() {
+            Ok(v) if v > 0.0 && v.is_finite() => Ok(Some(v)),
+            _ => Err(format!("--speed {s}: expected a positive number or max")),
+        },
+    }
+}
+
+/// Sleeps until a recorded instant is due at the replay speed.
+struct Pace {
+    begun: std::time::Instant,
+    first: Option<sonotrack_shared::Nanos>,
+    speed: Option<f64>,
+}
+
+impl Pace {
+    fn new(speed: Option<f64>) -> Self {
+        Pace { begun: std::time::Instant::now(), first: None, speed }
+    }
+    fn wait_for(&mut self, t: sonotrack_shared::Nanos) {
+        let first = *self.first.get_or_insert(t);
+        if let Some(s) = self.speed {
+            let due = std::time::Duration::from_nanos(((t - first).max(0) as f64 / s) as u64);
+            if let Some(wait) = due.checked_sub(self.begun.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+}
+
+fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed: &str, wait_clients: usize) -> Result<bool, String> {
+    use sonotrack_edge::links::igtl::IgtlServer;
+    let speed = parse_speed(speed)?;
+    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let messages = sonotrack_edge::recording::igtl_stream(&session).map_err(|e| e.to_string())?;
+    let server = IgtlServer::bind(std::net::SocketAddr::new(bind, port)).map_err(|e| e.to_string())?;
+    eprintln!("OpenIGTLink on {}: {} messages to send", server.local_addr(), messages.len());
+    while server.clients() < wait_clients {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let pb = bar("serving");
+    pb.set_length(messages.len() as u64);
+    let mut pace = Pace::new(speed);
+    for (t, m) in messages {
+        pace.wait_for(t);
+        match speed {
+            Some(_) => server.broadcast(m),
+            // As fast as the clients that keep up take it.
+            None => server.offer(m, std::time::Duration::from_millis(200)),
+        }
+        pb.inc(1);
+    }
+    server.flush(std::time::Duration::from_secs(10));
+    pb.finish_and_clear();
+    let s = server.stats();
+    println!(
+        "{}: {} clients; {} messages queued to them, {} skipped (a client too slow), {} clients dropped; {:.1} s",
+        server.local_addr(),
+        s.clients_accepted,
+        s.messages_queued,
+        s.messages_skipped,
+        s.clients_dropped,
+        pace.begun.elapsed().as_secs_f64()
+    );
+    Ok(true)
+}
+
 fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bool, String> {
     use sonotrack_edge::links::serial::{open_port, SerialLink};
-    let speed: Option<f64> = match speed {
-        "max" => None,
-        s => match s.parse::<f64>() {
-            Ok(v) if v > 0.0 && v.is_finite() => Some(v),
-            _ => return Err(format!("--speed {s}: expected a positive number or max")),
-        },
-    };
+    let speed = parse_speed(speed)?;
     let session = Session::open(input).map_err(|e| e.to_string())?;
     let poses = sonotrack_edge::recording::image_pose_stream(&session).map_err(|e| e.to_string())?;
     let mut link =
         SerialLink::new(open_port(port, baud, std::time::Duration::from_millis(1)).map_err(|e| e.to_string())?, port.display().to_string());
     let pb = bar("sending");
     pb.set_length(poses.len() as u64);
-    let begun = std::time::Instant::now();
-    let first = poses.first().map_or(0, |p| p.capture_ns);
+    let mut pace = Pace::new(speed);
     let mut events = 0;
     for p in &poses {
-        if let Some(s) = speed {
-            let due = std::time::Duration::from_nanos(((p.capture_ns - first) as f64 / s) as u64);
-            if let Some(wait) = due.checked_sub(begun.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
+        pace.wait_for(p.capture_ns);
         link.send_pose(p).map_err(|e| e.to_string())?;
         for e in link.events().map_err(|e| e.to_string())? {
             events += 1;
@@ -248,7 +324,7 @@ fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bo
         poses.len(),
         valid,
         poses.len() - valid,
-        begun.elapsed().as_secs_f64(),
+        pace.begun.elapsed().as_secs_f64(),
         events,
         stats.damaged(),
         stats.bytes_discarded
@@ -405,6 +481,7 @@ fn main() -> ExitCode {
         Command::Process { session, out, detector } => process(session, out, *detector),
         Command::BenchTracking { set, dir, limit, detector } => bench_tracking(set, dir.as_deref(), *limit, *detector),
         Command::SerialReplay { session, port, baud, speed } => serial_replay(session, port, *baud, speed),
+        Command::IgtlReplay { session, port, bind, speed, wait_clients } => igtl_replay(session, *bind, *port, speed, *wait_clients),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

@@ -455,3 +455,58 @@ pub fn image_pose_stream(session: &Session) -> Result<Vec<sonotrack_shared::wire
     out.sort_by_key(|p| p.capture_ns);
     Ok(out)
 }
+
+/// A tracked recording (what `process` wrote) as the OpenIGTLink stream the live edge sends, in
+/// capture order: `ProbeToReference` at every fused probe pose; for every US frame with a pose,
+/// `ImageToReference` and the frame itself as an IMAGE placed by it (as PLUS streams tracked
+/// frames); a STATUS whenever the frames' validity changes (with the reason when they turn
+/// invalid). Returns (capture time, encoded message) pairs.
+pub fn igtl_stream(session: &Session) -> Result<Vec<(Nanos, Vec<u8>)>, RecordingError> {
+    use sonotrack_shared::igtl;
+    let cal = session.calibration()?;
+    let poses = image_pose_stream(session)?;
+    let reasons: std::collections::HashMap<Nanos, String> = session
+        .decode::<TrackingQuality>(topics::TRACKING_QUALITY)?
+        .into_iter()
+        .filter(|(_, q)| q.source == "image" && !q.valid)
+        .map(|(_, q)| (q.header.stamp, q.reason))
+        .collect();
+    let frames: std::collections::HashMap<Nanos, Image> =
+        session.decode::<Image>(topics::US_IMAGE)?.into_iter().map(|(_, i)| (i.header.stamp, i)).collect();
+    let spacing = cal.ultrasound.pixel_spacing_mm;
+    let mut out: Vec<(Nanos, Vec<u8>)> = Vec::new();
+    let mut id = 0u32;
+    let mut next_id = || {
+        id += 1;
+        id
+    };
+    for (_, p) in session.decode::<PoseWithCovarianceStamped>(topics::PROBE_POSE)? {
+        out.push((p.header.stamp, igtl::transform("ProbeToReference", p.header.stamp, next_id(), &p.pose)));
+    }
+    let mut was_valid = None;
+    for p in &poses {
+        let t = p.capture_ns;
+        let valid = p.valid;
+        if was_valid != Some(valid) {
+            let (code, name, text) = if valid {
+                (1, "OK", "tracking".to_string())
+            } else {
+                (13, "TrackingInvalid", reasons.get(&t).cloned().unwrap_or_default())
+            };
+            out.push((t, igtl::status("Tracking", t, next_id(), code, name, &text)));
+            was_valid = Some(valid);
+        }
+        let (Some(pose), Some(frame)) = (p.t_board_image(), frames.get(&t)) else { continue };
+        if frame.encoding != "mono8" || frame.step != frame.width {
+            return Err(RecordingError::Content {
+                file: session.file.clone(),
+                what: format!("{} at {t}: {} with step {}, expected packed mono8", topics::US_IMAGE, frame.encoding, frame.step),
+            });
+        }
+        out.push((t, igtl::transform("ImageToReference", t, next_id(), &pose)));
+        let image = igtl::ImageFrame { width: frame.width as u16, height: frame.height as u16, pixels: &frame.data, spacing_mm: spacing };
+        out.push((t, igtl::image("Image_Reference", t, next_id(), &image, &pose)));
+    }
+    out.sort_by_key(|m| m.0);
+    Ok(out)
+}

@@ -12,7 +12,7 @@ use sonotrack_edge::links::serial::SerialLink;
 use sonotrack_shared::wire::{encode, EventKind, FrameDecoder, HolderEvent, ImagePose, Message};
 
 fn pose(seq: u32) -> ImagePose {
-    let valid = seq % 17 != 0;
+    let valid = !seq.is_multiple_of(17);
     let t = Isometry3::from_parts(
         Translation3::new(300.0 + seq as f64 * 0.1, 250.0, -60.0),
         UnitQuaternion::from_euler_angles(0.0, 0.1, seq as f64 * 0.001),

@@ -4,7 +4,7 @@
 //! SE(3) math on `nalgebra::Isometry3<f64>`, the AprilTag board model and the serial pose link's
 //! wire format (COBS, CRC-32, fixed-size buffers). With the `std` feature
 //! come the parts that need an allocator or files: the calibration file, trajectory metrics and
-//! the session (MCAP) format.
+//! the session (MCAP) format and the OpenIGTLink messages.
 //!
 //! Conventions (DESIGN.md): millimetres, radians in code, degrees only in reports; time in integer
 //! nanoseconds; `T_a_b` maps points in frame `b` to frame `a`.
@@ -20,6 +20,8 @@ pub mod wire;
 pub mod bench;
 #[cfg(feature = "std")]
 pub mod calibration;
+#[cfg(feature = "std")]
+pub mod igtl;
 #[cfg(feature = "std")]
 pub mod metrics;
 #[cfg(feature = "std")]
