@@ -4,16 +4,20 @@
 //! poses out); devices, the bus and files stay in the binary's adapters.
 //! - [`detect`]: the `TagDetector` seam and its implementations;
 //! - [`bench`]: accuracy of the camera branch on recordings with ground truth;
+//! - [`bus`]: the iceoryx2 shared-memory services the frames travel on;
 //! - [`pose`]: one view's board pose by PnP (homography start, Huber-weighted LM, covariance);
 //! - [`fuse`]: both views in one least-squares problem over a constant-twist piece of trajectory;
 //! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
 //! - [`recording`]: the adapter between session files and tracking (decode, detect, write back);
+//! - [`replay`]: a recording published into the bus in place of the devices;
 //! - [`links`]: the adapters that carry poses off the edge (OpenIGTLink server, serial pose link).
 
 pub mod bench;
+pub mod bus;
 pub mod detect;
 pub mod fuse;
 pub mod links;
 pub mod pose;
 pub mod recording;
+pub mod replay;
 pub mod track;

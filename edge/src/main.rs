@@ -92,6 +92,28 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         wait_clients: usize,
     },
+    /// Publish a recording's camera and US frames into the shared-memory bus services
+    /// (sonotrack/cam_left, sonotrack/cam_right, sonotrack/us) in arrival order with their
+    /// recorded stamps, standing in for the V4L2 sources.
+    Replay {
+        session: PathBuf,
+        /// 1.0 is the recorded pace, `max` as fast as possible.
+        #[arg(long, default_value = "1.0")]
+        speed: String,
+        /// Wait (up to 10 s) until every stream has this many subscribers.
+        #[arg(long, default_value_t = 0)]
+        wait_subscribers: usize,
+    },
+    /// Subscribe to the bus's frame streams and report, per stream, the frames received (read
+    /// in place), those this subscriber missed and those the device dropped, until every stream
+    /// ends or the timeout passes.
+    BusMonitor {
+        #[arg(long, default_value_t = 60.0)]
+        timeout_s: f64,
+        /// One JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
     /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
     /// the time per frame.
@@ -250,6 +272,88 @@ impl Pace {
             }
         }
     }
+}
+
+fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize) -> Result<bool, String> {
+    use sonotrack_edge::bus::{clean_up_dead_nodes, node, BusQos, Stream};
+    let speed = parse_speed(speed)?;
+    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let cleaned = clean_up_dead_nodes();
+    let qos = BusQos::default();
+    let footprint: usize = Stream::ALL.iter().map(|s| qos.footprint_bytes(*s)).sum();
+    eprintln!("bus: 3 frame services, shared memory up to {:.1} MiB; {cleaned} dead nodes cleaned up", footprint as f64 / (1 << 20) as f64);
+    let node = node("sonotrack-replay").map_err(|e| e.to_string())?;
+    let s = sonotrack_edge::replay::replay(&session, &node, &qos, speed, wait_subscribers, std::time::Duration::from_secs(10))
+        .map_err(|e| e.to_string())?;
+    println!(
+        "{}: published {} left, {} right, {} US frames in {:.1} s ({} undecodable skipped)",
+        input.display(),
+        s.frames[0],
+        s.frames[1],
+        s.frames[2],
+        s.seconds,
+        s.undecodable.iter().sum::<u64>()
+    );
+    Ok(true)
+}
+
+fn bus_monitor(timeout_s: f64, json: bool) -> Result<bool, String> {
+    use sonotrack_edge::bus::{node, BusQos, FrameSubscriber, Stream};
+    let node = node("sonotrack-bus-monitor").map_err(|e| e.to_string())?;
+    let qos = BusQos::default();
+    let mut subs: Vec<FrameSubscriber> =
+        Stream::ALL.iter().map(|s| FrameSubscriber::create(&node, *s, &qos)).collect::<Result<_, _>>().map_err(|e| e.to_string())?;
+    eprintln!("listening on {}", Stream::ALL.map(|s| s.service_name()).join(", "));
+    // FNV-1a over every pixel, so a test can check the bytes read in place are the ones sent.
+    let mut checksums = [0xcbf2_9ce4_8422_2325u64; 3];
+    let begun = std::time::Instant::now();
+    while begun.elapsed().as_secs_f64() < timeout_s && !subs.iter().all(|s| s.stats.ended) {
+        let mut idle = true;
+        for (k, sub) in subs.iter_mut().enumerate() {
+            while let Some(()) = sub
+                .receive(|_, pixels| {
+                    for &b in pixels {
+                        checksums[k] = (checksums[k] ^ b as u64).wrapping_mul(0x100_0000_01b3);
+                    }
+                })
+                .map_err(|e| e.to_string())?
+            {
+                idle = false;
+            }
+        }
+        if idle {
+            std::thread::sleep(std::time::Duration::from_micros(500));
+        }
+    }
+    let report: Vec<serde_json::Value> = subs
+        .iter()
+        .zip(checksums)
+        .map(|(s, c)| {
+            serde_json::json!({
+                "service": s.stream().service_name(),
+                "received": s.stats.received,
+                "missed": s.stats.missed,
+                "device_dropped": s.stats.device_dropped,
+                "ended": s.stats.ended,
+                "checksum": format!("{c:016x}"),
+            })
+        })
+        .collect();
+    if json {
+        println!("{}", serde_json::Value::Array(report));
+    } else {
+        for r in &report {
+            println!(
+                "{}: {} frames, {} missed, {} dropped by the device{}",
+                r["service"].as_str().unwrap_or(""),
+                r["received"],
+                r["missed"],
+                r["device_dropped"],
+                if r["ended"] == true { "" } else { ", not ended" }
+            );
+        }
+    }
+    Ok(subs.iter().all(|s| s.stats.ended))
 }
 
 fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed: &str, wait_clients: usize) -> Result<bool, String> {
@@ -481,6 +585,8 @@ fn main() -> ExitCode {
         Command::Process { session, out, detector } => process(session, out, *detector),
         Command::BenchTracking { set, dir, limit, detector } => bench_tracking(set, dir.as_deref(), *limit, *detector),
         Command::SerialReplay { session, port, baud, speed } => serial_replay(session, port, *baud, speed),
+        Command::Replay { session, speed, wait_subscribers } => bus_replay(session, speed, *wait_subscribers),
+        Command::BusMonitor { timeout_s, json } => bus_monitor(*timeout_s, *json),
         Command::IgtlReplay { session, port, bind, speed, wait_clients } => igtl_replay(session, *bind, *port, speed, *wait_clients),
     };
     match result {

@@ -1,0 +1,147 @@
+//! Replay: a recording's frames published into the bus services with their recorded stamps, in
+//! the order they arrived and at the recorded pace (or as fast as possible), standing in for the
+//! three V4L2 sources so that every node downstream runs exactly as it does live.
+
+use std::time::{Duration, Instant};
+
+use opencv::core::Vector;
+use opencv::prelude::*;
+use sonotrack_shared::session::msgs::{CompressedImage, Image};
+use sonotrack_shared::session::{topics, Session};
+use sonotrack_shared::Nanos;
+
+use crate::bus::{BusError, BusQos, FrameHeader, FramePublisher, Stream, FLAG_END_OF_STREAM, FORMAT_GREY};
+use crate::recording::RecordingError;
+
+/// A replay that could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
+    #[error(transparent)]
+    Session(#[from] sonotrack_shared::session::SessionError),
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    #[error("{file}: {what}")]
+    Frame { file: String, what: String },
+}
+
+/// What a replay published.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ReplaySummary {
+    /// Frames published per stream (left, right, US).
+    pub frames: [u64; 3],
+    /// Frames that could not be decoded, skipped (left, right, US).
+    pub undecodable: [u64; 3],
+    pub seconds: f64,
+}
+
+enum Payload {
+    Jpeg(Vec<u8>),
+    Grey { width: u32, height: u32, step: u32, data: Vec<u8> },
+}
+
+struct Recorded {
+    stream: usize,
+    log_time: Nanos,
+    device_sequence: u64,
+    capture_ns: Nanos,
+    device_ns: Nanos,
+    payload: Payload,
+}
+
+/// Publishes every camera and US frame of `session` into the bus; `speed` 1.0 is the recorded
+/// pace, `None` as fast as possible; first waits (at most `wait`) until every stream has
+/// `subscribers` subscribers. Each stream ends with an end-of-stream frame.
+pub fn replay(
+    session: &Session,
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    qos: &BusQos,
+    speed: Option<f64>,
+    subscribers: usize,
+    wait: Duration,
+) -> Result<ReplaySummary, ReplayError> {
+    let mut frames: Vec<Recorded> = Vec::new();
+    for (k, topic) in [topics::CAM_LEFT_COMPRESSED, topics::CAM_RIGHT_COMPRESSED].iter().enumerate() {
+        for (m, c) in session.decode::<CompressedImage>(topic)? {
+            frames.push(Recorded {
+                stream: k,
+                log_time: m.log_time as Nanos,
+                device_sequence: m.sequence as u64,
+                capture_ns: c.header.stamp,
+                device_ns: m.publish_time as Nanos,
+                payload: Payload::Jpeg(c.data),
+            });
+        }
+    }
+    for (m, i) in session.decode::<Image>(topics::US_IMAGE)? {
+        if i.encoding != "mono8" {
+            return Err(ReplayError::Frame {
+                file: session.file.clone(),
+                what: format!("{}: {} frames, expected mono8", topics::US_IMAGE, i.encoding),
+            });
+        }
+        frames.push(Recorded {
+            stream: 2,
+            log_time: m.log_time as Nanos,
+            device_sequence: m.sequence as u64,
+            capture_ns: i.header.stamp,
+            device_ns: m.publish_time as Nanos,
+            payload: Payload::Grey { width: i.width, height: i.height, step: i.step, data: i.data },
+        });
+    }
+    frames.sort_by_key(|f| f.log_time);
+    let mut publishers = Stream::ALL.map(|s| FramePublisher::create(node, s, qos)).into_iter().collect::<Result<Vec<_>, _>>()?;
+    let waiting = Instant::now();
+    while publishers.iter().any(|p| p.subscribers() < subscribers) && waiting.elapsed() < wait {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let mut summary = ReplaySummary::default();
+    let begun = Instant::now();
+    let first = frames.first().map_or(0, |f| f.log_time);
+    for f in &frames {
+        if let Some(s) = speed {
+            let due = Duration::from_nanos(((f.log_time - first).max(0) as f64 / s) as u64);
+            if let Some(wait) = due.checked_sub(begun.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let header = |width: u32, height: u32| FrameHeader {
+            device_sequence: f.device_sequence,
+            capture_ns: f.capture_ns,
+            device_ns: f.device_ns,
+            width,
+            height,
+            stride: width,
+            pixel_format: FORMAT_GREY,
+            ..Default::default()
+        };
+        let publisher = &mut publishers[f.stream];
+        match &f.payload {
+            Payload::Jpeg(data) => {
+                // Luma only, as a V4L2 source decodes MJPEG.
+                let grey = opencv::imgcodecs::imdecode(&Vector::from_slice(data), opencv::imgcodecs::IMREAD_GRAYSCALE);
+                let Ok(grey) = grey.and_then(|m| if m.empty() { Err(opencv::Error::new(0, "empty")) } else { Ok(m) }) else {
+                    summary.undecodable[f.stream] += 1;
+                    continue;
+                };
+                let bytes = grey.data_bytes().map_err(|e| ReplayError::Frame { file: session.file.clone(), what: e.to_string() })?;
+                publisher.publish(header(grey.cols() as u32, grey.rows() as u32), bytes)?;
+            }
+            Payload::Grey { width, height, step, data } => {
+                let (w, h) = (*width as usize, *height as usize);
+                publisher.publish_with(header(*width, *height), w * h, |out| {
+                    for (row, dst) in out.chunks_exact_mut(w).enumerate() {
+                        dst.copy_from_slice(&data[row * *step as usize..row * *step as usize + w]);
+                    }
+                })?;
+            }
+        }
+        summary.frames[f.stream] += 1;
+    }
+    for p in &mut publishers {
+        p.publish(FrameHeader { flags: FLAG_END_OF_STREAM, ..Default::default() }, &[])?;
+    }
+    summary.seconds = begun.elapsed().as_secs_f64();
+    Ok(summary)
+}
