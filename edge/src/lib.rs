@@ -5,6 +5,7 @@
 //! - [`detect`]: the `TagDetector` seam and its implementations;
 //! - [`bench`]: accuracy of the camera branch on recordings with ground truth;
 //! - [`bus`]: the iceoryx2 shared-memory services the frames travel on;
+//! - [`capture`]: V4L2 sources (mode negotiation, buffer stamps, drops) and their device adapter;
 //! - [`pose`]: one view's board pose by PnP (homography start, Huber-weighted LM, covariance);
 //! - [`fuse`]: both views in one least-squares problem over a constant-twist piece of trajectory;
 //! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
@@ -14,6 +15,7 @@
 
 pub mod bench;
 pub mod bus;
+pub mod capture;
 pub mod detect;
 pub mod fuse;
 pub mod links;

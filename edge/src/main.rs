@@ -114,6 +114,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// List the V4L2 devices here (/dev/video*): the card, every mode it offers, and the mode the
+    /// edge would take as a tracking camera and as a frame grabber (or why it cannot).
+    Devices,
     /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
     /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
     /// the time per frame.
@@ -272,6 +275,30 @@ impl Pace {
             }
         }
     }
+}
+
+fn devices() -> Result<bool, String> {
+    use sonotrack_edge::capture::{choose_mode, video_devices, Role, V4l2Device};
+    let found = video_devices();
+    if found.is_empty() {
+        println!("no V4L2 devices (/dev/video*)");
+    }
+    for path in found {
+        let name = path.display().to_string();
+        match V4l2Device::open(&path).and_then(|d| Ok((d.card()?, d.modes()?))) {
+            Err(e) => println!("{e}"),
+            Ok((card, modes)) => {
+                println!("{name}: {card}, {} modes", modes.len());
+                for role in [Role::Camera, Role::Grabber] {
+                    match choose_mode(&name, role, &modes) {
+                        Ok(m) => println!("  as {role:?}: {m}"),
+                        Err(e) => println!("  as {role:?}: {e}"),
+                    }
+                }
+            }
+        }
+    }
+    Ok(true)
 }
 
 fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize) -> Result<bool, String> {
@@ -587,6 +614,7 @@ fn main() -> ExitCode {
         Command::SerialReplay { session, port, baud, speed } => serial_replay(session, port, *baud, speed),
         Command::Replay { session, speed, wait_subscribers } => bus_replay(session, speed, *wait_subscribers),
         Command::BusMonitor { timeout_s, json } => bus_monitor(*timeout_s, *json),
+        Command::Devices => devices(),
         Command::IgtlReplay { session, port, bind, speed, wait_clients } => igtl_replay(session, *bind, *port, speed, *wait_clients),
     };
     match result {
