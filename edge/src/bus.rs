@@ -243,6 +243,7 @@ pub fn node(name: &str) -> Result<Node<ipc::Service>, BusError> {
 
 /// Removes the resources of nodes that died without cleaning up (a killed process): run at start.
 pub fn clean_up_dead_nodes() -> usize {
+    set_log_level(LogLevel::Error);
     let mut cleaned = 0;
     let config = iceoryx2::config::Config::global_config();
     let _ = Node::<ipc::Service>::list(config, |state| {
@@ -254,4 +255,57 @@ pub fn clean_up_dead_nodes() -> usize {
         CallbackProgression::Continue
     });
     cleaned
+}
+
+/// A tracker node's view of the board, one per camera frame (`sonotrack/view_pose/left|right`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("sonotrack::ViewPoseSample")]
+pub struct ViewPoseSample {
+    pub device_sequence: u64,
+    /// The frame's start of exposure and its middle instant (mid-exposure of its middle row), ns.
+    pub capture_ns: i64,
+    pub t_ns: i64,
+    /// 1 when the view gave a pose, 0 otherwise; FLAG_END_OF_STREAM in `flags` ends the stream.
+    pub valid: u32,
+    pub flags: u32,
+    pub tags_used: u32,
+    pub reprojection_rms_px: f64,
+    /// `T_board_probe` from this view: translation mm, rotation quaternion x y z w.
+    pub translation_mm: [f64; 3],
+    pub rotation_xyzw: [f64; 4],
+}
+
+/// The pose service of a camera's tracker.
+pub fn view_pose_service_name(camera: usize) -> &'static str {
+    ["sonotrack/view_pose/left", "sonotrack/view_pose/right"][camera]
+}
+
+/// Publishes a tracker's view poses.
+pub struct ViewPosePublisher {
+    publisher: Publisher<ipc::Service, ViewPoseSample, ()>,
+    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, ViewPoseSample, ()>,
+}
+
+impl ViewPosePublisher {
+    pub fn create(node: &Node<ipc::Service>, camera: usize, qos: &BusQos) -> Result<Self, BusError> {
+        let service_name = view_pose_service_name(camera);
+        let e = |x: &dyn std::fmt::Debug| BusError::Service { service: service_name, what: format!("{x:?}") };
+        let name: ServiceName = service_name.try_into().map_err(|x| e(&x))?;
+        let service = node
+            .service_builder(&name)
+            .publish_subscribe::<ViewPoseSample>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(qos.subscriber_buffer * 4)
+            .max_subscribers(qos.max_subscribers)
+            .max_publishers(1)
+            .open_or_create()
+            .map_err(|x| e(&x))?;
+        let publisher = service.publisher_builder().create().map_err(|x| e(&x))?;
+        Ok(ViewPosePublisher { publisher, _service: service })
+    }
+
+    pub fn publish(&self, sample: ViewPoseSample) -> Result<(), BusError> {
+        self.publisher.send_copy(sample).map(|_| ()).map_err(|x| BusError::Service { service: "view_pose", what: format!("{x:?}") })
+    }
 }

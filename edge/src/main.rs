@@ -100,7 +100,7 @@ enum Command {
         /// 1.0 is the recorded pace, `max` as fast as possible.
         #[arg(long, default_value = "1.0")]
         speed: String,
-        /// Wait (up to 10 s) until every stream has this many subscribers.
+        /// Wait (up to 10 s) until the streams have this many subscriptions between them.
         #[arg(long, default_value_t = 0)]
         wait_subscribers: usize,
     },
@@ -111,6 +111,19 @@ enum Command {
         #[arg(long, default_value_t = 60.0)]
         timeout_s: f64,
         /// One JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The tracker node of one camera: reads its frames from the bus in place, tracks the board
+    /// (the same step as `process`), publishes each view's probe pose on
+    /// sonotrack/view_pose/<camera>; ends with the stream.
+    Tracker {
+        #[arg(long, value_parser = ["left", "right"])]
+        camera: String,
+        /// calibration.toml, or a session whose attached calibration to use.
+        #[arg(long)]
+        calibration: PathBuf,
+        /// Also print every view pose as a JSON line.
         #[arg(long)]
         json: bool,
     },
@@ -275,6 +288,84 @@ impl Pace {
             }
         }
     }
+}
+
+fn tracker_node(camera: &str, calibration: &Path, json: bool) -> Result<bool, String> {
+    use sonotrack_edge::bus::{node, BusQos, FrameSubscriber, Stream, ViewPosePublisher, ViewPoseSample, FLAG_END_OF_STREAM};
+    use sonotrack_edge::recording::CameraTracker;
+    let cal = if calibration.extension().is_some_and(|e| e == "mcap") {
+        Session::open(calibration).and_then(|s| s.calibration()).map_err(|e| e.to_string())?
+    } else {
+        sonotrack_shared::calibration::Calibration::load(calibration).map_err(|e| e.to_string())?
+    };
+    let k = if camera == "left" { 0 } else { 1 };
+    let cfg = TrackingConfig::from_calibration(&cal, 30.0);
+    let rig = &cfg.rig[k];
+    let mut tracker = CameraTracker::new(cal.board(), rig.model.clone()).map_err(|e| e.to_string())?;
+    let node = node(&format!("sonotrack-tracker-{camera}")).map_err(|e| e.to_string())?;
+    let qos = BusQos::default();
+    let stream = [Stream::CamLeft, Stream::CamRight][k];
+    let mut frames = FrameSubscriber::create(&node, stream, &qos).map_err(|e| e.to_string())?;
+    let poses = ViewPosePublisher::create(&node, k, &qos).map_err(|e| e.to_string())?;
+    eprintln!("listening on {}", stream.service_name());
+    let t_probe_cam_inv = rig.t_probe_cam.inverse();
+    while !frames.stats.ended {
+        let sample = frames
+            .receive(|h, pixels| -> Result<Option<ViewPoseSample>, String> {
+                if h.flags & FLAG_END_OF_STREAM != 0 {
+                    return Ok(None);
+                }
+                let mut out = ViewPoseSample {
+                    device_sequence: h.device_sequence,
+                    capture_ns: h.capture_ns,
+                    t_ns: rig.frame_time(h.capture_ns),
+                    ..Default::default()
+                };
+                // The frame is read where the source wrote it.
+                let view = match GrayView::new(h.width, h.height, h.stride, pixels) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        tracker.lost(h.capture_ns);
+                        tracing::warn!(error = %e, "frame not searched");
+                        return Ok(Some(out));
+                    }
+                };
+                if let Ok(Ok(v)) = tracker.track(&view, h.capture_ns).map(|t| t.view) {
+                    let p = v.t_board_cam * t_probe_cam_inv;
+                    let q = p.rotation.quaternion();
+                    out.valid = 1;
+                    out.tags_used = v.tags_used as u32;
+                    out.reprojection_rms_px = v.reprojection_rms_px;
+                    out.translation_mm = [p.translation.x, p.translation.y, p.translation.z];
+                    out.rotation_xyzw = [q.i, q.j, q.k, q.w];
+                }
+                Ok(Some(out))
+            })
+            .map_err(|e| e.to_string())?;
+        match sample {
+            None => std::thread::sleep(std::time::Duration::from_micros(500)),
+            Some(r) => {
+                if let Some(s) = r? {
+                    poses.publish(s).map_err(|e| e.to_string())?;
+                    if json {
+                        println!(
+                            "{}",
+                            serde_json::json!({"sequence": s.device_sequence, "t": s.t_ns, "valid": s.valid == 1, "tags": s.tags_used, "translation_mm": s.translation_mm, "rotation_xyzw": s.rotation_xyzw})
+                        );
+                    }
+                }
+            }
+        }
+    }
+    poses.publish(ViewPoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() }).map_err(|e| e.to_string())?;
+    eprintln!(
+        "{}: {} frames, {} missed, {} dropped by the device",
+        stream.service_name(),
+        frames.stats.received,
+        frames.stats.missed,
+        frames.stats.device_dropped
+    );
+    Ok(true)
 }
 
 fn devices() -> Result<bool, String> {
@@ -615,6 +706,7 @@ fn main() -> ExitCode {
         Command::Replay { session, speed, wait_subscribers } => bus_replay(session, speed, *wait_subscribers),
         Command::BusMonitor { timeout_s, json } => bus_monitor(*timeout_s, *json),
         Command::Devices => devices(),
+        Command::Tracker { camera, calibration, json } => tracker_node(camera, calibration, *json),
         Command::IgtlReplay { session, port, bind, speed, wait_clients } => igtl_replay(session, *bind, *port, speed, *wait_clients),
     };
     match result {

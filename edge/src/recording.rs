@@ -146,35 +146,31 @@ pub fn camera_frames_tracking(
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);
     }
-    let board = cal.board();
     let run = |cam: usize| -> Result<(Vec<CameraFrame>, Vec<f64>, usize), RecordingError> {
         let c = &cal.cameras[CAMERAS[cam].0];
-        let mut det = TrackingDetector::new(board, c.pinhole())?;
+        let mut tracker = CameraTracker::new(cal.board(), c.pinhole())?;
         let mut mine: Vec<&(usize, u32, Nanos, Pixels)> = jobs.iter().filter(|j| j.0 == cam).collect();
         mine.sort_by_key(|j| j.2);
         let (mut out, mut ms, mut tracked) = (Vec::new(), Vec::new(), 0);
-        let mut predictor = PosePredictor::default();
         for (_, seq, start, px) in mine {
             let mut frame = CameraFrame { camera: cam, sequence: *seq, start: *start, detections: Vec::new(), error: None };
-            let prediction = predictor.predict(*start);
             with_view(px, c, CAMERAS[cam].0, |view| match view {
-                Err(e) => frame.error = Some(e),
+                Err(e) => {
+                    tracker.lost(*start);
+                    frame.error = Some(e);
+                }
                 Ok(v) => {
                     let begun = Instant::now();
-                    match det.detect_tracked(&v, prediction.as_ref()) {
-                        Ok((d, mode)) => {
+                    match tracker.track(&v, *start) {
+                        Ok(t) => {
                             ms.push(begun.elapsed().as_secs_f64() * 1e3);
-                            tracked += (mode == SearchMode::Tracked) as usize;
-                            frame.detections = d;
+                            tracked += (t.mode == SearchMode::Tracked) as usize;
+                            frame.detections = t.detections;
                         }
                         Err(e) => frame.error = Some(e.to_string()),
                     }
                 }
             });
-            predictor.update(
-                *start,
-                solve_view(&frame.detections, &board, &c.pinhole(), &ViewPoseOptions::default()).ok().map(|v| v.t_board_cam),
-            );
             if let Some(pb) = progress {
                 pb.inc(1);
             }
@@ -187,6 +183,50 @@ pub fn camera_frames_tracking(
     let mut ms = l.1;
     ms.extend(r.1);
     Ok(DetectedFrames { frames: [l.0, r.0], timing: timing(ms), tracked: [l.2, r.2] })
+}
+
+/// One camera's frame-by-frame tracking: the tracking detector fed with the pose carried
+/// forward from its own last views. The same step runs over a recording (`process`) and as the
+/// live tracker node on the bus, so both give the same poses for the same frames.
+pub struct CameraTracker {
+    detector: TrackingDetector,
+    predictor: PosePredictor,
+    board: sonotrack_shared::board::Board,
+    model: sonotrack_shared::camera::PinholeCamera,
+}
+
+/// What one frame gave.
+pub struct TrackedFrame {
+    pub detections: Vec<TagDetection>,
+    pub mode: SearchMode,
+    pub view: Result<crate::pose::ViewPose, crate::pose::ViewPoseError>,
+}
+
+impl CameraTracker {
+    pub fn new(board: sonotrack_shared::board::Board, model: sonotrack_shared::camera::PinholeCamera) -> Result<Self, DetectError> {
+        Ok(CameraTracker { detector: TrackingDetector::new(board, model.clone())?, predictor: PosePredictor::default(), board, model })
+    }
+
+    /// Detects the board in the frame whose exposure started at `start` and solves its view.
+    pub fn track(&mut self, view: &GrayView, start: Nanos) -> Result<TrackedFrame, DetectError> {
+        let prediction = self.predictor.predict(start);
+        let result = self.detector.detect_tracked(view, prediction.as_ref());
+        let (detections, mode) = match result {
+            Ok(r) => r,
+            Err(e) => {
+                self.predictor.update(start, None);
+                return Err(e);
+            }
+        };
+        let view = solve_view(&detections, &self.board, &self.model, &ViewPoseOptions::default());
+        self.predictor.update(start, view.as_ref().ok().map(|v| v.t_board_cam));
+        Ok(TrackedFrame { detections, mode, view })
+    }
+
+    /// A frame that could not be searched: the prediction is forgotten.
+    pub fn lost(&mut self, start: Nanos) {
+        self.predictor.update(start, None);
+    }
 }
 
 /// Every camera frame of a recording, detected.

@@ -51,8 +51,8 @@ struct Recorded {
 }
 
 /// Publishes every camera and US frame of `session` into the bus; `speed` 1.0 is the recorded
-/// pace, `None` as fast as possible; first waits (at most `wait`) until every stream has
-/// `subscribers` subscribers. Each stream ends with an end-of-stream frame.
+/// pace, `None` as fast as possible; first waits (at most `wait`) until the streams have
+/// `subscribers` subscriptions between them. Each stream ends with an end-of-stream frame.
 pub fn replay(
     session: &Session,
     node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
@@ -93,7 +93,7 @@ pub fn replay(
     frames.sort_by_key(|f| f.log_time);
     let mut publishers = Stream::ALL.map(|s| FramePublisher::create(node, s, qos)).into_iter().collect::<Result<Vec<_>, _>>()?;
     let waiting = Instant::now();
-    while publishers.iter().any(|p| p.subscribers() < subscribers) && waiting.elapsed() < wait {
+    while publishers.iter().map(|p| p.subscribers()).sum::<usize>() < subscribers && waiting.elapsed() < wait {
         std::thread::sleep(Duration::from_millis(5));
     }
     let mut summary = ReplaySummary::default();

@@ -43,7 +43,7 @@ fn replay_reaches_another_process_whole_at_the_recorded_pace() {
         line.clear();
         assert!(err.read_line(&mut line).unwrap() > 0, "bus-monitor ended before listening");
     }
-    let replay = Command::new(bin).arg("replay").arg(&input).args(["--wait-subscribers", "1"]).output().unwrap();
+    let replay = Command::new(bin).arg("replay").arg(&input).args(["--wait-subscribers", "3"]).output().unwrap();
     assert!(replay.status.success(), "{}", String::from_utf8_lossy(&replay.stderr));
     let out = monitor.wait_with_output().unwrap();
     assert!(out.status.success(), "every stream ended");
