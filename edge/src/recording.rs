@@ -160,10 +160,9 @@ pub fn camera_frames_tracking(
                     frame.error = Some(e);
                 }
                 Ok(v) => {
-                    let begun = Instant::now();
                     match tracker.track(&v, *start) {
                         Ok(t) => {
-                            ms.push(begun.elapsed().as_secs_f64() * 1e3);
+                            ms.push(t.detect_ms);
                             tracked += (t.mode == SearchMode::Tracked) as usize;
                             frame.detections = t.detections;
                         }
@@ -199,6 +198,8 @@ pub struct CameraTracker {
 pub struct TrackedFrame {
     pub detections: Vec<TagDetection>,
     pub mode: SearchMode,
+    /// Time the detection alone took, ms.
+    pub detect_ms: f64,
     pub view: Result<crate::pose::ViewPose, crate::pose::ViewPoseError>,
 }
 
@@ -210,7 +211,9 @@ impl CameraTracker {
     /// Detects the board in the frame whose exposure started at `start` and solves its view.
     pub fn track(&mut self, view: &GrayView, start: Nanos) -> Result<TrackedFrame, DetectError> {
         let prediction = self.predictor.predict(start);
+        let begun = Instant::now();
         let result = self.detector.detect_tracked(view, prediction.as_ref());
+        let detect_ms = begun.elapsed().as_secs_f64() * 1e3;
         let (detections, mode) = match result {
             Ok(r) => r,
             Err(e) => {
@@ -220,7 +223,7 @@ impl CameraTracker {
         };
         let view = solve_view(&detections, &self.board, &self.model, &ViewPoseOptions::default());
         self.predictor.update(start, view.as_ref().ok().map(|v| v.t_board_cam));
-        Ok(TrackedFrame { detections, mode, view })
+        Ok(TrackedFrame { detections, mode, detect_ms, view })
     }
 
     /// A frame that could not be searched: the prediction is forgotten.
