@@ -268,28 +268,6 @@ fn parse_speed(speed: &str) -> Result<Option<f64>, String> {
     }
 }
 
-/// Sleeps until a recorded instant is due at the replay speed.
-struct Pace {
-    begun: std::time::Instant,
-    first: Option<sonotrack_shared::Nanos>,
-    speed: Option<f64>,
-}
-
-impl Pace {
-    fn new(speed: Option<f64>) -> Self {
-        Pace { begun: std::time::Instant::now(), first: None, speed }
-    }
-    fn wait_for(&mut self, t: sonotrack_shared::Nanos) {
-        let first = *self.first.get_or_insert(t);
-        if let Some(s) = self.speed {
-            let due = std::time::Duration::from_nanos(((t - first).max(0) as f64 / s) as u64);
-            if let Some(wait) = due.checked_sub(self.begun.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
-    }
-}
-
 fn tracker_node(camera: &str, calibration: &Path, json: bool) -> Result<bool, String> {
     use sonotrack_edge::bus::{node, BusQos, FrameSubscriber, Stream, ViewPosePublisher, ViewPoseSample, FLAG_END_OF_STREAM};
     use sonotrack_edge::recording::CameraTracker;
@@ -486,7 +464,7 @@ fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed: &str, wai
     }
     let pb = bar("serving");
     pb.set_length(messages.len() as u64);
-    let mut pace = Pace::new(speed);
+    let mut pace = sonotrack_edge::replay::Pace::new(speed);
     for (t, m) in messages {
         pace.wait_for(t);
         match speed {
@@ -520,7 +498,7 @@ fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bo
         SerialLink::new(open_port(port, baud, std::time::Duration::from_millis(1)).map_err(|e| e.to_string())?, port.display().to_string());
     let pb = bar("sending");
     pb.set_length(poses.len() as u64);
-    let mut pace = Pace::new(speed);
+    let mut pace = sonotrack_edge::replay::Pace::new(speed);
     let mut events = 0;
     for p in &poses {
         pace.wait_for(p.capture_ns);

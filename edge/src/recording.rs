@@ -159,16 +159,14 @@ pub fn camera_frames_tracking(
                     tracker.lost(*start);
                     frame.error = Some(e);
                 }
-                Ok(v) => {
-                    match tracker.track(&v, *start) {
-                        Ok(t) => {
-                            ms.push(t.detect_ms);
-                            tracked += (t.mode == SearchMode::Tracked) as usize;
-                            frame.detections = t.detections;
-                        }
-                        Err(e) => frame.error = Some(e.to_string()),
+                Ok(v) => match tracker.track(&v, *start) {
+                    Ok(t) => {
+                        ms.push(t.detect_ms);
+                        tracked += (t.mode == SearchMode::Tracked) as usize;
+                        frame.detections = t.detections;
                     }
-                }
+                    Err(e) => frame.error = Some(e.to_string()),
+                },
             });
             if let Some(pb) = progress {
                 pb.inc(1);

@@ -36,6 +36,30 @@ pub struct ReplaySummary {
     pub seconds: f64,
 }
 
+/// Sleeps until a recorded instant is due at the replay speed (`None`: never sleeps).
+pub struct Pace {
+    pub begun: Instant,
+    first: Option<Nanos>,
+    speed: Option<f64>,
+}
+
+impl Pace {
+    pub fn new(speed: Option<f64>) -> Self {
+        Pace { begun: Instant::now(), first: None, speed }
+    }
+
+    /// Waits until `t` (recorded ns) is due, counting from the first instant waited for.
+    pub fn wait_for(&mut self, t: Nanos) {
+        let first = *self.first.get_or_insert(t);
+        if let Some(s) = self.speed {
+            let due = Duration::from_nanos(((t - first).max(0) as f64 / s) as u64);
+            if let Some(wait) = due.checked_sub(self.begun.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+}
+
 enum Payload {
     Jpeg(Vec<u8>),
     Grey { width: u32, height: u32, step: u32, data: Vec<u8> },
@@ -97,15 +121,9 @@ pub fn replay(
         std::thread::sleep(Duration::from_millis(5));
     }
     let mut summary = ReplaySummary::default();
-    let begun = Instant::now();
-    let first = frames.first().map_or(0, |f| f.log_time);
+    let mut pace = Pace::new(speed);
     for f in &frames {
-        if let Some(s) = speed {
-            let due = Duration::from_nanos(((f.log_time - first).max(0) as f64 / s) as u64);
-            if let Some(wait) = due.checked_sub(begun.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
+        pace.wait_for(f.log_time);
         let header = |width: u32, height: u32| FrameHeader {
             device_sequence: f.device_sequence,
             capture_ns: f.capture_ns,
@@ -142,6 +160,6 @@ pub fn replay(
     for p in &mut publishers {
         p.publish(FrameHeader { flags: FLAG_END_OF_STREAM, ..Default::default() }, &[])?;
     }
-    summary.seconds = begun.elapsed().as_secs_f64();
+    summary.seconds = pace.begun.elapsed().as_secs_f64();
     Ok(summary)
 }
