@@ -373,7 +373,12 @@ fn devices() -> Result<bool, String> {
 fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize) -> Result<bool, String> {
     use sonotrack_edge::bus::{clean_up_dead_nodes, node, BusQos, Stream};
     let speed = parse_speed(speed)?;
-    let session = Session::open(input).map_err(|e| e.to_string())?;
+    // A recording cut short (a crash, a full disk) replays up to its damage, which is named.
+    let report = Session::open_recovering(input).map_err(|e| e.to_string())?;
+    if let Some(damage) = &report.damage {
+        eprintln!("{}: damaged ({damage}); replaying the complete part before it", input.display());
+    }
+    let session = report.session;
     let cleaned = clean_up_dead_nodes();
     let qos = BusQos::default();
     let footprint: usize = Stream::ALL.iter().map(|s| qos.footprint_bytes(*s)).sum();

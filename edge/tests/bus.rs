@@ -84,5 +84,21 @@ fn replay_reaches_another_process_whole_at_the_recorded_pace() {
             > 0,
         "the session has device drops to count"
     );
+
+    // A recording cut short replays up to its damage and says where it is; garbage is refused
+    // with the file named.
+    let bytes = std::fs::read(&input).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let out = Command::new(bin).arg("replay").arg(&cut).args(["--speed", "max"]).output().unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("cut.mcap: damaged") && stderr.contains("offset"), "{stderr}");
+    let left: u64 = stdout.split("published ").nth(1).and_then(|t| t.split(' ').next()).and_then(|n| n.parse().ok()).expect(&stdout);
+    assert!(left > 0 && left < report[0]["received"].as_u64().unwrap(), "{stdout}");
+    let garbage = dir.join("garbage.mcap");
+    std::fs::write(&garbage, b"not a recording at all").unwrap();
+    let out = Command::new(bin).arg("replay").arg(&garbage).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("garbage.mcap"));
     std::fs::remove_dir_all(&dir).ok();
 }
