@@ -127,49 +127,96 @@ pub fn image_poses(cfg: &TrackingConfig, probe: &SampledTrajectory, us: &[(u32, 
         .collect()
 }
 
-/// Tracks a whole recording. `frames` are each camera's frames in time order; `us` the
-/// ultrasound frames' (sequence, capture time).
-pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, Nanos)]) -> TrackResult {
-    let mut out = TrackResult::default();
-    // Pair each left frame with the right frame nearest in time (within a period); right frames
-    // nobody took are fused alone.
-    let mid = |c: usize, f: &CameraFrame| cfg.rig[c].frame_time(f.start);
-    let mut right_taken = vec![false; frames[1].len()];
-    let mut groups: Vec<(Option<usize>, Option<usize>)> = Vec::new();
-    for (i, l) in frames[0].iter().enumerate() {
-        let tl = mid(0, l);
-        let j = frames[1].iter().enumerate().filter(|(j, _)| !right_taken[*j]).min_by_key(|(_, r)| (mid(1, r) - tl).abs()).map(|(j, _)| j);
-        let j = j.filter(|&j| (mid(1, &frames[1][j]) - tl).abs() <= cfg.camera_period_ns / 2 + cfg.camera_period_ns / 10);
-        if let Some(j) = j {
-            right_taken[j] = true;
-        }
-        groups.push((Some(i), j));
-    }
-    for (j, taken) in right_taken.iter().enumerate() {
-        if !taken {
-            groups.push((None, Some(j)));
-        }
-    }
-    groups.sort_by_key(|g| match g {
-        (Some(i), _) => mid(0, &frames[0][*i]),
-        (None, Some(j)) => mid(1, &frames[1][*j]),
-        _ => 0,
-    });
+/// What fusing one group of camera frames (a left and a right frame close in time, or one alone)
+/// gave: a sample per member view and the fused probe pose.
+#[derive(Clone, Debug)]
+pub struct FusedGroup {
+    pub views: Vec<ViewSample>,
+    pub fused: FusedSample,
+}
 
-    let mut prior: Option<(Nanos, Vector6<f64>)> = None;
-    for (li, ri) in groups {
-        let members: Vec<&CameraFrame> = [li.map(|i| &frames[0][i]), ri.map(|j| &frames[1][j])].into_iter().flatten().collect();
+/// The fusion as a streaming stage: camera frames in (each camera's in its own order, the two
+/// cameras interleaved however they arrive), fused groups out as soon as they are determined.
+/// A left frame is fused with the right frame nearest in time when the two lie within half a
+/// period (plus a tenth); a frame whose partner is missing goes alone once the other camera has
+/// moved past it, or once its own camera is `max_wait_periods` ahead (the other camera stopped:
+/// a tracker that died). The same stage runs over a recording and in the live fuser node, so
+/// both give the same poses for the same frames.
+pub struct FusionStage {
+    cfg: TrackingConfig,
+    queues: [std::collections::VecDeque<CameraFrame>; 2],
+    prior: Option<(Nanos, Vector6<f64>)>,
+    pub max_wait_periods: i64,
+}
+
+impl FusionStage {
+    pub fn new(cfg: &TrackingConfig) -> Self {
+        FusionStage { cfg: cfg.clone(), queues: Default::default(), prior: None, max_wait_periods: 6 }
+    }
+
+    fn mid(&self, f: &CameraFrame) -> Nanos {
+        self.cfg.rig[f.camera].frame_time(f.start)
+    }
+
+    /// Takes one camera frame; returns the groups it completed, in time order.
+    pub fn push(&mut self, frame: CameraFrame) -> Vec<FusedGroup> {
+        self.queues[frame.camera].push_back(frame);
+        self.drain(false)
+    }
+
+    /// The cameras have ended: fuses what is left.
+    pub fn finish(&mut self) -> Vec<FusedGroup> {
+        self.drain(true)
+    }
+
+    fn drain(&mut self, ending: bool) -> Vec<FusedGroup> {
+        let p = self.cfg.camera_period_ns;
+        let tolerance = p / 2 + p / 10;
+        let mut out = Vec::new();
+        loop {
+            let group = match (self.queues[0].front(), self.queues[1].front()) {
+                (Some(l), Some(r)) => {
+                    let (ml, mr) = (self.mid(l), self.mid(r));
+                    if (ml - mr).abs() <= tolerance {
+                        vec![self.queues[0].pop_front(), self.queues[1].pop_front()]
+                    } else if ml < mr {
+                        vec![self.queues[0].pop_front()]
+                    } else {
+                        vec![self.queues[1].pop_front()]
+                    }
+                }
+                (Some(_), None) | (None, Some(_)) => {
+                    let k = if self.queues[0].is_empty() { 1 } else { 0 };
+                    let q = &self.queues[k];
+                    let waited = self.mid(q.back().unwrap()) - self.mid(q.front().unwrap());
+                    if ending || waited > self.max_wait_periods * p {
+                        vec![self.queues[k].pop_front()]
+                    } else {
+                        break;
+                    }
+                }
+                (None, None) => break,
+            };
+            let members: Vec<CameraFrame> = group.into_iter().flatten().collect();
+            out.push(self.fuse(&members));
+        }
+        out
+    }
+
+    fn fuse(&mut self, members: &[CameraFrame]) -> FusedGroup {
+        let cfg = &self.cfg;
         let view_frames: Vec<ViewFrame> = members
             .iter()
             .filter(|f| f.error.is_none())
             .map(|f| ViewFrame { camera: f.camera, start: f.start, detections: &f.detections })
             .collect();
-        let t_group = members.iter().map(|f| mid(f.camera, f)).sum::<Nanos>() / members.len() as Nanos;
-        let velocity = prior.filter(|(t, _)| (t_group - t).abs() < 4 * cfg.camera_period_ns).map(|(_, v)| v);
+        let t_group = members.iter().map(|f| self.mid(f)).sum::<Nanos>() / members.len() as Nanos;
+        let velocity = self.prior.filter(|(t, _)| (t_group - t).abs() < 4 * cfg.camera_period_ns).map(|(_, v)| v);
         let result = if view_frames.is_empty() { None } else { Some(solve_joint(&view_frames, &cfg.rig, &cfg.board, velocity, &cfg.fuse)) };
         // Per-view samples, whatever the fusion made of them.
-        for f in &members {
-            let t = mid(f.camera, f);
+        let mut views = Vec::with_capacity(members.len());
+        for f in members {
+            let t = self.mid(f);
             let view = result
                 .as_ref()
                 .and_then(|r| r.as_ref().ok())
@@ -184,7 +231,7 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
                 reprojection_rms_px: f64::NAN,
                 reason,
             };
-            let sample = match (&f.error, view) {
+            views.push(match (&f.error, view) {
                 (Some(e), _) => failed(e.clone()),
                 (None, Some(Ok(v))) => {
                     let t_probe_cam = cfg.rig[f.camera].t_probe_cam;
@@ -202,11 +249,10 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
                 }
                 (None, Some(Err(e))) => failed(e.to_string()),
                 (None, None) => failed("no view pose".into()),
-            };
-            out.views[f.camera].push(sample);
+            });
         }
-        match result {
-            Some(Ok((est, _))) if est.translation_sigma_mm() > cfg.max_translation_sigma_mm => out.fused.push(FusedSample {
+        let fused = match result {
+            Some(Ok((est, _))) if est.translation_sigma_mm() > cfg.max_translation_sigma_mm => FusedSample {
                 t: est.t_ref,
                 estimate: None,
                 reason: format!(
@@ -216,22 +262,148 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
                     est.tags_used[0],
                     est.tags_used[1]
                 ),
-            }),
+            },
             Some(Ok((est, _))) => {
-                prior = Some((est.t_ref, est.velocity));
+                self.prior = Some((est.t_ref, est.velocity));
                 let reason = if est.both_views() {
                     String::new()
                 } else {
                     format!("one view only ({})", if est.tags_used[0] > 0 { "left" } else { "right" })
                 };
-                out.fused.push(FusedSample { t: est.t_ref, estimate: Some(est), reason });
+                FusedSample { t: est.t_ref, estimate: Some(est), reason }
             }
-            Some(Err(e)) => out.fused.push(FusedSample { t: t_group, estimate: None, reason: e.to_string() }),
-            None => out.fused.push(FusedSample { t: t_group, estimate: None, reason: "no usable frame".into() }),
+            Some(Err(e)) => FusedSample { t: t_group, estimate: None, reason: e.to_string() },
+            None => FusedSample { t: t_group, estimate: None, reason: "no usable frame".into() },
+        };
+        FusedGroup { views, fused }
+    }
+}
+
+/// Ultrasound frame poses as a streaming stage: fused samples and US captures in, each frame's
+/// pose out once nothing still to come can change it, which is what the whole recording's
+/// trajectory gives it (see [`image_poses`]). A frame waits for the fused samples after its
+/// capture time; since the grabber's latency (about 80 ms) exceeds the cameras' (about 40 ms),
+/// they are usually in when the frame arrives. A frame the fusion leaves behind by more than
+/// `max_wait_ns` of US time (both trackers stopped) is given what is known then.
+pub struct ImagePoseStage {
+    cfg: TrackingConfig,
+    /// Recent valid fused samples, in time order.
+    window: std::collections::VecDeque<(Nanos, Isometry3<f64>)>,
+    pending: std::collections::VecDeque<(u32, Nanos)>,
+    /// The newest fused instant, valid or not.
+    progress: Option<Nanos>,
+    newest_us: Option<Nanos>,
+    pub max_wait_ns: Nanos,
+}
+
+impl ImagePoseStage {
+    pub fn new(cfg: &TrackingConfig) -> Self {
+        ImagePoseStage {
+            cfg: cfg.clone(),
+            window: Default::default(),
+            pending: Default::default(),
+            progress: None,
+            newest_us: None,
+            max_wait_ns: 500_000_000,
         }
     }
-    let fused = SampledTrajectory::new(out.fused.iter().filter_map(|f| f.estimate.as_ref().map(|e| (e.t_ref, e.t_board_probe))).collect());
-    out.images = image_poses(cfg, &fused, us);
+
+    fn gap(&self) -> Nanos {
+        3 * self.cfg.camera_period_ns + self.cfg.camera_period_ns / 2
+    }
+
+    /// Takes a fused sample (in time order); returns the frames it decided.
+    pub fn push_fused(&mut self, f: &FusedSample) -> Vec<ImageSample> {
+        self.progress = Some(self.progress.map_or(f.t, |p| p.max(f.t)));
+        if let Some(e) = &f.estimate {
+            self.window.push_back((e.t_ref, e.t_board_probe));
+            // A second of samples before the oldest frame waiting brackets any frame still to come.
+            let keep_from = self.pending.front().map_or(e.t_ref, |p| p.1.min(e.t_ref)) - 1_000_000_000;
+            while self.window.len() > 2 && self.window[1].0 < keep_from {
+                self.window.pop_front();
+            }
+        }
+        self.decide(false)
+    }
+
+    /// Takes a US frame (sequence, capture time), in capture order.
+    pub fn push_us(&mut self, sequence: u32, capture: Nanos) -> Vec<ImageSample> {
+        self.pending.push_back((sequence, capture));
+        self.newest_us = Some(self.newest_us.map_or(capture, |n| n.max(capture)));
+        self.decide(false)
+    }
+
+    /// The streams have ended: decides every waiting frame.
+    pub fn finish(&mut self) -> Vec<ImageSample> {
+        self.decide(true)
+    }
+
+    fn decide(&mut self, ending: bool) -> Vec<ImageSample> {
+        let mut out = Vec::new();
+        while let Some(&(sequence, capture)) = self.pending.front() {
+            let after = self.window.iter().filter(|(t, _)| *t > capture).count();
+            let first_after = self.window.iter().find(|(t, _)| *t > capture).map(|(t, _)| *t);
+            let before = self.window.iter().rev().find(|(t, _)| *t <= capture).map(|(t, _)| *t);
+            // The sample the next valid one would be interpolated from.
+            let anchor = before.or(first_after).unwrap_or(capture);
+            let passed = self.progress.is_some_and(|p| p > anchor + self.gap());
+            let stalled = self.newest_us.is_some_and(|n| n - capture > self.max_wait_ns);
+            let pose = if ending || stalled || after >= 2 || (after == 1 && before.is_some()) {
+                let tr = SampledTrajectory { samples: self.window.iter().copied().collect() };
+                tr.at(capture, self.gap(), self.cfg.camera_period_ns)
+            } else if passed {
+                // The next valid sample, whenever it comes, is too far to interpolate towards.
+                None
+            } else {
+                break;
+            };
+            self.pending.pop_front();
+            out.push(match pose {
+                Some(p) => ImageSample { sequence, capture, t_board_image: Some(p * self.cfg.t_probe_image), reason: String::new() },
+                None => ImageSample {
+                    sequence,
+                    capture,
+                    t_board_image: None,
+                    reason: "no camera pose within one frame period, or a gap of more than two frames".into(),
+                },
+            });
+        }
+        out
+    }
+}
+
+/// Tracks a whole recording. `frames` are each camera's frames in time order; `us` the
+/// ultrasound frames' (sequence, capture time). The streaming stages, fed in time order.
+pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, Nanos)]) -> TrackResult {
+    let mut out = TrackResult::default();
+    let mut fusion = FusionStage::new(cfg);
+    let mut groups = Vec::new();
+    let mut arrivals: Vec<&CameraFrame> = frames.iter().flatten().collect();
+    arrivals.sort_by_key(|f| (f.start, f.camera));
+    for f in arrivals {
+        groups.extend(fusion.push(f.clone()));
+    }
+    groups.extend(fusion.finish());
+    let mut images = ImagePoseStage::new(cfg);
+    let mut us: Vec<(u32, Nanos)> = us.to_vec();
+    us.sort_by_key(|u| u.1);
+    let mut next_us = us.iter().peekable();
+    for g in groups {
+        // US frames in before the fused samples that come after them, as they arrive live.
+        while let Some(&&(s, t)) = next_us.peek().filter(|u| u.1 <= g.fused.t) {
+            out.images.extend(images.push_us(s, t));
+            next_us.next();
+        }
+        out.images.extend(images.push_fused(&g.fused));
+        for v in g.views {
+            out.views[v.camera].push(v);
+        }
+        out.fused.push(g.fused);
+    }
+    for &(s, t) in next_us {
+        out.images.extend(images.push_us(s, t));
+    }
+    out.images.extend(images.finish());
     out
 }
 
