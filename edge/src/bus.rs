@@ -8,6 +8,11 @@
 //! overflow), so capture never waits for anyone, and the consumer sees the gap in
 //! [`FrameHeader::bus_sequence`] and counts it. Gaps in the device's own sequence are frames the
 //! device dropped, counted apart.
+//!
+//! Beside the frames: each camera's MJPEG as the camera sent it (`sonotrack/cam_left/mjpeg`, for
+//! the recorder, which passes it through), and fixed-size pose samples (`sonotrack/view_pose/..`,
+//! `sonotrack/probe_pose`, `sonotrack/image_pose`) through [`SamplePublisher`] and
+//! [`SampleSubscriber`].
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -15,9 +20,13 @@ use iceoryx2::prelude::*;
 
 /// Pixel formats a frame can carry (V4L2 fourcc codes).
 pub const FORMAT_GREY: u32 = u32::from_le_bytes(*b"GREY");
+pub const FORMAT_MJPEG: u32 = u32::from_le_bytes(*b"MJPG");
 
 /// Set on the last frame a source will send (replay reached the end of the recording).
 pub const FLAG_END_OF_STREAM: u32 = 1;
+/// The source could not make pixels of this frame (an MJPEG frame that would not decode): it is
+/// sent anyway, so the gap is seen and counted, but its pixels mean nothing.
+pub const FLAG_UNREADABLE: u32 = 2;
 
 /// What travels with every frame.
 #[repr(C)]
@@ -32,6 +41,11 @@ pub struct FrameHeader {
     pub capture_ns: i64,
     /// The device's raw stamp.
     pub device_ns: i64,
+    /// When the frame reached the edge (the V4L2 buffer was dequeued; in a replay, when it was
+    /// recorded as arriving): the recording's log time.
+    pub arrival_ns: i64,
+    /// CLOCK_MONOTONIC when the source wrote it into shared memory: where latency is counted from.
+    pub written_ns: i64,
     pub width: u32,
     pub height: u32,
     /// Bytes per row.
@@ -48,27 +62,52 @@ pub enum Stream {
     CamLeft,
     CamRight,
     Us,
+    /// The cameras' frames as they sent them (MJPEG), for the recorder.
+    CamLeftMjpeg,
+    CamRightMjpeg,
 }
 
 impl Stream {
+    /// The pixel streams every tracker and link reads.
     pub const ALL: [Stream; 3] = [Stream::CamLeft, Stream::CamRight, Stream::Us];
+    pub const MJPEG: [Stream; 2] = [Stream::CamLeftMjpeg, Stream::CamRightMjpeg];
 
     pub fn service_name(self) -> &'static str {
         match self {
             Stream::CamLeft => "sonotrack/cam_left",
             Stream::CamRight => "sonotrack/cam_right",
             Stream::Us => "sonotrack/us",
+            Stream::CamLeftMjpeg => "sonotrack/cam_left/mjpeg",
+            Stream::CamRightMjpeg => "sonotrack/cam_right/mjpeg",
         }
     }
 
     /// The largest frame the stream carries: 640x480 grey cameras, a B-mode frame cropped from
-    /// at most 1920x1080.
+    /// at most 1920x1080, a 640x480 JPEG (at most as large as its luma at quality 85-95).
     pub fn max_frame_bytes(self) -> usize {
         match self {
             Stream::CamLeft | Stream::CamRight => 640 * 480,
             Stream::Us => 1920 * 1080,
+            Stream::CamLeftMjpeg | Stream::CamRightMjpeg => 640 * 480,
         }
     }
+
+    /// The camera's compressed twin of a pixel stream.
+    pub fn mjpeg(self) -> Option<Stream> {
+        match self {
+            Stream::CamLeft => Some(Stream::CamLeftMjpeg),
+            Stream::CamRight => Some(Stream::CamRightMjpeg),
+            _ => None,
+        }
+    }
+}
+
+/// CLOCK_MONOTONIC now, ns: the edge's clock, the one V4L2 stamps buffers with.
+pub fn monotonic_ns() -> i64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes the timespec it is given; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
 }
 
 /// The services' sizes.
@@ -83,8 +122,10 @@ pub struct BusQos {
 
 impl Default for BusQos {
     fn default() -> Self {
-        // Trackers, recorder, links: up to 8 readers, each at most 4 frames (133 ms) behind.
-        BusQos { subscriber_buffer: 4, subscriber_borrowed: 2, max_subscribers: 8 }
+        // A stream has at most 6 readers (the US frames: fuser, links, recorder, a monitor),
+        // each at most 4 frames (133 ms) behind; the links hold a frame until its pose comes,
+        // which takes up to 6 camera periods while a tracker is being restarted.
+        BusQos { subscriber_buffer: 4, subscriber_borrowed: 8, max_subscribers: 6 }
     }
 }
 
@@ -152,16 +193,18 @@ impl FramePublisher {
     }
 
     /// Publishes one frame: `write` fills the shared-memory sample in place (a decoder writes
-    /// its output straight into it); the header's `bus_sequence` and `size` are set here.
-    pub fn publish_with(&mut self, mut header: FrameHeader, len: usize, write: impl FnOnce(&mut [u8])) -> Result<(), BusError> {
+    /// its output straight into it) and returns flags to add ([`FLAG_UNREADABLE`] when it
+    /// could not); the header's `bus_sequence`, `size` and `written_ns` are set here.
+    pub fn publish_with(&mut self, mut header: FrameHeader, len: usize, write: impl FnOnce(&mut [u8]) -> u32) -> Result<(), BusError> {
         if len > self.stream.max_frame_bytes() {
             return Err(BusError::TooLarge { service: self.stream.service_name(), len, max: self.stream.max_frame_bytes() });
         }
         let sample = self.publisher.loan_slice(len).map_err(|e| err(self.stream, e))?;
         let mut sample = sample;
-        write(sample.payload_mut());
+        header.flags |= write(sample.payload_mut());
         header.bus_sequence = self.next;
         header.size = len as u32;
+        header.written_ns = monotonic_ns();
         *sample.user_header_mut() = header;
         sample.send().map_err(|e| err(self.stream, e))?;
         self.next += 1;
@@ -170,7 +213,10 @@ impl FramePublisher {
 
     /// Publishes a frame that is already in memory (one copy, into the sample).
     pub fn publish(&mut self, header: FrameHeader, bytes: &[u8]) -> Result<(), BusError> {
-        self.publish_with(header, bytes.len(), |out| out.copy_from_slice(bytes))
+        self.publish_with(header, bytes.len(), |out| {
+            out.copy_from_slice(bytes);
+            0
+        })
     }
 }
 
@@ -208,8 +254,21 @@ impl FrameSubscriber {
     /// The next frame, read in place by `read` (no copy out of shared memory); `None` when no
     /// frame is waiting.
     pub fn receive<R>(&mut self, read: impl FnOnce(&FrameHeader, &[u8]) -> R) -> Result<Option<R>, BusError> {
+        let Some(held) = self.receive_held()? else { return Ok(None) };
+        Ok(Some(read(held.header(), held.pixels())))
+    }
+
+    /// The next frame, kept in shared memory until the returned handle is dropped (at most
+    /// [`BusQos::subscriber_borrowed`] at once): for a consumer that must wait for something
+    /// else (its pose) before it can use the frame.
+    pub fn receive_held(&mut self) -> Result<Option<HeldFrame>, BusError> {
         let Some(sample) = self.subscriber.receive().map_err(|e| err(self.stream, e))? else { return Ok(None) };
-        let h = *sample.user_header();
+        self.count(sample.user_header());
+        Ok(Some(HeldFrame { sample }))
+    }
+
+    fn count(&mut self, h: &FrameHeader) {
+        let h = *h;
         if let Some(last) = self.last {
             self.stats.missed += h.bus_sequence.saturating_sub(last.bus_sequence + 1);
             if h.flags & FLAG_END_OF_STREAM == 0 {
@@ -224,8 +283,26 @@ impl FrameSubscriber {
             self.stats.received += 1;
             self.last = Some(h);
         }
-        let payload = sample.payload();
-        Ok(Some(read(&h, &payload[..(h.size as usize).min(payload.len())])))
+    }
+}
+
+/// A frame held in shared memory, read in place.
+pub struct HeldFrame {
+    sample: iceoryx2::sample::Sample<ipc::Service, [u8], FrameHeader>,
+}
+
+impl HeldFrame {
+    pub fn header(&self) -> &FrameHeader {
+        self.sample.user_header()
+    }
+
+    pub fn pixels(&self) -> &[u8] {
+        let p = self.sample.payload();
+        &p[..(self.header().size as usize).min(p.len())]
+    }
+
+    pub fn is_end_of_stream(&self) -> bool {
+        self.header().flags & FLAG_END_OF_STREAM != 0
     }
 }
 
@@ -257,55 +334,254 @@ pub fn clean_up_dead_nodes() -> usize {
     cleaned
 }
 
-/// A tracker node's view of the board, one per camera frame (`sonotrack/view_pose/left|right`).
+/// Tags a view pose sample carries at most (a 15x15 board seen whole from 300 mm shows about 60).
+pub const MAX_TAGS: usize = 128;
+
+/// One detected tag as it travels between nodes.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("sonotrack::TagSample")]
+pub struct TagSample {
+    pub id: u32,
+    /// Corners (x, y) px, top-left, top-right, bottom-right, bottom-left.
+    pub corners: [[f64; 2]; 4],
+}
+
+/// A tracker node's result for one camera frame (`sonotrack/view_pose/left|right`): the view's
+/// own probe pose and the detections the fuser solves both views from.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sonotrack::ViewPoseSample")]
 pub struct ViewPoseSample {
     pub device_sequence: u64,
     /// The frame's start of exposure and its middle instant (mid-exposure of its middle row), ns.
     pub capture_ns: i64,
     pub t_ns: i64,
+    /// The camera frame's `written_ns`.
+    pub written_ns: i64,
     /// 1 when the view gave a pose, 0 otherwise; FLAG_END_OF_STREAM in `flags` ends the stream.
     pub valid: u32,
     pub flags: u32,
+    /// 0 when the frame could not be searched (wrong size): its detections mean nothing.
+    pub searched: u32,
     pub tags_used: u32,
     pub reprojection_rms_px: f64,
     /// `T_board_probe` from this view: translation mm, rotation quaternion x y z w.
     pub translation_mm: [f64; 3],
     pub rotation_xyzw: [f64; 4],
+    /// Of the probe pose's right perturbation (mm^2, rad^2), row-major.
+    pub covariance: [f64; 36],
+    /// Tags found (the first `detection_count` of `detections`), and those beyond the capacity.
+    pub detection_count: u32,
+    pub detections_dropped: u32,
+    pub detections: [TagSample; MAX_TAGS],
+}
+
+impl Default for ViewPoseSample {
+    fn default() -> Self {
+        ViewPoseSample {
+            device_sequence: 0,
+            capture_ns: 0,
+            t_ns: 0,
+            written_ns: 0,
+            valid: 0,
+            flags: 0,
+            searched: 0,
+            tags_used: 0,
+            reprojection_rms_px: f64::NAN,
+            translation_mm: [0.0; 3],
+            rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            covariance: [0.0; 36],
+            detection_count: 0,
+            detections_dropped: 0,
+            detections: [TagSample::default(); MAX_TAGS],
+        }
+    }
+}
+
+/// The fuser's probe pose for one group of camera frames (`sonotrack/probe_pose`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("sonotrack::ProbePoseSample")]
+pub struct ProbePoseSample {
+    pub t_ns: i64,
+    pub valid: u32,
+    pub flags: u32,
+    /// Tags each camera contributed.
+    pub tags_used: [u32; 2],
+    pub translation_sigma_mm: f64,
+    /// `T_board_probe`: translation mm, rotation quaternion x y z w.
+    pub translation_mm: [f64; 3],
+    pub rotation_xyzw: [f64; 4],
+    /// Of the pose's right perturbation (mm^2, rad^2), row-major.
+    pub covariance: [f64; 36],
+}
+
+impl Default for ProbePoseSample {
+    fn default() -> Self {
+        ProbePoseSample {
+            t_ns: 0,
+            valid: 0,
+            flags: 0,
+            tags_used: [0; 2],
+            translation_sigma_mm: f64::NAN,
+            translation_mm: [0.0; 3],
+            rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            covariance: [0.0; 36],
+        }
+    }
+}
+
+/// A probe-holder event that came in over the serial link (`sonotrack/holder_event`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("sonotrack::HolderEventSample")]
+pub struct HolderEventSample {
+    pub sequence: u32,
+    /// 1: the record button (start recording if stopped, stop if recording).
+    pub kind: u32,
+}
+
+pub const HOLDER_EVENT_RECORD_BUTTON: u32 = 1;
+
+/// Why a pose is invalid, in a fixed-size sample.
+pub const REASON_BYTES: usize = 96;
+
+/// One US frame's pose (`sonotrack/image_pose`): what the links send and the recorder keeps.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("sonotrack::ImagePoseSample")]
+pub struct ImagePoseSample {
+    pub device_sequence: u64,
+    pub capture_ns: i64,
+    /// The US frame's `written_ns`: latency is counted from it.
+    pub written_ns: i64,
+    pub valid: u32,
+    pub flags: u32,
+    /// `T_board_image` (image origin): translation mm, rotation quaternion x y z w.
+    pub translation_mm: [f64; 3],
+    pub rotation_xyzw: [f64; 4],
+    /// UTF-8, zero-padded: why the pose is invalid.
+    pub reason: [u8; REASON_BYTES],
+}
+
+impl Default for ImagePoseSample {
+    fn default() -> Self {
+        ImagePoseSample {
+            device_sequence: 0,
+            capture_ns: 0,
+            written_ns: 0,
+            valid: 0,
+            flags: 0,
+            translation_mm: [0.0; 3],
+            rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            reason: [0; REASON_BYTES],
+        }
+    }
+}
+
+impl ImagePoseSample {
+    pub fn set_reason(&mut self, reason: &str) {
+        let mut n = reason.len().min(REASON_BYTES);
+        while !reason.is_char_boundary(n) {
+            n -= 1;
+        }
+        self.reason = [0; REASON_BYTES];
+        self.reason[..n].copy_from_slice(&reason.as_bytes()[..n]);
+    }
+    pub fn reason(&self) -> &str {
+        let n = self.reason.iter().position(|&b| b == 0).unwrap_or(REASON_BYTES);
+        std::str::from_utf8(&self.reason[..n]).unwrap_or("")
+    }
+}
+
+/// Pose in the samples' plain form, and back.
+pub fn pose_parts(p: &nalgebra::Isometry3<f64>) -> ([f64; 3], [f64; 4]) {
+    let q = p.rotation.quaternion();
+    ([p.translation.x, p.translation.y, p.translation.z], [q.i, q.j, q.k, q.w])
+}
+
+pub fn pose_from_parts(t: &[f64; 3], q: &[f64; 4]) -> nalgebra::Isometry3<f64> {
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(t[0], t[1], t[2]),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2])),
+    )
 }
 
 /// The pose service of a camera's tracker.
 pub fn view_pose_service_name(camera: usize) -> &'static str {
     ["sonotrack/view_pose/left", "sonotrack/view_pose/right"][camera]
 }
+pub const PROBE_POSE_SERVICE: &str = "sonotrack/probe_pose";
+pub const IMAGE_POSE_SERVICE: &str = "sonotrack/image_pose";
+pub const HOLDER_EVENT_SERVICE: &str = "sonotrack/holder_event";
 
-/// Publishes a tracker's view poses.
-pub struct ViewPosePublisher {
-    publisher: Publisher<ipc::Service, ViewPoseSample, ()>,
-    _service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, ViewPoseSample, ()>,
+type SampleService<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+fn open_sample_service<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    service: &'static str,
+    qos: &BusQos,
+) -> Result<SampleService<T>, BusError> {
+    let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("{x:?}") };
+    let name: ServiceName = service.try_into().map_err(|x| e(&x))?;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(true)
+        // Poses are small: a consumer may fall a second behind before it loses one.
+        .subscriber_max_buffer_size(qos.subscriber_buffer * 8)
+        .history_size(0)
+        .max_subscribers(qos.max_subscribers)
+        .max_publishers(1)
+        .open_or_create()
+        .map_err(|x| e(&x))
 }
 
-impl ViewPosePublisher {
-    pub fn create(node: &Node<ipc::Service>, camera: usize, qos: &BusQos) -> Result<Self, BusError> {
-        let service_name = view_pose_service_name(camera);
-        let e = |x: &dyn std::fmt::Debug| BusError::Service { service: service_name, what: format!("{x:?}") };
-        let name: ServiceName = service_name.try_into().map_err(|x| e(&x))?;
-        let service = node
-            .service_builder(&name)
-            .publish_subscribe::<ViewPoseSample>()
-            .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(qos.subscriber_buffer * 4)
-            .max_subscribers(qos.max_subscribers)
-            .max_publishers(1)
-            .open_or_create()
-            .map_err(|x| e(&x))?;
-        let publisher = service.publisher_builder().create().map_err(|x| e(&x))?;
-        Ok(ViewPosePublisher { publisher, _service: service })
+/// Publishes fixed-size samples (poses) on one service.
+pub struct SamplePublisher<T: std::fmt::Debug + ZeroCopySend + 'static> {
+    service_name: &'static str,
+    publisher: Publisher<ipc::Service, T, ()>,
+    _service: SampleService<T>,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> SamplePublisher<T> {
+    pub fn create(node: &Node<ipc::Service>, service_name: &'static str, qos: &BusQos) -> Result<Self, BusError> {
+        let service = open_sample_service::<T>(node, service_name, qos)?;
+        let publisher = service.publisher_builder().create().map_err(|x| BusError::Service { service: service_name, what: format!("{x:?}") })?;
+        Ok(SamplePublisher { service_name, publisher, _service: service })
     }
 
-    pub fn publish(&self, sample: ViewPoseSample) -> Result<(), BusError> {
-        self.publisher.send_copy(sample).map(|_| ()).map_err(|x| BusError::Service { service: "view_pose", what: format!("{x:?}") })
+    pub fn publish(&self, sample: &T) -> Result<(), BusError> {
+        let service = self.service_name;
+        let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("{x:?}") };
+        let mut s = self.publisher.loan_uninit().map_err(|x| e(&x))?;
+        s.payload_mut().write(*sample);
+        // SAFETY: the payload was written on the line above.
+        let s = unsafe { s.assume_init() };
+        s.send().map(|_| ()).map_err(|x| e(&x))
+    }
+}
+
+/// Receives fixed-size samples from one service.
+pub struct SampleSubscriber<T: std::fmt::Debug + ZeroCopySend + 'static> {
+    service_name: &'static str,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    _service: SampleService<T>,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> SampleSubscriber<T> {
+    pub fn create(node: &Node<ipc::Service>, service_name: &'static str, qos: &BusQos) -> Result<Self, BusError> {
+        let service = open_sample_service::<T>(node, service_name, qos)?;
+        let subscriber =
+            service.subscriber_builder().create().map_err(|x| BusError::Service { service: service_name, what: format!("{x:?}") })?;
+        Ok(SampleSubscriber { service_name, subscriber, _service: service })
+    }
+
+    /// The next sample, if one is waiting.
+    pub fn receive(&self) -> Result<Option<T>, BusError> {
+        match self.subscriber.receive() {
+            Ok(s) => Ok(s.map(|s| *s.payload())),
+            Err(x) => Err(BusError::Service { service: self.service_name, what: format!("{x:?}") }),
+        }
     }
 }

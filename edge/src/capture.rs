@@ -201,6 +201,13 @@ impl V4l2Device {
     }
 }
 
+impl V4l2Device {
+    /// Starts mmap streaming with `buffers` driver buffers.
+    pub fn mmap_stream(&self, buffers: u32) -> Result<v4l::io::mmap::Stream<'static>, CaptureError> {
+        v4l::io::mmap::Stream::with_buffers(&self.device, v4l::buffer::Type::VideoCapture, buffers).map_err(|e| self.io(e))
+    }
+}
+
 /// The video devices present (`/dev/video*`), sorted.
 pub fn video_devices() -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir("/dev")

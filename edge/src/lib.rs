@@ -11,6 +11,9 @@
 //! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
 //! - [`recording`]: the adapter between session files and tracking (decode, detect, write back);
 //! - [`replay`]: a recording published into the bus in place of the devices;
+//! - [`jpeg`]: MJPEG to luma, decoded straight into a shared-memory sample;
+//! - [`nodes`]: the processes of the live graph (tracker, fuser, links, recorder, capture) and their supervisor;
+//! - [`supervisor`]: `run`, the node graph as supervised processes;
 //! - [`links`]: the adapters that carry poses off the edge (OpenIGTLink server, serial pose link).
 
 pub mod bench;
@@ -18,8 +21,11 @@ pub mod bus;
 pub mod capture;
 pub mod detect;
 pub mod fuse;
+pub mod jpeg;
 pub mod links;
+pub mod nodes;
 pub mod pose;
 pub mod recording;
 pub mod replay;
+pub mod supervisor;
 pub mod track;

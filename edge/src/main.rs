@@ -1,8 +1,10 @@
 //! `sonotrack-edge`: the edge runtime on the probe holder's board.
 //!
-//! Today: offline tracking of recorded sessions (`process`), its accuracy on a benchmark set
-//! (`bench-tracking`), what a detector sees in a photo (`detect`), and what a recording holds
-//! (`inspect`). The live runtime (capture, shared-memory bus, links) grows here next.
+//! Offline: tracking of recorded sessions (`process`), its accuracy on a benchmark set
+//! (`bench-tracking`), what a detector sees in a photo (`detect`), what a recording holds
+//! (`inspect`). Live: `run`, the supervised node graph on the shared-memory bus (fed by the V4L2
+//! devices or by a recording), and each node alone (`capture`, `replay`, `tracker`, `fuser`,
+//! `links`, `recorder`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -103,6 +105,9 @@ enum Command {
         /// Wait (up to 10 s) until the streams have this many subscriptions between them.
         #[arg(long, default_value_t = 0)]
         wait_subscribers: usize,
+        /// Also write what was published as JSON to this file.
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
     /// Subscribe to the bus's frame streams and report, per stream, the frames received (read
     /// in place), those this subscriber missed and those the device dropped, until every stream
@@ -115,7 +120,7 @@ enum Command {
         json: bool,
     },
     /// The tracker node of one camera: reads its frames from the bus in place, tracks the board
-    /// (the same step as `process`), publishes each view's probe pose on
+    /// (the same step as `process`), publishes each frame's view pose and detections on
     /// sonotrack/view_pose/<camera>; ends with the stream.
     Tracker {
         #[arg(long, value_parser = ["left", "right"])]
@@ -126,6 +131,95 @@ enum Command {
         /// Also print every view pose as a JSON line.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        report: ReportArg,
+    },
+    /// The fuser node: both trackers' detections and the US frames in; the joint dual-camera
+    /// probe pose (sonotrack/probe_pose) and every US frame's pose (sonotrack/image_pose) out.
+    Fuser {
+        #[arg(long)]
+        calibration: PathBuf,
+        #[command(flatten)]
+        report: ReportArg,
+    },
+    /// The links node: US frames and their poses over OpenIGTLink (and the serial pose link when
+    /// --serial is given); the holder's events from the serial link onto the bus.
+    Links {
+        #[arg(long)]
+        calibration: PathBuf,
+        #[arg(long, default_value_t = sonotrack_shared::igtl::DEFAULT_PORT)]
+        igtl_port: u16,
+        /// Loopback unless the stream is meant for other machines.
+        #[arg(long, default_value = "127.0.0.1")]
+        igtl_bind: std::net::IpAddr,
+        /// No OpenIGTLink server.
+        #[arg(long)]
+        no_igtl: bool,
+        /// Take no frames until this many OpenIGTLink clients are connected.
+        #[arg(long, default_value_t = 0)]
+        igtl_wait_clients: usize,
+        /// Serial port of the pose link (e.g. /dev/ttyACM0).
+        #[arg(long)]
+        serial: Option<PathBuf>,
+        #[arg(long, default_value_t = 115_200)]
+        baud: u32,
+        #[command(flatten)]
+        report: ReportArg,
+    },
+    /// The recorder node: every stream on the bus into DIR/session-NNN.mcap (camera MJPEG passed
+    /// through, the calibration attached), a chunk closed at least every second.
+    Recorder {
+        #[arg(long)]
+        calibration: PathBuf,
+        #[arg(long)]
+        dir: PathBuf,
+        #[command(flatten)]
+        report: ReportArg,
+    },
+    /// The capture node of one V4L2 device: its frames into the stream's bus service, stamped
+    /// from the driver's buffers; reopens the device when it fails.
+    Capture {
+        /// The device (/dev/videoN or /dev/v4l/by-id/...).
+        #[arg(long)]
+        device: PathBuf,
+        #[arg(long, value_parser = ["cam_left", "cam_right", "us"])]
+        stream: String,
+        #[arg(long)]
+        calibration: PathBuf,
+        #[command(flatten)]
+        report: ReportArg,
+    },
+    /// The whole edge: every node as its own process, supervised (a node that dies is restarted;
+    /// SIGINT/SIGTERM stop them all). Live devices from --config, or a recording with --replay
+    /// (its attached calibration unless --config names one). Prints the run's summary as JSON.
+    Run {
+        /// edge.toml: devices, calibration, OpenIGTLink, serial link, recording folder.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Feed the graph from this recording instead of the devices.
+        #[arg(long)]
+        replay: Option<PathBuf>,
+        /// With --replay: 1.0 is the recorded pace, `max` as fast as possible.
+        #[arg(long, default_value = "1.0")]
+        speed: String,
+        /// Record into this folder (overrides the config's [record] dir).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// OpenIGTLink port (overrides the config; 0 picks a free one, printed at start).
+        #[arg(long)]
+        igtl_port: Option<u16>,
+        /// Take no frames until this many OpenIGTLink clients are connected (a replay waits).
+        #[arg(long)]
+        igtl_wait_clients: Option<usize>,
+        /// Serial port of the pose link (overrides the config).
+        #[arg(long)]
+        serial: Option<PathBuf>,
+        /// Where the nodes' reports go (default: a folder under the system's temp dir).
+        #[arg(long)]
+        run_dir: Option<PathBuf>,
+        /// Also write the summary to this file.
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
     /// List the V4L2 devices here (/dev/video*): the card, every mode it offers, and the mode the
     /// edge would take as a tracking camera and as a frame grabber (or why it cannot).
@@ -145,6 +239,23 @@ enum Command {
         #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
     },
+}
+
+#[derive(clap::Args)]
+struct ReportArg {
+    /// Write what the node did, as JSON, to this file when it ends.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+/// Prints a node's report and writes it where asked.
+fn finish_node<T: Serialize>(report: &ReportArg, what: &T) -> Result<bool, String> {
+    let json = serde_json::to_string(what).map_err(|e| e.to_string())?;
+    eprintln!("{json}");
+    if let Some(p) = &report.report {
+        std::fs::write(p, &json).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(true)
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -268,82 +379,140 @@ fn parse_speed(speed: &str) -> Result<Option<f64>, String> {
     }
 }
 
-fn tracker_node(camera: &str, calibration: &Path, json: bool) -> Result<bool, String> {
-    use sonotrack_edge::bus::{node, BusQos, FrameSubscriber, Stream, ViewPosePublisher, ViewPoseSample, FLAG_END_OF_STREAM};
-    use sonotrack_edge::recording::CameraTracker;
-    let cal = if calibration.extension().is_some_and(|e| e == "mcap") {
-        Session::open(calibration).and_then(|s| s.calibration()).map_err(|e| e.to_string())?
-    } else {
-        sonotrack_shared::calibration::Calibration::load(calibration).map_err(|e| e.to_string())?
-    };
+fn tracker_node(camera: &str, calibration: &Path, json: bool, report: &ReportArg) -> Result<bool, String> {
+    use sonotrack_edge::nodes::{load_calibration, tracker, Stop};
+    let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
     let k = if camera == "left" { 0 } else { 1 };
-    let cfg = TrackingConfig::from_calibration(&cal, 30.0);
-    let rig = &cfg.rig[k];
-    let mut tracker = CameraTracker::new(cal.board(), rig.model.clone()).map_err(|e| e.to_string())?;
-    let node = node(&format!("sonotrack-tracker-{camera}")).map_err(|e| e.to_string())?;
-    let qos = BusQos::default();
-    let stream = [Stream::CamLeft, Stream::CamRight][k];
-    let mut frames = FrameSubscriber::create(&node, stream, &qos).map_err(|e| e.to_string())?;
-    let poses = ViewPosePublisher::create(&node, k, &qos).map_err(|e| e.to_string())?;
-    eprintln!("listening on {}", stream.service_name());
-    let t_probe_cam_inv = rig.t_probe_cam.inverse();
-    while !frames.stats.ended {
-        let sample = frames
-            .receive(|h, pixels| -> Result<Option<ViewPoseSample>, String> {
-                if h.flags & FLAG_END_OF_STREAM != 0 {
-                    return Ok(None);
-                }
-                let mut out = ViewPoseSample {
-                    device_sequence: h.device_sequence,
-                    capture_ns: h.capture_ns,
-                    t_ns: rig.frame_time(h.capture_ns),
-                    ..Default::default()
-                };
-                // The frame is read where the source wrote it.
-                let view = match GrayView::new(h.width, h.height, h.stride, pixels) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        tracker.lost(h.capture_ns);
-                        tracing::warn!(error = %e, "frame not searched");
-                        return Ok(Some(out));
-                    }
-                };
-                if let Ok(Ok(v)) = tracker.track(&view, h.capture_ns).map(|t| t.view) {
-                    let p = v.t_board_cam * t_probe_cam_inv;
-                    let q = p.rotation.quaternion();
-                    out.valid = 1;
-                    out.tags_used = v.tags_used as u32;
-                    out.reprojection_rms_px = v.reprojection_rms_px;
-                    out.translation_mm = [p.translation.x, p.translation.y, p.translation.z];
-                    out.rotation_xyzw = [q.i, q.j, q.k, q.w];
-                }
-                Ok(Some(out))
-            })
-            .map_err(|e| e.to_string())?;
-        match sample {
-            None => std::thread::sleep(std::time::Duration::from_micros(500)),
-            Some(r) => {
-                if let Some(s) = r? {
-                    poses.publish(s).map_err(|e| e.to_string())?;
-                    if json {
-                        println!(
-                            "{}",
-                            serde_json::json!({"sequence": s.device_sequence, "t": s.t_ns, "valid": s.valid == 1, "tags": s.tags_used, "translation_mm": s.translation_mm, "rotation_xyzw": s.rotation_xyzw})
-                        );
-                    }
-                }
-            }
+    eprintln!("listening on {}", [sonotrack_edge::bus::Stream::CamLeft, sonotrack_edge::bus::Stream::CamRight][k].service_name());
+    let r = tracker::run(k, &cal, &sonotrack_edge::bus::BusQos::default(), &stop, |s| {
+        if json {
+            println!(
+                "{}",
+                serde_json::json!({"sequence": s.device_sequence, "t": s.t_ns, "valid": s.valid == 1, "tags": s.tags_used, "translation_mm": s.translation_mm, "rotation_xyzw": s.rotation_xyzw})
+            );
         }
-    }
-    poses.publish(ViewPoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() }).map_err(|e| e.to_string())?;
+    })
+    .map_err(|e| e.to_string())?;
     eprintln!(
         "{}: {} frames, {} missed, {} dropped by the device",
-        stream.service_name(),
-        frames.stats.received,
-        frames.stats.missed,
-        frames.stats.device_dropped
+        [sonotrack_edge::bus::Stream::CamLeft, sonotrack_edge::bus::Stream::CamRight][k].service_name(),
+        r.frames,
+        r.missed,
+        r.device_dropped
     );
-    Ok(true)
+    finish_node(report, &r)
+}
+
+fn fuser_node(calibration: &Path, report: &ReportArg) -> Result<bool, String> {
+    use sonotrack_edge::nodes::{fuser, load_calibration, Stop};
+    let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
+    let r = fuser::run(&cal, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    finish_node(report, &r)
+}
+
+fn links_node(
+    calibration: &Path,
+    igtl: Option<std::net::SocketAddr>,
+    igtl_wait_clients: usize,
+    serial: Option<(PathBuf, u32)>,
+    report: &ReportArg,
+) -> Result<bool, String> {
+    use sonotrack_edge::nodes::links::{self, LinksConfig};
+    use sonotrack_edge::nodes::{load_calibration, Stop};
+    let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
+    let r = links::run(&cal, &LinksConfig { igtl, igtl_wait_clients, serial }, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    finish_node(report, &r)
+}
+
+fn recorder_node(calibration: &Path, dir: &Path, report: &ReportArg) -> Result<bool, String> {
+    use sonotrack_edge::nodes::{load_calibration, recorder, Stop};
+    let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
+    let r = recorder::run(&cal, dir, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    finish_node(report, &r)
+}
+
+fn capture_node(device: &Path, stream: &str, calibration: &Path, report: &ReportArg) -> Result<bool, String> {
+    use sonotrack_edge::bus::Stream;
+    use sonotrack_edge::nodes::capture::{self, CaptureConfig};
+    use sonotrack_edge::nodes::{load_calibration, Stop};
+    let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
+    let stream = match stream {
+        "cam_left" => Stream::CamLeft,
+        "cam_right" => Stream::CamRight,
+        _ => Stream::Us,
+    };
+    let config = CaptureConfig { device: device.to_path_buf(), stream };
+    let r = capture::run(&config, &cal, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    finish_node(report, &r)
+}
+
+fn run_graph(
+    config: Option<&Path>,
+    replay: Option<&Path>,
+    speed: &str,
+    record: Option<&Path>,
+    (igtl_port, igtl_wait_clients): (Option<u16>, Option<usize>),
+    serial: Option<&Path>,
+    run_dir: Option<&Path>,
+    report: Option<&Path>,
+) -> Result<bool, String> {
+    use sonotrack_edge::bus::{clean_up_dead_nodes, BusQos, Stream};
+    use sonotrack_edge::nodes::Stop;
+    use sonotrack_edge::supervisor::{graph, supervise, EdgeConfig, RecordConfig, SerialConfig, Source};
+    parse_speed(speed)?;
+    let mut cfg = match config {
+        Some(p) => EdgeConfig::load(p).map_err(|e| e.to_string())?,
+        None => EdgeConfig::default(),
+    };
+    if let Some(dir) = record {
+        cfg.record = Some(RecordConfig { dir: dir.to_path_buf() });
+    }
+    if let Some(port) = igtl_port {
+        cfg.igtl.port = port;
+    }
+    if let Some(n) = igtl_wait_clients {
+        cfg.igtl.wait_clients = n;
+    }
+    if let Some(port) = serial {
+        cfg.serial = Some(SerialConfig { port: port.to_path_buf(), baud: cfg.serial.as_ref().map_or(115_200, |s| s.baud) });
+    }
+    let calibration: PathBuf = match (&cfg.calibration, replay) {
+        (Some(c), _) => c.clone(),
+        (None, Some(r)) => r.to_path_buf(),
+        (None, None) => return Err("run: give --replay SESSION.mcap, or --config edge.toml with a calibration".into()),
+    };
+    let devices = cfg.devices.clone();
+    let source = match (replay, &devices) {
+        (Some(session), _) => Source::Replay { session, speed },
+        (None, Some(d)) => Source::Devices(d),
+        (None, None) => return Err("run: the config has no [devices] and no --replay was given".into()),
+    };
+    let nodes = graph(source, &calibration, &cfg);
+    let cleaned = clean_up_dead_nodes();
+    let qos = BusQos::default();
+    let footprint: usize = Stream::ALL.iter().chain(Stream::MJPEG.iter()).map(|s| qos.footprint_bytes(*s)).sum();
+    eprintln!(
+        "bus: 5 frame services, shared memory up to {:.1} MiB for frames; {cleaned} dead nodes cleaned up; {} nodes",
+        footprint as f64 / (1 << 20) as f64,
+        nodes.len()
+    );
+    let run_dir = run_dir.map(Path::to_path_buf).unwrap_or_else(|| std::env::temp_dir().join(format!("sonotrack-run-{}", std::process::id())));
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
+    let mut summary = supervise(nodes, &run_dir, &stop).map_err(|e| e.to_string())?;
+    let mut value = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+    value["shared_memory_frame_bytes"] = footprint.into();
+    let json = serde_json::to_string_pretty(&value).map_err(|e| e.to_string())?;
+    println!("{json}");
+    if let Some(p) = report {
+        std::fs::write(p, &json).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    summary.reports.clear();
+    Ok(summary.failed.is_empty())
 }
 
 fn devices() -> Result<bool, String> {
@@ -370,7 +539,7 @@ fn devices() -> Result<bool, String> {
     Ok(true)
 }
 
-fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize) -> Result<bool, String> {
+fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize, report_to: Option<&Path>) -> Result<bool, String> {
     use sonotrack_edge::bus::{clean_up_dead_nodes, node, BusQos, Stream};
     let speed = parse_speed(speed)?;
     // A recording cut short (a crash, a full disk) replays up to its damage, which is named.
@@ -381,8 +550,8 @@ fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize) -> Result<bool
     let session = report.session;
     let cleaned = clean_up_dead_nodes();
     let qos = BusQos::default();
-    let footprint: usize = Stream::ALL.iter().map(|s| qos.footprint_bytes(*s)).sum();
-    eprintln!("bus: 3 frame services, shared memory up to {:.1} MiB; {cleaned} dead nodes cleaned up", footprint as f64 / (1 << 20) as f64);
+    let footprint: usize = Stream::ALL.iter().chain(Stream::MJPEG.iter()).map(|s| qos.footprint_bytes(*s)).sum();
+    eprintln!("bus: 5 frame services, shared memory up to {:.1} MiB; {cleaned} dead nodes cleaned up", footprint as f64 / (1 << 20) as f64);
     let node = node("sonotrack-replay").map_err(|e| e.to_string())?;
     let s = sonotrack_edge::replay::replay(&session, &node, &qos, speed, wait_subscribers, std::time::Duration::from_secs(10))
         .map_err(|e| e.to_string())?;
@@ -395,6 +564,10 @@ fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize) -> Result<bool
         s.seconds,
         s.undecodable.iter().sum::<u64>()
     );
+    if let Some(p) = report_to {
+        let json = serde_json::json!({"frames": s.frames, "undecodable": s.undecodable, "seconds": s.seconds});
+        std::fs::write(p, json.to_string()).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
     Ok(true)
 }
 
@@ -686,10 +859,30 @@ fn main() -> ExitCode {
         Command::Process { session, out, detector } => process(session, out, *detector),
         Command::BenchTracking { set, dir, limit, detector } => bench_tracking(set, dir.as_deref(), *limit, *detector),
         Command::SerialReplay { session, port, baud, speed } => serial_replay(session, port, *baud, speed),
-        Command::Replay { session, speed, wait_subscribers } => bus_replay(session, speed, *wait_subscribers),
+        Command::Replay { session, speed, wait_subscribers, report } => bus_replay(session, speed, *wait_subscribers, report.as_deref()),
         Command::BusMonitor { timeout_s, json } => bus_monitor(*timeout_s, *json),
         Command::Devices => devices(),
-        Command::Tracker { camera, calibration, json } => tracker_node(camera, calibration, *json),
+        Command::Tracker { camera, calibration, json, report } => tracker_node(camera, calibration, *json, report),
+        Command::Fuser { calibration, report } => fuser_node(calibration, report),
+        Command::Links { calibration, igtl_port, igtl_bind, no_igtl, igtl_wait_clients, serial, baud, report } => links_node(
+            calibration,
+            (!*no_igtl).then(|| std::net::SocketAddr::new(*igtl_bind, *igtl_port)),
+            *igtl_wait_clients,
+            serial.clone().map(|p| (p, *baud)),
+            report,
+        ),
+        Command::Recorder { calibration, dir, report } => recorder_node(calibration, dir, report),
+        Command::Capture { device, stream, calibration, report } => capture_node(device, stream, calibration, report),
+        Command::Run { config, replay, speed, record, igtl_port, igtl_wait_clients, serial, run_dir, report } => run_graph(
+            config.as_deref(),
+            replay.as_deref(),
+            speed,
+            record.as_deref(),
+            (*igtl_port, *igtl_wait_clients),
+            serial.as_deref(),
+            run_dir.as_deref(),
+            report.as_deref(),
+        ),
         Command::IgtlReplay { session, port, bind, speed, wait_clients } => igtl_replay(session, *bind, *port, speed, *wait_clients),
     };
     match result {

@@ -4,13 +4,12 @@
 
 use std::time::{Duration, Instant};
 
-use opencv::core::Vector;
-use opencv::prelude::*;
 use sonotrack_shared::session::msgs::{CompressedImage, Image};
 use sonotrack_shared::session::{topics, Session};
 use sonotrack_shared::Nanos;
 
-use crate::bus::{BusError, BusQos, FrameHeader, FramePublisher, Stream, FLAG_END_OF_STREAM, FORMAT_GREY};
+use crate::bus::{BusError, BusQos, FrameHeader, FramePublisher, Stream, FLAG_END_OF_STREAM, FLAG_UNREADABLE, FORMAT_GREY, FORMAT_MJPEG};
+use crate::jpeg;
 use crate::recording::RecordingError;
 
 /// A replay that could not go on.
@@ -116,48 +115,60 @@ pub fn replay(
     }
     frames.sort_by_key(|f| f.log_time);
     let mut publishers = Stream::ALL.map(|s| FramePublisher::create(node, s, qos)).into_iter().collect::<Result<Vec<_>, _>>()?;
+    let mut mjpeg = Stream::MJPEG.map(|s| FramePublisher::create(node, s, qos)).into_iter().collect::<Result<Vec<_>, _>>()?;
     let waiting = Instant::now();
-    while publishers.iter().map(|p| p.subscribers()).sum::<usize>() < subscribers && waiting.elapsed() < wait {
+    let subscribed = |p: &[FramePublisher], m: &[FramePublisher]| p.iter().chain(m).map(|p| p.subscribers()).sum::<usize>();
+    while subscribed(&publishers, &mjpeg) < subscribers && waiting.elapsed() < wait {
         std::thread::sleep(Duration::from_millis(5));
     }
     let mut summary = ReplaySummary::default();
     let mut pace = Pace::new(speed);
     for f in &frames {
         pace.wait_for(f.log_time);
-        let header = |width: u32, height: u32| FrameHeader {
+        let header = |width: u32, height: u32, pixel_format: u32| FrameHeader {
             device_sequence: f.device_sequence,
             capture_ns: f.capture_ns,
             device_ns: f.device_ns,
+            arrival_ns: f.log_time,
             width,
             height,
             stride: width,
-            pixel_format: FORMAT_GREY,
+            pixel_format,
             ..Default::default()
         };
-        let publisher = &mut publishers[f.stream];
         match &f.payload {
             Payload::Jpeg(data) => {
-                // Luma only, as a V4L2 source decodes MJPEG.
-                let grey = opencv::imgcodecs::imdecode(&Vector::from_slice(data), opencv::imgcodecs::IMREAD_GRAYSCALE);
-                let Ok(grey) = grey.and_then(|m| if m.empty() { Err(opencv::Error::new(0, "empty")) } else { Ok(m) }) else {
+                // As a V4L2 camera source does: the MJPEG as sent, for the recorder; its luma
+                // decoded straight into the grey stream's sample.
+                mjpeg[f.stream].publish(header(0, 0, FORMAT_MJPEG), data)?;
+                let Ok((w, h)) = jpeg::dimensions(data) else {
                     summary.undecodable[f.stream] += 1;
                     continue;
                 };
-                let bytes = grey.data_bytes().map_err(|e| ReplayError::Frame { file: session.file.clone(), what: e.to_string() })?;
-                publisher.publish(header(grey.cols() as u32, grey.rows() as u32), bytes)?;
+                let mut failed = false;
+                publishers[f.stream].publish_with(header(w, h, FORMAT_GREY), (w * h) as usize, |out| {
+                    failed = jpeg::decode_luma_into(data, w, h, out).is_err();
+                    if failed {
+                        FLAG_UNREADABLE
+                    } else {
+                        0
+                    }
+                })?;
+                summary.undecodable[f.stream] += failed as u64;
             }
             Payload::Grey { width, height, step, data } => {
                 let (w, h) = (*width as usize, *height as usize);
-                publisher.publish_with(header(*width, *height), w * h, |out| {
+                publishers[f.stream].publish_with(header(*width, *height, FORMAT_GREY), w * h, |out| {
                     for (row, dst) in out.chunks_exact_mut(w).enumerate() {
                         dst.copy_from_slice(&data[row * *step as usize..row * *step as usize + w]);
                     }
+                    0
                 })?;
             }
         }
         summary.frames[f.stream] += 1;
     }
-    for p in &mut publishers {
+    for p in publishers.iter_mut().chain(mjpeg.iter_mut()) {
         p.publish(FrameHeader { flags: FLAG_END_OF_STREAM, ..Default::default() }, &[])?;
     }
     summary.seconds = pace.begun.elapsed().as_secs_f64();

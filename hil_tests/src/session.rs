@@ -214,20 +214,7 @@ struct GroundTruthDoc<'a> {
 }
 
 fn camera_info(cal: &Calibration, cam: usize, stamp: i64) -> CameraInfo {
-    let c = &cal.cameras[cam_name(cam)];
-    CameraInfo {
-        header: Header::new(stamp, frame_of(cam)),
-        height: c.height,
-        width: c.width,
-        distortion_model: c.distortion_model.clone(),
-        d: c.distortion.to_vec(),
-        k: [c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0],
-        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        p: [c.fx, 0.0, c.cx, 0.0, 0.0, c.fy, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
-        binning_x: 0,
-        binning_y: 0,
-        roi: (0, 0, 0, 0, false),
-    }
+    CameraInfo::from_calibration(&cal.cameras[cam_name(cam)], frame_of(cam), stamp)
 }
 
 fn frame_of(cam: usize) -> &'static str {

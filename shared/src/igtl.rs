@@ -50,15 +50,25 @@ fn timestamp(t: Nanos) -> u64 {
     (secs << 32) | ((nanos << 32) / 1_000_000_000)
 }
 
-/// A whole message: header and body around `content`.
-fn message(kind: &str, device: &str, stamp: Nanos, message_id: u32, content: &[u8]) -> Vec<u8> {
-    let mut body = Vec::with_capacity(content.len() + 14);
+/// A whole message: header and body around `content`, with `metadata` (key, value) entries.
+fn message(kind: &str, device: &str, stamp: Nanos, message_id: u32, content: &[u8], metadata: &[(&str, &str)]) -> Vec<u8> {
+    let values: usize = metadata.iter().map(|(k, v)| k.len() + v.len()).sum();
+    let mut body = Vec::with_capacity(content.len() + 14 + 8 * metadata.len() + values);
     body.extend_from_slice(&EXTENDED_HEADER_SIZE.to_be_bytes());
-    body.extend_from_slice(&2u16.to_be_bytes()); // metadata header: just its entry count
-    body.extend_from_slice(&0u32.to_be_bytes()); // metadata values
+    body.extend_from_slice(&(2 + 8 * metadata.len() as u16).to_be_bytes()); // metadata header: count, then an index entry each
+    body.extend_from_slice(&(values as u32).to_be_bytes());
     body.extend_from_slice(&message_id.to_be_bytes());
     body.extend_from_slice(content);
-    body.extend_from_slice(&0u16.to_be_bytes()); // no metadata entries
+    body.extend_from_slice(&(metadata.len() as u16).to_be_bytes());
+    for (k, v) in metadata {
+        body.extend_from_slice(&(k.len() as u16).to_be_bytes());
+        body.extend_from_slice(&METADATA_US_ASCII.to_be_bytes());
+        body.extend_from_slice(&(v.len() as u32).to_be_bytes());
+    }
+    for (k, v) in metadata {
+        body.extend_from_slice(k.as_bytes());
+        body.extend_from_slice(v.as_bytes());
+    }
     let mut out = Vec::with_capacity(HEADER_SIZE + body.len());
     out.extend_from_slice(&2u16.to_be_bytes());
     let mut field = |s: &str, n: usize| {
@@ -74,6 +84,63 @@ fn message(kind: &str, device: &str, stamp: Nanos, message_id: u32, content: &[u
     out.extend_from_slice(&crc64(&body).to_be_bytes());
     out.extend_from_slice(&body);
     out
+}
+
+/// The IANA MIBenum of US-ASCII: how OpenIGTLink names a metadata value's encoding.
+const METADATA_US_ASCII: u16 = 3;
+
+/// A received message's header and metadata, as a client reads them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Received {
+    pub kind: String,
+    pub device: String,
+    pub stamp: Nanos,
+    pub body_size: u64,
+    pub metadata: Vec<(String, String)>,
+}
+
+/// Why bytes are not an OpenIGTLink version 2 message.
+#[derive(Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ParseError {
+    #[error("OpenIGTLink: {0}")]
+    Malformed(String),
+}
+
+/// The fixed header's body size (to know how much to read after it).
+pub fn body_size(header: &[u8; HEADER_SIZE]) -> u64 {
+    u64::from_be_bytes(header[42..50].try_into().unwrap_or([0; 8]))
+}
+
+/// Reads a message's header and metadata, checking the body's CRC-64.
+pub fn parse(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<Received, ParseError> {
+    let bad = |w: &str| ParseError::Malformed(w.to_string());
+    let text = |b: &[u8]| String::from_utf8_lossy(&b[..b.iter().position(|&c| c == 0).unwrap_or(b.len())]).into_owned();
+    if body.len() as u64 != body_size(header) {
+        return Err(bad("body shorter than its header says"));
+    }
+    if u64::from_be_bytes(header[50..58].try_into().unwrap_or([0; 8])) != crc64(body) {
+        return Err(bad("body CRC-64 does not match"));
+    }
+    let raw = u64::from_be_bytes(header[34..42].try_into().unwrap_or([0; 8]));
+    let stamp = ((raw >> 32) * 1_000_000_000 + (((raw & 0xffff_ffff) * 1_000_000_000 + (1 << 31)) >> 32)) as Nanos;
+    let mut metadata = Vec::new();
+    if u16::from_be_bytes([header[0], header[1]]) >= 2 {
+        let be16 = |at: usize| body.get(at..at + 2).map(|b| u16::from_be_bytes([b[0], b[1]]) as usize).ok_or_else(|| bad("metadata cut short"));
+        let be32 = |at: usize| body.get(at..at + 4).map(|b| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as usize).ok_or_else(|| bad("metadata cut short"));
+        let (ext, meta_header, meta_size) = (be16(0)?, be16(2)?, be32(4)?);
+        let index_at = body.len().checked_sub(meta_header + meta_size).filter(|&a| a >= ext).ok_or_else(|| bad("metadata larger than the body"))?;
+        let count = be16(index_at)?;
+        let mut value_at = index_at + meta_header;
+        for k in 0..count {
+            let entry = index_at + 2 + 8 * k;
+            let (key_len, value_len) = (be16(entry)?, be32(entry + 4)?);
+            let key = body.get(value_at..value_at + key_len).ok_or_else(|| bad("metadata key cut short"))?;
+            let value = body.get(value_at + key_len..value_at + key_len + value_len).ok_or_else(|| bad("metadata value cut short"))?;
+            metadata.push((String::from_utf8_lossy(key).into_owned(), String::from_utf8_lossy(value).into_owned()));
+            value_at += key_len + value_len;
+        }
+    }
+    Ok(Received { kind: text(&header[2..14]), device: text(&header[14..34]), stamp, body_size: body.len() as u64, metadata })
 }
 
 fn push_f32(out: &mut Vec<u8>, v: f64) {
@@ -92,7 +159,7 @@ pub fn transform(device: &str, stamp: Nanos, message_id: u32, t: &Isometry3<f64>
     for v in t.translation.vector.iter() {
         push_f32(&mut c, *v);
     }
-    message("TRANSFORM", device, stamp, message_id, &c)
+    message("TRANSFORM", device, stamp, message_id, &c, &[])
 }
 
 /// One grey B-mode frame for an IMAGE message.
@@ -109,6 +176,18 @@ pub struct ImageFrame<'a> {
 /// pixel (0, 0), x along columns, y along rows, mm). The protocol places an image by its centre
 /// and the scaled directions of its columns, rows and (one 1 mm) slice.
 pub fn image(device: &str, stamp: Nanos, message_id: u32, frame: &ImageFrame, t_reference_image: &Isometry3<f64>) -> Vec<u8> {
+    image_with_metadata(device, stamp, message_id, frame, t_reference_image, &[])
+}
+
+/// IMAGE with metadata entries (the live edge adds when the frame entered shared memory).
+pub fn image_with_metadata(
+    device: &str,
+    stamp: Nanos,
+    message_id: u32,
+    frame: &ImageFrame,
+    t_reference_image: &Isometry3<f64>,
+    metadata: &[(&str, &str)],
+) -> Vec<u8> {
     let r = t_reference_image.rotation.to_rotation_matrix();
     let (sx, sy) = (frame.spacing_mm[0], frame.spacing_mm[1]);
     let centre =
@@ -134,7 +213,7 @@ pub fn image(device: &str, stamp: Nanos, message_id: u32, frame: &ImageFrame, t_
         c.extend_from_slice(&n.to_be_bytes());
     }
     c.extend_from_slice(frame.pixels);
-    message("IMAGE", device, stamp, message_id, &c)
+    message("IMAGE", device, stamp, message_id, &c, metadata)
 }
 
 /// STATUS: `code` 1 is OK (the protocol's codes), with a short error name and a message.
@@ -148,7 +227,7 @@ pub fn status(device: &str, stamp: Nanos, message_id: u32, code: u16, error_name
     c.extend_from_slice(&name);
     c.extend_from_slice(text.as_bytes());
     c.push(0);
-    message("STATUS", device, stamp, message_id, &c)
+    message("STATUS", device, stamp, message_id, &c, &[])
 }
 
 #[cfg(test)]
@@ -172,5 +251,21 @@ mod tests {
         assert_eq!(u64::from_be_bytes(m[34..42].try_into().unwrap()), (3 << 32) | (1u64 << 31));
         assert_eq!(u64::from_be_bytes(m[42..50].try_into().unwrap()), (m.len() - HEADER_SIZE) as u64);
         assert_eq!(u64::from_be_bytes(m[50..58].try_into().unwrap()), crc64(&m[HEADER_SIZE..]));
+    }
+
+    #[test]
+    fn metadata_read_back() {
+        let frame = ImageFrame { width: 2, height: 2, pixels: &[1, 2, 3, 4], spacing_mm: [0.1, 0.1] };
+        let m = image_with_metadata("Image", 1_250_000_000, 1, &frame, &Isometry3::identity(), &[("a", "1"), ("written_ns", "42")]);
+        let header: [u8; HEADER_SIZE] = m[..HEADER_SIZE].try_into().unwrap();
+        let r = parse(&header, &m[HEADER_SIZE..]).unwrap();
+        assert_eq!((r.kind.as_str(), r.device.as_str(), r.stamp), ("IMAGE", "Image", 1_250_000_000));
+        assert_eq!(r.metadata, vec![("a".into(), "1".into()), ("written_ns".into(), "42".into())]);
+        let mut damaged = m[HEADER_SIZE..].to_vec();
+        damaged[20] ^= 1;
+        assert!(parse(&header, &damaged).is_err());
+        let plain = status("Tracking", 0, 2, 1, "OK", "fine");
+        let header: [u8; HEADER_SIZE] = plain[..HEADER_SIZE].try_into().unwrap();
+        assert!(parse(&header, &plain[HEADER_SIZE..]).unwrap().metadata.is_empty());
     }
 }

@@ -336,6 +336,25 @@ pub struct CameraInfo {
     pub roi: (u32, u32, u32, u32, bool),
 }
 
+impl CameraInfo {
+    /// What a calibrated camera's driver would publish beside its frames.
+    pub fn from_calibration(c: &crate::calibration::CameraCalibration, frame_id: &str, stamp: Nanos) -> Self {
+        CameraInfo {
+            header: Header::new(stamp, frame_id),
+            height: c.height,
+            width: c.width,
+            distortion_model: c.distortion_model.clone(),
+            d: c.distortion.to_vec(),
+            k: [c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0],
+            r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            p: [c.fx, 0.0, c.cx, 0.0, 0.0, c.fy, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+            binning_x: 0,
+            binning_y: 0,
+            roi: (0, 0, 0, 0, false),
+        }
+    }
+}
+
 impl RosMessage for CameraInfo {
     const TYPE: &'static str = "sensor_msgs/msg/CameraInfo";
     fn encode(&self) -> Vec<u8> {

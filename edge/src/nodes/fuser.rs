@@ -1,0 +1,177 @@
+//! The fuser node: both trackers' detections and the US frames in, the fused probe pose of
+//! every group of camera frames and every US frame's pose out. It runs the streaming stages of
+//! [`crate::track`], the ones `process` runs over a recording, so the poses are the same. When a
+//! tracker stops (it died and is being restarted), the other view carries the pose alone and
+//! the samples say so; when both stop, the US frames' poses turn invalid with the reason.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use sonotrack_shared::calibration::Calibration;
+use sonotrack_shared::Nanos;
+
+use super::{NodeError, Stop, POLL};
+use crate::bus::{
+    monotonic_ns, node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, ImagePoseSample, ProbePoseSample, SamplePublisher,
+    SampleSubscriber, Stream, ViewPoseSample, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE,
+};
+use crate::detect::TagDetection;
+use crate::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
+
+/// What the fuser did.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct FuserReport {
+    pub view_samples: [u64; 2],
+    /// Camera frames whose view never came (a tracker that was down, or fell behind).
+    pub views_missing: [u64; 2],
+    pub fused_both: u64,
+    pub fused_one: u64,
+    pub fused_invalid: u64,
+    pub us_frames: u64,
+    pub us_missed: u64,
+    pub image_poses_valid: u64,
+    pub image_poses_invalid: u64,
+    /// From a US frame's write into shared memory to its pose's publication, ms.
+    pub pose_latency_ms_p50: f64,
+    pub pose_latency_ms_p99: f64,
+}
+
+/// A tracker's sample as the fusion stage takes it.
+pub fn camera_frame(camera: usize, s: &ViewPoseSample) -> CameraFrame {
+    let n = s.detection_count as usize;
+    CameraFrame {
+        camera,
+        sequence: s.device_sequence as u32,
+        start: s.capture_ns,
+        detections: s.detections[..n.min(s.detections.len())]
+            .iter()
+            .map(|d| TagDetection { id: d.id, corners: d.corners, decision_margin: None })
+            .collect(),
+        error: (s.searched == 0).then(|| "frame not searched".to_string()),
+    }
+}
+
+/// Runs the fuser until the US stream and both views end (or the views stay silent for a second
+/// after the US stream ended), or `stop`.
+pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, NodeError> {
+    let cfg = TrackingConfig::from_calibration(cal, 30.0);
+    let node = node("sonotrack-fuser")?;
+    let probe_out = SamplePublisher::<ProbePoseSample>::create(&node, PROBE_POSE_SERVICE, qos)?;
+    let image_out = SamplePublisher::<ImagePoseSample>::create(&node, IMAGE_POSE_SERVICE, qos)?;
+    let views = [0, 1].map(|k| SampleSubscriber::<ViewPoseSample>::create(&node, view_pose_service_name(k), qos));
+    let [views_l, views_r] = views;
+    let views = [views_l?, views_r?];
+    let mut us = FrameSubscriber::create(&node, Stream::Us, qos)?;
+    tracing::info!("fuser listening");
+    let mut fusion = FusionStage::new(&cfg);
+    let mut images = ImagePoseStage::new(&cfg);
+    let mut report = FuserReport::default();
+    let mut last_view: [Option<u64>; 2] = [None, None];
+    let mut views_ended = [false, false];
+    // The US frames waiting for their pose: capture time -> (device sequence, written_ns).
+    let mut waiting: HashMap<Nanos, (u64, i64)> = HashMap::new();
+    let mut latencies: Vec<f64> = Vec::new();
+    let mut us_ended_at: Option<Instant> = None;
+
+    let publish_fused = |f: &FusedSample, report: &mut FuserReport| -> Result<(), NodeError> {
+        let mut s = ProbePoseSample { t_ns: f.t, ..Default::default() };
+        match &f.estimate {
+            Some(e) => {
+                s.valid = 1;
+                s.tags_used = [e.tags_used[0] as u32, e.tags_used[1] as u32];
+                s.translation_sigma_mm = e.translation_sigma_mm();
+                (s.translation_mm, s.rotation_xyzw) = pose_parts(&e.t_board_probe);
+                s.covariance = std::array::from_fn(|i| e.covariance[(i / 6, i % 6)]);
+                if e.both_views() {
+                    report.fused_both += 1
+                } else {
+                    report.fused_one += 1
+                }
+            }
+            None => report.fused_invalid += 1,
+        }
+        Ok(probe_out.publish(&s)?)
+    };
+    let publish_images = |decided: Vec<ImageSample>,
+                              waiting: &mut HashMap<Nanos, (u64, i64)>,
+                              report: &mut FuserReport,
+                              latencies: &mut Vec<f64>|
+     -> Result<(), NodeError> {
+        for i in decided {
+            let (device_sequence, written_ns) = waiting.remove(&i.capture).unwrap_or((i.sequence as u64, 0));
+            let mut s = ImagePoseSample { device_sequence, capture_ns: i.capture, written_ns, ..Default::default() };
+            match i.t_board_image {
+                Some(p) => {
+                    s.valid = 1;
+                    (s.translation_mm, s.rotation_xyzw) = pose_parts(&p);
+                    report.image_poses_valid += 1;
+                }
+                None => {
+                    s.set_reason(&i.reason);
+                    report.image_poses_invalid += 1;
+                }
+            }
+            image_out.publish(&s)?;
+            if written_ns > 0 {
+                latencies.push((monotonic_ns() - written_ns) as f64 / 1e6);
+            }
+        }
+        Ok(())
+    };
+
+    while !stop.requested() {
+        let mut idle = true;
+        for k in 0..2 {
+            while let Some(s) = views[k].receive()? {
+                idle = false;
+                if s.flags & FLAG_END_OF_STREAM != 0 {
+                    views_ended[k] = true;
+                    continue;
+                }
+                // A restarted tracker starts again: its stream is new, not ended.
+                views_ended[k] = false;
+                report.view_samples[k] += 1;
+                if let Some(last) = last_view[k] {
+                    report.views_missing[k] += s.device_sequence.saturating_sub(last + 1);
+                }
+                last_view[k] = Some(s.device_sequence);
+                for g in fusion.push(camera_frame(k, &s)) {
+                    publish_fused(&g.fused, &mut report)?;
+                    publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
+                }
+            }
+        }
+        loop {
+            let got = us.receive(|h, _| (h.flags & FLAG_END_OF_STREAM == 0).then_some((h.device_sequence, h.capture_ns, h.written_ns)))?;
+            let Some(frame) = got else { break };
+            idle = false;
+            if let Some((device_sequence, capture, written)) = frame {
+                report.us_frames += 1;
+                waiting.insert(capture, (device_sequence, written));
+                publish_images(images.push_us(device_sequence as u32, capture), &mut waiting, &mut report, &mut latencies)?;
+            }
+        }
+        if us.stats.ended {
+            let since = *us_ended_at.get_or_insert_with(Instant::now);
+            if views_ended == [true, true] || since.elapsed() > Duration::from_secs(1) {
+                break;
+            }
+        }
+        if idle {
+            std::thread::sleep(POLL);
+        }
+    }
+    for g in fusion.finish() {
+        publish_fused(&g.fused, &mut report)?;
+        publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
+    }
+    publish_images(images.finish(), &mut waiting, &mut report, &mut latencies)?;
+    probe_out.publish(&ProbePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
+    image_out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
+    report.us_missed = us.stats.missed;
+    latencies.sort_by(f64::total_cmp);
+    let q = |p: f64| latencies.get(((latencies.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN);
+    (report.pose_latency_ms_p50, report.pose_latency_ms_p99) = (q(0.5), q(0.99));
+    Ok(report)
+}

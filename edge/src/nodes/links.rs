@@ -1,0 +1,192 @@
+//! The links node: poses and frames off the edge. Every US frame is held in shared memory until
+//! the fuser's pose for it arrives, then goes out over OpenIGTLink as PLUS streams tracked frames
+//! (`ImageToReference` TRANSFORM and the IMAGE placed by it; `ProbeToReference` at every fused
+//! pose; STATUS when tracking turns invalid or valid again), and the pose (valid or not) over the
+//! serial link when one is configured. Holder events from the serial link (the record button)
+//! are published on `sonotrack/holder_event` for the recorder.
+
+use std::collections::{HashMap, VecDeque};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use sonotrack_shared::calibration::Calibration;
+use sonotrack_shared::igtl;
+use sonotrack_shared::wire::{EventKind, ImagePose};
+use sonotrack_shared::Nanos;
+
+use super::{NodeError, Stop, POLL};
+use crate::bus::{
+    node, pose_from_parts, BusQos, FrameSubscriber, HeldFrame, HolderEventSample, ImagePoseSample, ProbePoseSample, SamplePublisher,
+    SampleSubscriber, Stream, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
+    PROBE_POSE_SERVICE,
+};
+use crate::links::igtl::{IgtlServer, IgtlStats};
+use crate::links::serial::{open_port, SerialLink};
+
+/// Where the links go.
+#[derive(Clone, Debug)]
+pub struct LinksConfig {
+    pub igtl: Option<SocketAddr>,
+    /// Wait for this many OpenIGTLink clients before taking frames (a replay waits with it).
+    pub igtl_wait_clients: usize,
+    pub serial: Option<(PathBuf, u32)>,
+}
+
+/// What the links sent.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct LinksReport {
+    pub igtl_addr: Option<String>,
+    pub igtl_clients: u64,
+    pub igtl_messages_queued: u64,
+    pub igtl_messages_skipped: u64,
+    pub igtl_clients_dropped: u64,
+    pub images_sent: u64,
+    /// US frames whose pose did not come while the frame could be held (or came invalid).
+    pub images_without_pose: u64,
+    pub serial_poses_sent: u64,
+    pub serial_damaged_frames: u64,
+    pub holder_events: u64,
+    pub us_missed: u64,
+}
+
+/// The name under which the written time of a frame travels in an IMAGE's metadata: a client
+/// measures the edge's latency from it (both on the edge's CLOCK_MONOTONIC).
+pub const WRITTEN_NS_KEY: &str = "sonotrack_written_ns";
+
+pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -> Result<LinksReport, NodeError> {
+    let node = node("sonotrack-links")?;
+    let events_out = SamplePublisher::<HolderEventSample>::create(&node, HOLDER_EVENT_SERVICE, qos)?;
+    let image_poses = SampleSubscriber::<ImagePoseSample>::create(&node, IMAGE_POSE_SERVICE, qos)?;
+    let probe_poses = SampleSubscriber::<ProbePoseSample>::create(&node, PROBE_POSE_SERVICE, qos)?;
+    let server = match config.igtl {
+        Some(addr) => Some(IgtlServer::bind(addr).map_err(|e| NodeError::Setup(e.to_string()))?),
+        None => None,
+    };
+    if let Some(s) = &server {
+        eprintln!("OpenIGTLink on {}", s.local_addr());
+        while s.clients() < config.igtl_wait_clients && !stop.requested() {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let mut us = FrameSubscriber::create(&node, Stream::Us, qos)?;
+    let mut serial = match &config.serial {
+        Some((path, baud)) => Some(SerialLink::new(
+            open_port(path, *baud, Duration::from_millis(1)).map_err(|e| NodeError::Setup(e.to_string()))?,
+            path.display().to_string(),
+        )),
+        None => None,
+    };
+    let mut report = LinksReport { igtl_addr: server.as_ref().map(|s| s.local_addr().to_string()), ..Default::default() };
+    tracing::info!(igtl = ?report.igtl_addr, serial = ?config.serial, "links listening");
+    let spacing = cal.ultrasound.pixel_spacing_mm;
+    let mut held: VecDeque<HeldFrame> = VecDeque::new();
+    let mut poses: HashMap<Nanos, ImagePoseSample> = HashMap::new();
+    let mut message_id = 0u32;
+    let mut next_id = || {
+        message_id = message_id.wrapping_add(1);
+        message_id
+    };
+    let mut was_valid: Option<bool> = None;
+    let mut poses_ended = false;
+    let mut us_ended_at: Option<Instant> = None;
+    while !stop.requested() {
+        let mut idle = true;
+        while let Some(p) = probe_poses.receive()? {
+            idle = false;
+            if p.flags & FLAG_END_OF_STREAM == 0 && p.valid == 1 {
+                if let Some(s) = &server {
+                    s.broadcast(igtl::transform("ProbeToReference", p.t_ns, next_id(), &pose_from_parts(&p.translation_mm, &p.rotation_xyzw)));
+                }
+            }
+        }
+        while let Some(p) = image_poses.receive()? {
+            idle = false;
+            if p.flags & FLAG_END_OF_STREAM != 0 {
+                poses_ended = true;
+                continue;
+            }
+            let valid = p.valid == 1;
+            if was_valid != Some(valid) {
+                if let Some(s) = &server {
+                    let (code, name) = if valid { (1, "OK") } else { (13, "TrackingInvalid") };
+                    let text = if valid { "tracking" } else { p.reason() };
+                    s.broadcast(igtl::status("Tracking", p.capture_ns, next_id(), code, name, text));
+                }
+                was_valid = Some(valid);
+            }
+            if let Some(link) = &mut serial {
+                let pose = valid.then(|| pose_from_parts(&p.translation_mm, &p.rotation_xyzw));
+                link.send_pose(&ImagePose::new(p.device_sequence as u32, p.capture_ns, pose.as_ref()))
+                    .map_err(|e| NodeError::Setup(e.to_string()))?;
+                report.serial_poses_sent += 1;
+            }
+            poses.insert(p.capture_ns, p);
+        }
+        loop {
+            // A frame whose pose is this late gives its place to the next.
+            if held.len() >= qos.subscriber_borrowed {
+                held.pop_front();
+                report.images_without_pose += 1;
+            }
+            let Some(frame) = us.receive_held()? else { break };
+            idle = false;
+            if !frame.is_end_of_stream() {
+                held.push_back(frame);
+            }
+        }
+        // Frames whose pose is in go out, in order.
+        while let Some(frame) = held.front() {
+            let h = *frame.header();
+            let Some(p) = poses.remove(&h.capture_ns) else { break };
+            if p.valid == 1 {
+                if let (Some(s), true) = (&server, h.stride == h.width) {
+                    let pose = pose_from_parts(&p.translation_mm, &p.rotation_xyzw);
+                    let image = igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels: frame.pixels(), spacing_mm: spacing };
+                    let written = h.written_ns.to_string();
+                    s.broadcast(igtl::transform("ImageToReference", h.capture_ns, next_id(), &pose));
+                    s.broadcast(igtl::image_with_metadata("Image_Reference", h.capture_ns, next_id(), &image, &pose, &[(WRITTEN_NS_KEY, &written)]));
+                    report.images_sent += 1;
+                }
+            } else {
+                report.images_without_pose += 1;
+            }
+            held.pop_front();
+        }
+        // Poses of frames already gone are not kept.
+        if let Some(oldest) = held.front().map(|f| f.header().capture_ns) {
+            poses.retain(|t, _| *t >= oldest);
+        } else if poses.len() > 64 {
+            poses.clear();
+        }
+        if let Some(link) = &mut serial {
+            for e in link.events().map_err(|e| NodeError::Setup(e.to_string()))? {
+                let EventKind::RecordButton = e.kind;
+                events_out.publish(&HolderEventSample { sequence: e.sequence, kind: HOLDER_EVENT_RECORD_BUTTON })?;
+                report.holder_events += 1;
+            }
+        }
+        if us.stats.ended {
+            let since = *us_ended_at.get_or_insert_with(Instant::now);
+            if poses_ended || since.elapsed() > Duration::from_secs(2) {
+                break;
+            }
+        }
+        if idle {
+            std::thread::sleep(POLL);
+        }
+    }
+    report.images_without_pose += held.len() as u64;
+    report.us_missed = us.stats.missed;
+    if let Some(s) = &server {
+        s.flush(Duration::from_secs(2));
+        let IgtlStats { clients_accepted, clients_dropped, messages_skipped, messages_queued } = s.stats();
+        (report.igtl_clients, report.igtl_clients_dropped, report.igtl_messages_skipped, report.igtl_messages_queued) =
+            (clients_accepted, clients_dropped, messages_skipped, messages_queued);
+    }
+    if let Some(link) = &serial {
+        report.serial_damaged_frames = link.stats().damaged() as u64;
+    }
+    Ok(report)
+}

@@ -1,0 +1,379 @@
+//! `sonotrack-edge run`: the node graph as separate processes. The supervisor cleans up what dead
+//! nodes left in shared memory, starts every node (the same binary, one subcommand each), restarts
+//! a node that dies (at once the first time, then with a growing pause if it keeps dying), and on
+//! SIGINT or SIGTERM asks every node to stop, then kills what has not stopped after five seconds.
+//! A replay source is not restarted (it would replay from the start): if it fails, the graph is
+//! stopped and the run fails. Each node writes a JSON report when it ends; the run's summary
+//! gathers them with the restarts and the CPU time of all its processes.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::nodes::{NodeError, Stop};
+
+/// One node of the graph: its name and the subcommand that runs it.
+#[derive(Clone, Debug)]
+pub struct NodeSpec {
+    pub name: String,
+    pub args: Vec<OsString>,
+    /// The graph's source of a replay: never restarted, its failure stops the run.
+    pub is_replay_source: bool,
+}
+
+struct Running {
+    spec: NodeSpec,
+    child: Option<Child>,
+    started: Instant,
+    restarts: u32,
+    pause: Duration,
+    restart_at: Option<Instant>,
+    done: Option<ExitStatus>,
+    reports: Vec<PathBuf>,
+}
+
+/// The run's summary.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct RunSummary {
+    pub seconds: f64,
+    /// User plus system CPU time of the supervisor and every node, over the run's wall time:
+    /// the share of one core the edge used.
+    pub cpu_share_of_one_core: f64,
+    pub restarts: Vec<(String, u32)>,
+    pub failed: Vec<String>,
+    /// Every node's report, in the order written (a restarted node has one per life).
+    pub reports: Vec<(String, serde_json::Value)>,
+}
+
+/// CPU seconds of this process and of its children already waited for (/proc/self/stat
+/// utime, stime, cutime, cstime).
+pub fn cpu_seconds_with_children() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+    let fields: Vec<f64> = rest.split_whitespace().map(|f| f.parse().unwrap_or(0.0)).collect();
+    // SAFETY: sysconf only reads a constant.
+    let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    // utime is field 14 of the whole line: index 11 after the state (field 3 is index 0).
+    fields.get(11..15).map_or(0.0, |f| f.iter().sum::<f64>() / ticks.max(1.0))
+}
+
+fn signal(child: &Child, sig: i32) {
+    // SAFETY: kill only sends a signal to the process we started.
+    unsafe { libc::kill(child.id() as i32, sig) };
+}
+
+/// Runs the graph until it ends by itself (a replay reached its end and every node finished)
+/// or `stop`.
+pub fn supervise(nodes: Vec<NodeSpec>, run_dir: &Path, stop: &Stop) -> Result<RunSummary, NodeError> {
+    std::fs::create_dir_all(run_dir).map_err(|e| NodeError::Setup(format!("{}: {e}", run_dir.display())))?;
+    let exe = std::env::current_exe().map_err(|e| NodeError::Setup(format!("own executable: {e}")))?;
+    let begun = Instant::now();
+    let cpu_before = cpu_seconds_with_children();
+    let spawn = |r: &mut Running| -> Result<(), NodeError> {
+        let report = run_dir.join(format!("{}-{}.json", r.spec.name, r.reports.len()));
+        let child = Command::new(&exe)
+            .args(&r.spec.args)
+            .arg("--report")
+            .arg(&report)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .map_err(|e| NodeError::Setup(format!("starting {}: {e}", r.spec.name)))?;
+        eprintln!("started {} (pid {})", r.spec.name, child.id());
+        r.reports.push(report);
+        r.child = Some(child);
+        r.started = Instant::now();
+        Ok(())
+    };
+    let mut running: Vec<Running> = nodes
+        .into_iter()
+        .map(|spec| Running {
+            spec,
+            child: None,
+            started: Instant::now(),
+            restarts: 0,
+            pause: Duration::ZERO,
+            restart_at: None,
+            done: None,
+            reports: Vec::new(),
+        })
+        .collect();
+    for r in &mut running {
+        spawn(r)?;
+    }
+    let mut failed: Vec<String> = Vec::new();
+    let mut stopping: Option<Instant> = None;
+    loop {
+        if stopping.is_none() && stop.requested() {
+            eprintln!("stopping every node");
+            stopping = Some(Instant::now());
+            for c in running.iter().filter_map(|r| r.child.as_ref()) {
+                signal(c, libc::SIGTERM);
+            }
+        }
+        if let Some(t) = stopping {
+            if t.elapsed() > Duration::from_secs(5) {
+                for r in running.iter_mut() {
+                    if let Some(c) = r.child.as_mut() {
+                        eprintln!("{} did not stop: killed", r.spec.name);
+                        let _ = c.kill();
+                    }
+                }
+            }
+        }
+        for r in running.iter_mut() {
+            if let Some(at) = r.restart_at {
+                if stopping.is_none() && Instant::now() >= at {
+                    // The dead process's ports still hold their places in the services.
+                    let cleaned = crate::bus::clean_up_dead_nodes();
+                    tracing::info!(node = %r.spec.name, cleaned, "restarting");
+                    r.restart_at = None;
+                    r.restarts += 1;
+                    spawn(r)?;
+                }
+                continue;
+            }
+            let Some(c) = r.child.as_mut() else { continue };
+            let Ok(Some(status)) = c.try_wait() else { continue };
+            let pid = c.id();
+            r.child = None;
+            if status.success() || stopping.is_some() {
+                r.done = Some(status);
+                continue;
+            }
+            eprintln!("{} (pid {pid}) died: {status}", r.spec.name);
+            if r.spec.is_replay_source {
+                failed.push(format!("{}: {status}", r.spec.name));
+                r.done = Some(status);
+                stop.request();
+                continue;
+            }
+            // At once the first time; a node that keeps dying young is paused longer each time.
+            r.pause = if r.started.elapsed() < Duration::from_secs(2) {
+                (r.pause * 2).clamp(Duration::from_millis(100), Duration::from_secs(5))
+            } else {
+                Duration::ZERO
+            };
+            r.restart_at = Some(Instant::now() + r.pause);
+        }
+        if running.iter().all(|r| r.child.is_none() && r.restart_at.is_none()) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let seconds = begun.elapsed().as_secs_f64();
+    let cpu = cpu_seconds_with_children() - cpu_before;
+    let mut summary = RunSummary { seconds, cpu_share_of_one_core: cpu / seconds.max(1e-9), failed, ..Default::default() };
+    for r in &running {
+        summary.restarts.push((r.spec.name.clone(), r.restarts));
+        if let Some(s) = r.done.filter(|s| !s.success()) {
+            if stopping.is_none() {
+                summary.failed.push(format!("{}: {s}", r.spec.name));
+            }
+        }
+        for p in &r.reports {
+            if let Some(v) = std::fs::read_to_string(p).ok().and_then(|t| serde_json::from_str(&t).ok()) {
+                summary.reports.push((r.spec.name.clone(), v));
+            }
+        }
+    }
+    Ok(summary)
+}
+
+/// `edge.toml`: what the live graph runs on.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeConfig {
+    /// calibration.toml, relative to the config file.
+    pub calibration: Option<PathBuf>,
+    pub devices: Option<DevicesConfig>,
+    #[serde(default)]
+    pub igtl: IgtlConfig,
+    pub serial: Option<SerialConfig>,
+    pub record: Option<RecordConfig>,
+}
+
+/// The V4L2 devices, by path or by stable id (/dev/v4l/by-id/...).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DevicesConfig {
+    pub cam_left: PathBuf,
+    pub cam_right: PathBuf,
+    pub us: PathBuf,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IgtlConfig {
+    /// false: no OpenIGTLink server.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Loopback unless the stream is meant for other machines.
+    #[serde(default = "loopback")]
+    pub bind: std::net::IpAddr,
+    #[serde(default = "igtl_port")]
+    pub port: u16,
+    /// Take no frames until this many clients are connected (for a replay into a viewer).
+    #[serde(default)]
+    pub wait_clients: usize,
+}
+
+fn yes() -> bool {
+    true
+}
+fn loopback() -> std::net::IpAddr {
+    std::net::Ipv4Addr::LOCALHOST.into()
+}
+fn igtl_port() -> u16 {
+    sonotrack_shared::igtl::DEFAULT_PORT
+}
+
+impl Default for IgtlConfig {
+    fn default() -> Self {
+        IgtlConfig { enabled: true, bind: loopback(), port: igtl_port(), wait_clients: 0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SerialConfig {
+    pub port: PathBuf,
+    #[serde(default = "baud")]
+    pub baud: u32,
+}
+
+fn baud() -> u32 {
+    115_200
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordConfig {
+    /// Folder for session-NNN.mcap, relative to the config file.
+    pub dir: PathBuf,
+}
+
+impl EdgeConfig {
+    /// Reads `edge.toml`; relative paths in it are taken from the file's folder.
+    pub fn load(path: &Path) -> Result<EdgeConfig, NodeError> {
+        let text = std::fs::read_to_string(path).map_err(|e| NodeError::Setup(format!("{}: {e}", path.display())))?;
+        let mut c: EdgeConfig = toml::from_str(&text).map_err(|e| NodeError::Setup(format!("{}: {e}", path.display())))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let rebase = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = base.join(&*p)
+            }
+        };
+        if let Some(p) = c.calibration.as_mut() {
+            rebase(p)
+        }
+        if let Some(r) = c.record.as_mut() {
+            rebase(&mut r.dir)
+        }
+        Ok(c)
+    }
+}
+
+/// The source a graph runs on.
+pub enum Source<'a> {
+    Replay { session: &'a Path, speed: &'a str },
+    Devices(&'a DevicesConfig),
+}
+
+/// The node graph: recorder (when recording), fuser, links, one tracker per camera, then the
+/// source (a replay waits until every stream's readers are subscribed).
+pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<NodeSpec> {
+    let os = |v: &[&str]| v.iter().map(OsString::from).collect::<Vec<_>>();
+    let cal = calibration.as_os_str().to_owned();
+    let mut nodes = Vec::new();
+    let mut subscriptions = 0;
+    if let Some(r) = &config.record {
+        let mut args = os(&["recorder", "--calibration"]);
+        args.extend([cal.clone(), "--dir".into(), r.dir.as_os_str().to_owned()]);
+        nodes.push(NodeSpec { name: "recorder".into(), args, is_replay_source: false });
+        // Both cameras' MJPEG and the US frames.
+        subscriptions += 3;
+    }
+    let mut args = os(&["fuser", "--calibration"]);
+    args.push(cal.clone());
+    nodes.push(NodeSpec { name: "fuser".into(), args, is_replay_source: false });
+    subscriptions += 1;
+    let mut args = os(&["links", "--calibration"]);
+    args.push(cal.clone());
+    if config.igtl.enabled {
+        let c = &config.igtl;
+        args.extend(os(&["--igtl-bind", &c.bind.to_string(), "--igtl-port", &c.port.to_string(), "--igtl-wait-clients", &c.wait_clients.to_string()]));
+    } else {
+        args.push("--no-igtl".into());
+    }
+    if let Some(s) = &config.serial {
+        args.extend(["--serial".into(), s.port.as_os_str().to_owned(), "--baud".into(), s.baud.to_string().into()]);
+    }
+    nodes.push(NodeSpec { name: "links".into(), args, is_replay_source: false });
+    subscriptions += 1;
+    for cam in ["left", "right"] {
+        let mut args = os(&["tracker", "--camera", cam, "--calibration"]);
+        args.push(cal.clone());
+        nodes.push(NodeSpec { name: format!("tracker-{cam}"), args, is_replay_source: false });
+        subscriptions += 1;
+    }
+    match source {
+        Source::Replay { session, speed } => {
+            let mut args = os(&["replay"]);
+            args.push(session.as_os_str().to_owned());
+            args.extend(os(&["--speed", speed, "--wait-subscribers", &subscriptions.to_string()]));
+            nodes.push(NodeSpec { name: "replay".into(), args, is_replay_source: true });
+        }
+        Source::Devices(d) => {
+            for (name, device) in [("cam_left", &d.cam_left), ("cam_right", &d.cam_right), ("us", &d.us)] {
+                let mut args = os(&["capture", "--stream", name, "--device"]);
+                args.extend([device.as_os_str().to_owned(), "--calibration".into(), cal.clone()]);
+                nodes.push(NodeSpec { name: format!("capture-{name}"), args, is_replay_source: false });
+            }
+        }
+    }
+    nodes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edge_toml_paths_are_relative_to_the_file_and_unknown_keys_are_refused() {
+        let dir = std::env::temp_dir().join(format!("sonotrack-edge-toml-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("edge.toml");
+        std::fs::write(
+            &path,
+            "calibration = \"cal.toml\"\n[devices]\ncam_left = \"/dev/v4l/by-id/a\"\ncam_right = \"/dev/video2\"\nus = \"/dev/video4\"\n[record]\ndir = \"rec\"\n",
+        )
+        .unwrap();
+        let c = EdgeConfig::load(&path).unwrap();
+        assert_eq!(c.calibration.as_deref(), Some(dir.join("cal.toml").as_path()));
+        assert_eq!(c.record.as_ref().unwrap().dir, dir.join("rec"));
+        assert_eq!(c.igtl, IgtlConfig::default());
+        let nodes = graph(Source::Devices(c.devices.as_ref().unwrap()), &dir.join("cal.toml"), &c);
+        let names: Vec<&str> = nodes.iter().map(|n| n.name.as_str()).collect();
+        assert_eq!(names, ["recorder", "fuser", "links", "tracker-left", "tracker-right", "capture-cam_left", "capture-cam_right", "capture-us"]);
+        std::fs::write(&path, "[igtl]\nprot = 1\n").unwrap();
+        let e = EdgeConfig::load(&path).unwrap_err().to_string();
+        assert!(e.contains("edge.toml") && e.contains("prot"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_replay_waits_for_every_reader() {
+        let c = EdgeConfig { record: Some(RecordConfig { dir: "r".into() }), ..Default::default() };
+        let nodes = graph(Source::Replay { session: Path::new("s.mcap"), speed: "1.0" }, Path::new("s.mcap"), &c);
+        let replay = nodes.last().unwrap();
+        assert!(replay.is_replay_source);
+        let args: Vec<String> = replay.args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
+        // Recorder 3, fuser 1, links 1, trackers 2.
+        assert_eq!(args, ["replay", "s.mcap", "--speed", "1.0", "--wait-subscribers", "7"]);
+    }
+}

@@ -1,0 +1,257 @@
+//! `sonotrack-edge run --replay`: the whole node graph as separate processes on the shared-memory
+//! bus, fed by a recording. Its poses are the ones `process` computes on the same file; its
+//! recording is a valid session (the Python readers) with the cameras' MJPEG passed through byte
+//! for byte; a pyigtl client receives the frames with their poses; a tracker or the recorder
+//! killed with SIGKILL is back within a second while capture and recording go on.
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStderr, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::simulate;
+use sonotrack_shared::session::msgs::{CompressedImage, Image, PoseStamped, PoseWithCovarianceStamped};
+use sonotrack_shared::session::{topics, Session};
+
+/// The bus's services are machine-wide: one graph at a time.
+static BUS: Mutex<()> = Mutex::new(());
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_sonotrack-edge")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sonotrack-run-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Reads the run's stderr on a thread: every line with the instant it came.
+fn lines(stderr: ChildStderr) -> std::sync::mpsc::Receiver<(Instant, String)> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            eprintln!("  run: {line}");
+            if tx.send((Instant::now(), line)).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+fn wait_for(rx: &std::sync::mpsc::Receiver<(Instant, String)>, seen: &mut Vec<(Instant, String)>, what: &str) -> (Instant, String) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline {
+        if let Ok((t, l)) = rx.recv_timeout(Duration::from_millis(100)) {
+            seen.push((t, l.clone()));
+            if l.contains(what) {
+                return (t, l);
+            }
+        }
+    }
+    panic!("no line with {what:?}; saw {seen:?}");
+}
+
+fn pid_of(line: &str) -> i32 {
+    line.rsplit("pid ").next().unwrap().trim_end_matches(')').parse().unwrap()
+}
+
+fn finish(child: Child) -> serde_json::Value {
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "run failed: {}", String::from_utf8_lossy(&out.stdout));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn reports<'a>(summary: &'a serde_json::Value, node: &str) -> Vec<&'a serde_json::Value> {
+    summary["reports"].as_array().unwrap().iter().filter(|r| r[0] == node).map(|r| &r[1]).collect()
+}
+
+fn restarts(summary: &serde_json::Value, node: &str) -> u64 {
+    summary["restarts"].as_array().unwrap().iter().find(|r| r[0] == node).unwrap()[1].as_u64().unwrap()
+}
+
+fn poses(s: &Session, topic: &str) -> HashMap<i64, nalgebra::Isometry3<f64>> {
+    if topic == topics::IMAGE_POSE {
+        s.decode::<PoseStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect()
+    } else {
+        s.decode::<PoseWithCovarianceStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect()
+    }
+}
+
+#[test]
+fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp_dir("same");
+    let (input, tracked, rec) = (dir.join("z.mcap"), dir.join("z_tracked.mcap"), dir.join("rec"));
+    simulate(&SimConfig::new(Pattern::Zigzag, 21, 3.0), &input, None).unwrap();
+    let out = Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&tracked).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    let mut run = Command::new(bin())
+        .args(["run", "--replay"])
+        .arg(&input)
+        .arg("--record")
+        .arg(&rec)
+        .args(["--igtl-port", "0", "--igtl-wait-clients", "1", "--speed", "1.0", "--run-dir"])
+        .arg(dir.join("nodes"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(run.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    let (_, line) = wait_for(&rx, &mut seen, "OpenIGTLink on ");
+    let port = line.rsplit(':').next().unwrap().to_string();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/igtl_client.py");
+    let client = Command::new("python3").arg(script).args(["raw", "127.0.0.1", &port]).stdout(Stdio::piped()).spawn().unwrap();
+    let summary = finish(run);
+    let client = client.wait_with_output().unwrap();
+    assert!(client.status.success());
+    assert!(summary["failed"].as_array().unwrap().is_empty(), "{summary}");
+    for node in ["recorder", "fuser", "links", "tracker-left", "tracker-right"] {
+        assert_eq!(restarts(&summary, node), 0, "{node}");
+    }
+    let fuser = reports(&summary, "fuser")[0];
+    assert_eq!(fuser["views_missing"], serde_json::json!([0, 0]), "{fuser}");
+
+    // The poses are the ones process computed.
+    let recorded = Session::open(&rec.join("session-000.mcap")).unwrap();
+    let processed = Session::open(&tracked).unwrap();
+    for topic in [topics::IMAGE_POSE, topics::PROBE_POSE, topics::VIEW_POSE_LEFT, topics::VIEW_POSE_RIGHT] {
+        let (a, b) = (poses(&recorded, topic), poses(&processed, topic));
+        assert_eq!(a.len(), b.len(), "{topic}: as many poses");
+        assert!(a.len() > 50, "{topic}");
+        for (t, p) in &a {
+            let q = b.get(t).unwrap_or_else(|| panic!("{topic}: no pose at {t} from process"));
+            // The file stores metres: a rounding of 1e-12 mm at most.
+            assert!((p.translation.vector - q.translation.vector).norm() < 1e-9, "{topic} at {t}");
+            assert!(p.rotation.angle_to(&q.rotation) < 1e-9, "{topic} at {t}");
+        }
+    }
+    // The recording: the cameras' MJPEG byte for byte, the US frames, the calibration, and a file
+    // the Python readers take.
+    let original = Session::open(&input).unwrap();
+    for topic in [topics::CAM_LEFT_COMPRESSED, topics::CAM_RIGHT_COMPRESSED] {
+        let a: Vec<Vec<u8>> = recorded.decode::<CompressedImage>(topic).unwrap().into_iter().map(|(_, c)| c.data).collect();
+        let b: Vec<Vec<u8>> = original.decode::<CompressedImage>(topic).unwrap().into_iter().map(|(_, c)| c.data).collect();
+        assert!(a == b, "{topic}: passed through unchanged");
+    }
+    let us = |s: &Session| -> Vec<(i64, Vec<u8>)> { s.decode::<Image>(topics::US_IMAGE).unwrap().into_iter().map(|(_, i)| (i.header.stamp, i.data)).collect() };
+    assert!(us(&recorded) == us(&original), "US frames and their stamps");
+    assert_eq!(recorded.calibration().unwrap(), original.calibration().unwrap());
+    let check = Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(rec.join("session-000.mcap"))
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{}{}", String::from_utf8_lossy(&check.stdout), String::from_utf8_lossy(&check.stderr));
+
+    // pyigtl saw every posed frame, placed by its pose, with the frame's pixels.
+    let messages: Vec<serde_json::Value> = String::from_utf8_lossy(&client.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(messages.iter().all(|m| m["crc_ok"] == true));
+    let images: Vec<&serde_json::Value> = messages.iter().filter(|m| m["type"] == "IMAGE").collect();
+    let image_poses = poses(&processed, topics::IMAGE_POSE);
+    assert_eq!(images.len(), image_poses.len());
+    let frames: HashMap<i64, Vec<u8>> = us(&original).into_iter().collect();
+    let spacing = original.calibration().unwrap().ultrasound.pixel_spacing_mm;
+    for img in images {
+        let t = (img["timestamp"].as_f64().unwrap() * 1e9).round() as i64;
+        let (&stamp, pose) = image_poses.iter().min_by_key(|(s, _)| (**s - t).abs()).unwrap();
+        assert!((stamp - t).abs() < 1_000, "an IMAGE at {t} with no pose");
+        let sum: i64 = frames[&stamp].iter().map(|&v| v as i64).sum();
+        assert_eq!(img["pixel_sum"].as_i64(), Some(sum));
+        let r = pose.rotation.to_rotation_matrix();
+        for i in 0..3 {
+            assert!((img["ijk_to_world"][i][0].as_f64().unwrap() - r[(i, 0)] * spacing[0]).abs() < 1e-5);
+            assert!((img["ijk_to_world"][i][3].as_f64().unwrap() - pose.translation.vector[i]).abs() < 2e-3);
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops() {
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp_dir("kill");
+    let (input, rec) = (dir.join("c.mcap"), dir.join("rec"));
+    simulate(&SimConfig::new(Pattern::C, 22, 6.0), &input, None).unwrap();
+    let original = Session::open(&input).unwrap();
+    let us_total = original.decode::<Image>(topics::US_IMAGE).unwrap().len() as u64;
+
+    let mut run = Command::new(bin())
+        .args(["run", "--replay"])
+        .arg(&input)
+        .arg("--record")
+        .arg(&rec)
+        .args(["--igtl-port", "0", "--speed", "1.0", "--run-dir"])
+        .arg(dir.join("nodes"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(run.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    let tracker = pid_of(&wait_for(&rx, &mut seen, "started tracker-left").1);
+    let recorder = seen.iter().find(|(_, l)| l.contains("started recorder")).map(|(_, l)| pid_of(l)).unwrap();
+    wait_for(&rx, &mut seen, "OpenIGTLink on ");
+    std::thread::sleep(Duration::from_secs(2));
+    let killed = Instant::now();
+    // SAFETY: kill only signals the process the run started.
+    unsafe { libc::kill(tracker, libc::SIGKILL) };
+    let (back, _) = wait_for(&rx, &mut seen, "started tracker-left");
+    assert!(back - killed < Duration::from_secs(1), "tracker back after {:?}", back - killed);
+    std::thread::sleep(Duration::from_millis(1500));
+    let killed = Instant::now();
+    unsafe { libc::kill(recorder, libc::SIGKILL) };
+    let (back, _) = wait_for(&rx, &mut seen, "started recorder");
+    assert!(back - killed < Duration::from_secs(1), "recorder back after {:?}", back - killed);
+    let summary = finish(run);
+    assert!(summary["failed"].as_array().unwrap().is_empty(), "{summary}");
+    assert_eq!(restarts(&summary, "tracker-left"), 1);
+    assert_eq!(restarts(&summary, "recorder"), 1);
+
+    // Capture went on: every frame was published, and the other nodes missed none.
+    let replay = reports(&summary, "replay")[0];
+    assert_eq!(replay["frames"][2].as_u64(), Some(us_total), "{replay}");
+    let fuser = reports(&summary, "fuser")[0];
+    assert_eq!(fuser["us_frames"].as_u64(), Some(us_total), "{fuser}");
+    let right = reports(&summary, "tracker-right")[0];
+    assert_eq!(right["missed"].as_u64(), Some(0), "{right}");
+    let missing_left = fuser["views_missing"][0].as_u64().unwrap();
+    assert!(missing_left <= 30, "the left view was gone for {missing_left} frames");
+    let second_life = reports(&summary, "tracker-left");
+    assert_eq!(second_life.len(), 1, "the killed tracker wrote no report; its successor did");
+    assert!(second_life[0]["valid_views"].as_u64().unwrap() > 60, "{:?}", second_life[0]);
+
+    // The killed recording reads up to its last closed chunk; the new one is complete.
+    let first = Session::open_recovering(&rec.join("session-000.mcap")).unwrap();
+    let second = Session::open(&rec.join("session-001.mcap")).unwrap();
+    let n = |s: &Session| s.decode::<Image>(topics::US_IMAGE).unwrap().len() as u64;
+    let (n0, n1) = (n(&first.session), n(&second));
+    assert!(n0 >= 60, "the killed recording kept {n0} US frames");
+    // At most the last second before the kill and the restart itself are lost.
+    assert!(n0 + n1 + 45 >= us_total, "{n0} + {n1} of {us_total} US frames recorded");
+    assert!(second.calibration().is_ok());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn run_names_what_it_cannot_start() {
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let out = Command::new(bin()).args(["run"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--replay"), "{err}");
+    let dir = temp_dir("bad");
+    let cfg = dir.join("edge.toml");
+    std::fs::write(&cfg, "calibration = \"nowhere.toml\"\n[devices]\ncam_left = \"/dev/video-none-0\"\n").unwrap();
+    let out = Command::new(bin()).arg("run").arg("--config").arg(&cfg).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("edge.toml") && err.contains("cam_right"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
