@@ -255,3 +255,86 @@ fn run_names_what_it_cannot_start() {
     assert!(!out.status.success() && err.contains("edge.toml") && err.contains("cam_right"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording() {
+    use serialport::SerialPort;
+    use sonotrack_shared::wire::{encode, EventKind, FrameDecoder, HolderEvent, Message};
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp_dir("serial");
+    let (input, tracked, rec) = (dir.join("l.mcap"), dir.join("l_tracked.mcap"), dir.join("rec"));
+    simulate(&SimConfig::new(Pattern::Linear, 23, 4.0), &input, None).unwrap();
+    assert!(Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&tracked).output().unwrap().status.success());
+    let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    holder.set_timeout(Duration::from_millis(20)).unwrap();
+    let port = slave.name().expect("the pty's path");
+
+    let mut run = Command::new(bin())
+        .args(["run", "--replay"])
+        .arg(&input)
+        .arg("--record")
+        .arg(&rec)
+        .args(["--igtl-port", "0", "--speed", "1.0", "--serial", &port, "--run-dir"])
+        .arg(dir.join("nodes"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(run.stderr.take().unwrap());
+    // The holder: decodes every pose; presses the button after 30 poses (recording stops) and
+    // after 60 (a new recording starts); a burst of line noise in between.
+    let mut decoder = FrameDecoder::new();
+    let mut received = Vec::new();
+    let mut buf = [0u8; 1024];
+    let begun = Instant::now();
+    let mut pressed = 0;
+    let mut links_done = false;
+    while begun.elapsed() < Duration::from_secs(40) {
+        match std::io::Read::read(&mut holder, &mut buf) {
+            Ok(n) if n > 0 => {
+                for &b in &buf[..n] {
+                    if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
+                        received.push(p);
+                    }
+                }
+            }
+            _ => {
+                // The links node prints its report when it has sent everything.
+                if links_done {
+                    break;
+                }
+                links_done = rx.try_iter().any(|(_, l)| l.contains("serial_poses_sent"));
+            }
+        }
+        if pressed < 2 && received.len() > 30 * (pressed + 1) {
+            pressed += 1;
+            let e = Message::HolderEvent(HolderEvent { sequence: pressed as u32, kind: EventKind::RecordButton });
+            std::io::Write::write_all(&mut holder, &encode(&e)).unwrap();
+            if pressed == 1 {
+                std::io::Write::write_all(&mut holder, &[0x13, 0x37, 0x00, 0x99]).unwrap();
+            }
+        }
+    }
+    let summary = finish(run);
+    let links = reports(&summary, "links")[0];
+    assert_eq!(links["holder_events"].as_u64(), Some(2), "{links}");
+    assert!(links["serial_damaged_frames"].as_u64().unwrap() >= 1, "the noise is counted: {links}");
+    // Every US frame's pose came over the line, the valid ones as process gives them.
+    let processed = Session::open(&tracked).unwrap();
+    let image_poses = poses(&processed, topics::IMAGE_POSE);
+    let us_total = processed.decode::<Image>(topics::US_IMAGE).unwrap().len();
+    assert_eq!(received.len(), us_total);
+    let valid: Vec<_> = received.iter().filter(|p| p.valid).collect();
+    assert_eq!(valid.len(), image_poses.len());
+    for p in valid {
+        let q = image_poses[&p.capture_ns];
+        assert!((p.t_board_image().unwrap().translation.vector - q.translation.vector).norm() < 1e-3);
+    }
+    // The button stopped the first recording and started a second: both complete files.
+    let recorder = reports(&summary, "recorder")[0];
+    assert_eq!(recorder["files"].as_array().unwrap().len(), 2, "{recorder}");
+    let n = |k: usize| Session::open(&rec.join(format!("session-{k:03}.mcap"))).unwrap().decode::<Image>(topics::US_IMAGE).unwrap().len();
+    let (first, second) = (n(0), n(1));
+    assert!(first >= 25 && second >= 25 && first + second + 20 < us_total, "{first} + {second} of {us_total}: a pause between");
+    std::fs::remove_dir_all(&dir).ok();
+}
