@@ -9,11 +9,17 @@
 //! [`FrameHeader::bus_sequence`] and counts it. Gaps in the device's own sequence are frames the
 //! device dropped, counted apart.
 //!
+//! Every service has an event service of the same name: a publisher notifies it after each
+//! send, and a node waits on all its inputs at once in a [`Wakeup`] (an iceoryx2 WaitSet), so an
+//! idle node sleeps in the kernel instead of polling.
+//!
 //! Beside the frames: each camera's MJPEG as the camera sent it (`sonotrack/cam_left/mjpeg`, for
 //! the recorder, which passes it through), and fixed-size pose samples (`sonotrack/view_pose/..`,
 //! `sonotrack/probe_pose`, `sonotrack/image_pose`) through [`SamplePublisher`] and
 //! [`SampleSubscriber`].
 
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -150,6 +156,56 @@ fn err(stream: Stream, e: impl std::fmt::Debug) -> BusError {
     BusError::Service { service: stream.service_name(), what: format!("{e:?}") }
 }
 
+/// The notifier of a service's companion event service.
+fn notifier(node: &Node<ipc::Service>, service: &'static str, qos: &BusQos) -> Result<Notifier<ipc::Service>, BusError> {
+    let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("event: {x:?}") };
+    let name: ServiceName = service.try_into().map_err(|x| e(&x))?;
+    let event =
+        node.service_builder(&name).event().max_notifiers(2).max_listeners(qos.max_subscribers + 2).open_or_create().map_err(|x| e(&x))?;
+    event.notifier_builder().create().map_err(|x| e(&x))
+}
+
+fn listener(node: &Node<ipc::Service>, service: &'static str, qos: &BusQos) -> Result<Listener<ipc::Service>, BusError> {
+    let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("event: {x:?}") };
+    let name: ServiceName = service.try_into().map_err(|x| e(&x))?;
+    let event =
+        node.service_builder(&name).event().max_notifiers(2).max_listeners(qos.max_subscribers + 2).open_or_create().map_err(|x| e(&x))?;
+    event.listener_builder().create().map_err(|x| e(&x))
+}
+
+/// Wakes a node when any of its inputs has something new, or when the timeout passes.
+pub struct Wakeup {
+    listeners: Vec<(&'static str, Listener<ipc::Service>)>,
+    waitset: WaitSet<ipc::Service>,
+}
+
+impl Wakeup {
+    /// Listens to the event services of `services` (pixel streams' or pose services' names).
+    pub fn new(node: &Node<ipc::Service>, services: &[&'static str], qos: &BusQos) -> Result<Self, BusError> {
+        let listeners = services.iter().map(|s| Ok((*s, listener(node, s, qos)?))).collect::<Result<Vec<_>, BusError>>()?;
+        let waitset = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|x| BusError::Service { service: "waitset", what: format!("{x:?}") })?;
+        Ok(Wakeup { listeners, waitset })
+    }
+
+    /// Sleeps until an input is notified or `timeout` passes; consumes the notifications.
+    pub fn wait(&self, timeout: std::time::Duration) -> Result<(), BusError> {
+        let e = |service: &'static str, x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("wait: {x:?}") };
+        let mut guards = Vec::with_capacity(self.listeners.len());
+        for (name, l) in &self.listeners {
+            guards.push(self.waitset.attach_notification(l).map_err(|x| e(name, &x))?);
+        }
+        self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout).map_err(|x| e("waitset", &x))?;
+        drop(guards);
+        for (name, l) in &self.listeners {
+            l.try_wait(|_| {}).map_err(|x| e(name, &x))?;
+        }
+        Ok(())
+    }
+}
+
 type FrameService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], FrameHeader>;
 
 fn open_service(node: &Node<ipc::Service>, stream: Stream, qos: &BusQos) -> Result<FrameService, BusError> {
@@ -171,6 +227,7 @@ fn open_service(node: &Node<ipc::Service>, stream: Stream, qos: &BusQos) -> Resu
 pub struct FramePublisher {
     stream: Stream,
     publisher: Publisher<ipc::Service, [u8], FrameHeader>,
+    notifier: Notifier<ipc::Service>,
     next: u64,
     service: FrameService,
 }
@@ -184,7 +241,8 @@ impl FramePublisher {
             .max_loaned_samples(2)
             .create()
             .map_err(|e| err(stream, e))?;
-        Ok(FramePublisher { stream, publisher, next: 0, service })
+        let notifier = notifier(node, stream.service_name(), qos)?;
+        Ok(FramePublisher { stream, publisher, notifier, next: 0, service })
     }
 
     /// Subscribers connected to the stream now.
@@ -207,6 +265,7 @@ impl FramePublisher {
         header.written_ns = monotonic_ns();
         *sample.user_header_mut() = header;
         sample.send().map_err(|e| err(self.stream, e))?;
+        self.notifier.notify().map_err(|e| err(self.stream, e))?;
         self.next += 1;
         Ok(())
     }
@@ -541,14 +600,17 @@ fn open_sample_service<T: std::fmt::Debug + ZeroCopySend>(
 pub struct SamplePublisher<T: std::fmt::Debug + ZeroCopySend + 'static> {
     service_name: &'static str,
     publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
     _service: SampleService<T>,
 }
 
 impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> SamplePublisher<T> {
     pub fn create(node: &Node<ipc::Service>, service_name: &'static str, qos: &BusQos) -> Result<Self, BusError> {
         let service = open_sample_service::<T>(node, service_name, qos)?;
-        let publisher = service.publisher_builder().create().map_err(|x| BusError::Service { service: service_name, what: format!("{x:?}") })?;
-        Ok(SamplePublisher { service_name, publisher, _service: service })
+        let publisher =
+            service.publisher_builder().create().map_err(|x| BusError::Service { service: service_name, what: format!("{x:?}") })?;
+        let notifier = notifier(node, service_name, qos)?;
+        Ok(SamplePublisher { service_name, publisher, notifier, _service: service })
     }
 
     pub fn publish(&self, sample: &T) -> Result<(), BusError> {
@@ -558,7 +620,8 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> SamplePublisher<T> {
         s.payload_mut().write(*sample);
         // SAFETY: the payload was written on the line above.
         let s = unsafe { s.assume_init() };
-        s.send().map(|_| ()).map_err(|x| e(&x))
+        s.send().map_err(|x| e(&x))?;
+        self.notifier.notify().map(|_| ()).map_err(|x| e(&x))
     }
 }
 

@@ -423,7 +423,8 @@ fn links_node(
     use sonotrack_edge::nodes::{load_calibration, Stop};
     let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
-    let r = links::run(&cal, &LinksConfig { igtl, igtl_wait_clients, serial }, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    let r = links::run(&cal, &LinksConfig { igtl, igtl_wait_clients, serial }, &sonotrack_edge::bus::BusQos::default(), &stop)
+        .map_err(|e| e.to_string())?;
     finish_node(report, &r)
 }
 
@@ -501,7 +502,8 @@ fn run_graph(
         footprint as f64 / (1 << 20) as f64,
         nodes.len()
     );
-    let run_dir = run_dir.map(Path::to_path_buf).unwrap_or_else(|| std::env::temp_dir().join(format!("sonotrack-run-{}", std::process::id())));
+    let run_dir =
+        run_dir.map(Path::to_path_buf).unwrap_or_else(|| std::env::temp_dir().join(format!("sonotrack-run-{}", std::process::id())));
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
     let mut summary = supervise(nodes, &run_dir, &stop).map_err(|e| e.to_string())?;
     let mut value = serde_json::to_value(&summary).map_err(|e| e.to_string())?;

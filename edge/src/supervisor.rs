@@ -306,7 +306,14 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
     args.push(cal.clone());
     if config.igtl.enabled {
         let c = &config.igtl;
-        args.extend(os(&["--igtl-bind", &c.bind.to_string(), "--igtl-port", &c.port.to_string(), "--igtl-wait-clients", &c.wait_clients.to_string()]));
+        args.extend(os(&[
+            "--igtl-bind",
+            &c.bind.to_string(),
+            "--igtl-port",
+            &c.port.to_string(),
+            "--igtl-wait-clients",
+            &c.wait_clients.to_string(),
+        ]));
     } else {
         args.push("--no-igtl".into());
     }
@@ -359,7 +366,10 @@ mod tests {
         assert_eq!(c.igtl, IgtlConfig::default());
         let nodes = graph(Source::Devices(c.devices.as_ref().unwrap()), &dir.join("cal.toml"), &c);
         let names: Vec<&str> = nodes.iter().map(|n| n.name.as_str()).collect();
-        assert_eq!(names, ["recorder", "fuser", "links", "tracker-left", "tracker-right", "capture-cam_left", "capture-cam_right", "capture-us"]);
+        assert_eq!(
+            names,
+            ["recorder", "fuser", "links", "tracker-left", "tracker-right", "capture-cam_left", "capture-cam_right", "capture-us"]
+        );
         std::fs::write(&path, "[igtl]\nprot = 1\n").unwrap();
         let e = EdgeConfig::load(&path).unwrap_err().to_string();
         assert!(e.contains("edge.toml") && e.contains("prot"), "{e}");

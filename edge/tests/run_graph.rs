@@ -142,7 +142,9 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
         let b: Vec<Vec<u8>> = original.decode::<CompressedImage>(topic).unwrap().into_iter().map(|(_, c)| c.data).collect();
         assert!(a == b, "{topic}: passed through unchanged");
     }
-    let us = |s: &Session| -> Vec<(i64, Vec<u8>)> { s.decode::<Image>(topics::US_IMAGE).unwrap().into_iter().map(|(_, i)| (i.header.stamp, i.data)).collect() };
+    let us = |s: &Session| -> Vec<(i64, Vec<u8>)> {
+        s.decode::<Image>(topics::US_IMAGE).unwrap().into_iter().map(|(_, i)| (i.header.stamp, i.data)).collect()
+    };
     assert!(us(&recorded) == us(&original), "US frames and their stamps");
     assert_eq!(recorded.calibration().unwrap(), original.calibration().unwrap());
     let check = Command::new("python3")
@@ -153,7 +155,8 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     assert!(check.status.success(), "{}{}", String::from_utf8_lossy(&check.stdout), String::from_utf8_lossy(&check.stderr));
 
     // pyigtl saw every posed frame, placed by its pose, with the frame's pixels.
-    let messages: Vec<serde_json::Value> = String::from_utf8_lossy(&client.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let messages: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&client.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert!(messages.iter().all(|m| m["crc_ok"] == true));
     let images: Vec<&serde_json::Value> = messages.iter().filter(|m| m["type"] == "IMAGE").collect();
     let image_poses = poses(&processed, topics::IMAGE_POSE);

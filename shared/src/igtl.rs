@@ -50,39 +50,43 @@ fn timestamp(t: Nanos) -> u64 {
     (secs << 32) | ((nanos << 32) / 1_000_000_000)
 }
 
-/// A whole message: header and body around `content`, with `metadata` (key, value) entries.
-fn message(kind: &str, device: &str, stamp: Nanos, message_id: u32, content: &[u8], metadata: &[(&str, &str)]) -> Vec<u8> {
+/// A whole message: header and body around the content `parts` (in order), with `metadata`
+/// (key, value) entries. The body is written once, in place after the header's room.
+fn message(kind: &str, device: &str, stamp: Nanos, message_id: u32, parts: &[&[u8]], metadata: &[(&str, &str)]) -> Vec<u8> {
     let values: usize = metadata.iter().map(|(k, v)| k.len() + v.len()).sum();
-    let mut body = Vec::with_capacity(content.len() + 14 + 8 * metadata.len() + values);
-    body.extend_from_slice(&EXTENDED_HEADER_SIZE.to_be_bytes());
-    body.extend_from_slice(&(2 + 8 * metadata.len() as u16).to_be_bytes()); // metadata header: count, then an index entry each
-    body.extend_from_slice(&(values as u32).to_be_bytes());
-    body.extend_from_slice(&message_id.to_be_bytes());
-    body.extend_from_slice(content);
-    body.extend_from_slice(&(metadata.len() as u16).to_be_bytes());
+    let content: usize = parts.iter().map(|p| p.len()).sum();
+    let mut out = Vec::with_capacity(HEADER_SIZE + 14 + content + 8 * metadata.len() + values);
+    out.resize(HEADER_SIZE, 0);
+    out.extend_from_slice(&EXTENDED_HEADER_SIZE.to_be_bytes());
+    out.extend_from_slice(&(2 + 8 * metadata.len() as u16).to_be_bytes()); // metadata header: count, then an index entry each
+    out.extend_from_slice(&(values as u32).to_be_bytes());
+    out.extend_from_slice(&message_id.to_be_bytes());
+    for p in parts {
+        out.extend_from_slice(p);
+    }
+    out.extend_from_slice(&(metadata.len() as u16).to_be_bytes());
     for (k, v) in metadata {
-        body.extend_from_slice(&(k.len() as u16).to_be_bytes());
-        body.extend_from_slice(&METADATA_US_ASCII.to_be_bytes());
-        body.extend_from_slice(&(v.len() as u32).to_be_bytes());
+        out.extend_from_slice(&(k.len() as u16).to_be_bytes());
+        out.extend_from_slice(&METADATA_US_ASCII.to_be_bytes());
+        out.extend_from_slice(&(v.len() as u32).to_be_bytes());
     }
     for (k, v) in metadata {
-        body.extend_from_slice(k.as_bytes());
-        body.extend_from_slice(v.as_bytes());
+        out.extend_from_slice(k.as_bytes());
+        out.extend_from_slice(v.as_bytes());
     }
-    let mut out = Vec::with_capacity(HEADER_SIZE + body.len());
-    out.extend_from_slice(&2u16.to_be_bytes());
-    let mut field = |s: &str, n: usize| {
-        let mut f = vec![0u8; n];
+    let body_len = (out.len() - HEADER_SIZE) as u64;
+    let crc = crc64(&out[HEADER_SIZE..]);
+    let h = &mut out[..HEADER_SIZE];
+    h[0..2].copy_from_slice(&2u16.to_be_bytes());
+    let mut field = |at: usize, s: &str, n: usize| {
         let b = s.as_bytes();
-        f[..b.len().min(n)].copy_from_slice(&b[..b.len().min(n)]);
-        out.extend_from_slice(&f);
+        h[at..at + b.len().min(n)].copy_from_slice(&b[..b.len().min(n)]);
     };
-    field(kind, 12);
-    field(device, 20);
-    out.extend_from_slice(&timestamp(stamp).to_be_bytes());
-    out.extend_from_slice(&(body.len() as u64).to_be_bytes());
-    out.extend_from_slice(&crc64(&body).to_be_bytes());
-    out.extend_from_slice(&body);
+    field(2, kind, 12);
+    field(14, device, 20);
+    h[34..42].copy_from_slice(&timestamp(stamp).to_be_bytes());
+    h[42..50].copy_from_slice(&body_len.to_be_bytes());
+    h[50..58].copy_from_slice(&crc.to_be_bytes());
     out
 }
 
@@ -125,10 +129,14 @@ pub fn parse(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<Received, ParseE
     let stamp = ((raw >> 32) * 1_000_000_000 + (((raw & 0xffff_ffff) * 1_000_000_000 + (1 << 31)) >> 32)) as Nanos;
     let mut metadata = Vec::new();
     if u16::from_be_bytes([header[0], header[1]]) >= 2 {
-        let be16 = |at: usize| body.get(at..at + 2).map(|b| u16::from_be_bytes([b[0], b[1]]) as usize).ok_or_else(|| bad("metadata cut short"));
-        let be32 = |at: usize| body.get(at..at + 4).map(|b| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as usize).ok_or_else(|| bad("metadata cut short"));
+        let be16 =
+            |at: usize| body.get(at..at + 2).map(|b| u16::from_be_bytes([b[0], b[1]]) as usize).ok_or_else(|| bad("metadata cut short"));
+        let be32 = |at: usize| {
+            body.get(at..at + 4).map(|b| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as usize).ok_or_else(|| bad("metadata cut short"))
+        };
         let (ext, meta_header, meta_size) = (be16(0)?, be16(2)?, be32(4)?);
-        let index_at = body.len().checked_sub(meta_header + meta_size).filter(|&a| a >= ext).ok_or_else(|| bad("metadata larger than the body"))?;
+        let index_at =
+            body.len().checked_sub(meta_header + meta_size).filter(|&a| a >= ext).ok_or_else(|| bad("metadata larger than the body"))?;
         let count = be16(index_at)?;
         let mut value_at = index_at + meta_header;
         for k in 0..count {
@@ -159,7 +167,7 @@ pub fn transform(device: &str, stamp: Nanos, message_id: u32, t: &Isometry3<f64>
     for v in t.translation.vector.iter() {
         push_f32(&mut c, *v);
     }
-    message("TRANSFORM", device, stamp, message_id, &c, &[])
+    message("TRANSFORM", device, stamp, message_id, &[&c], &[])
 }
 
 /// One grey B-mode frame for an IMAGE message.
@@ -192,7 +200,7 @@ pub fn image_with_metadata(
     let (sx, sy) = (frame.spacing_mm[0], frame.spacing_mm[1]);
     let centre =
         t_reference_image * nalgebra::Point3::new((frame.width as f64 - 1.0) / 2.0 * sx, (frame.height as f64 - 1.0) / 2.0 * sy, 0.0);
-    let mut c = Vec::with_capacity(72 + frame.pixels.len());
+    let mut c = Vec::with_capacity(72);
     c.extend_from_slice(&1u16.to_be_bytes()); // image header version
     c.push(1); // components
     c.push(3); // uint8
@@ -212,8 +220,7 @@ pub fn image_with_metadata(
     for n in [0u16, 0, 0, frame.width, frame.height, 1] {
         c.extend_from_slice(&n.to_be_bytes());
     }
-    c.extend_from_slice(frame.pixels);
-    message("IMAGE", device, stamp, message_id, &c, metadata)
+    message("IMAGE", device, stamp, message_id, &[&c, frame.pixels], metadata)
 }
 
 /// STATUS: `code` 1 is OK (the protocol's codes), with a short error name and a message.
@@ -227,7 +234,7 @@ pub fn status(device: &str, stamp: Nanos, message_id: u32, code: u16, error_name
     c.extend_from_slice(&name);
     c.extend_from_slice(text.as_bytes());
     c.push(0);
-    message("STATUS", device, stamp, message_id, &c, &[])
+    message("STATUS", device, stamp, message_id, &[&c], &[])
 }
 
 #[cfg(test)]

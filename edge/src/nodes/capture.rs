@@ -108,7 +108,13 @@ fn stream_once(
     let name = config.device.display().to_string();
     let device = V4l2Device::open(&config.device)?;
     let (role, calibrated, latency, readout, exposure) = match config.stream {
-        Stream::Us => (Role::Grabber, ("ultrasound.grabber_width/height", cal.ultrasound.grabber_width, cal.ultrasound.grabber_height), cal.latency_ns.us, 0, 0),
+        Stream::Us => (
+            Role::Grabber,
+            ("ultrasound.grabber_width/height", cal.ultrasound.grabber_width, cal.ultrasound.grabber_height),
+            cal.latency_ns.us,
+            0,
+            0,
+        ),
         s => {
             let (key, c, l) = if s == Stream::CamLeft {
                 ("cameras.left.width/height", &cal.cameras["left"], cal.latency_ns.cam_left)
@@ -185,7 +191,10 @@ fn stream_once(
 /// Captures until `stop`, reopening the device whenever it fails.
 pub fn run(config: &CaptureConfig, cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<CaptureReport, NodeError> {
     let node = node(&format!("sonotrack-capture-{}", config.stream.service_name().trim_start_matches("sonotrack/")))?;
-    let mut publishers = (FramePublisher::create(&node, config.stream, qos)?, config.stream.mjpeg().map(|m| FramePublisher::create(&node, m, qos)).transpose()?);
+    let mut publishers = (
+        FramePublisher::create(&node, config.stream, qos)?,
+        config.stream.mjpeg().map(|m| FramePublisher::create(&node, m, qos)).transpose()?,
+    );
     let mut report = CaptureReport { device: config.device.display().to_string(), ..Default::default() };
     let mut backoff = Duration::from_millis(250);
     while !stop.requested() {

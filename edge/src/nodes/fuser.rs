@@ -11,10 +11,10 @@ use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::Nanos;
 
-use super::{NodeError, Stop, POLL};
+use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     monotonic_ns, node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, ImagePoseSample, ProbePoseSample, SamplePublisher,
-    SampleSubscriber, Stream, ViewPoseSample, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE,
+    SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE,
 };
 use crate::detect::TagDetection;
 use crate::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
@@ -63,6 +63,7 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
     let [views_l, views_r] = views;
     let views = [views_l?, views_r?];
     let mut us = FrameSubscriber::create(&node, Stream::Us, qos)?;
+    let wake = Wakeup::new(&node, &[view_pose_service_name(0), view_pose_service_name(1), Stream::Us.service_name()], qos)?;
     tracing::info!("fuser listening");
     let mut fusion = FusionStage::new(&cfg);
     let mut images = ImagePoseStage::new(&cfg);
@@ -94,9 +95,9 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
         Ok(probe_out.publish(&s)?)
     };
     let publish_images = |decided: Vec<ImageSample>,
-                              waiting: &mut HashMap<Nanos, (u64, i64)>,
-                              report: &mut FuserReport,
-                              latencies: &mut Vec<f64>|
+                          waiting: &mut HashMap<Nanos, (u64, i64)>,
+                          report: &mut FuserReport,
+                          latencies: &mut Vec<f64>|
      -> Result<(), NodeError> {
         for i in decided {
             let (device_sequence, written_ns) = waiting.remove(&i.capture).unwrap_or((i.sequence as u64, 0));
@@ -159,7 +160,7 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
             }
         }
         if idle {
-            std::thread::sleep(POLL);
+            wake.wait(IDLE_WAKE)?;
         }
     }
     for g in fusion.finish() {

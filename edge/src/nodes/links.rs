@@ -16,10 +16,10 @@ use sonotrack_shared::igtl;
 use sonotrack_shared::wire::{EventKind, ImagePose};
 use sonotrack_shared::Nanos;
 
-use super::{NodeError, Stop, POLL};
+use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     node, pose_from_parts, BusQos, FrameSubscriber, HeldFrame, HolderEventSample, ImagePoseSample, ProbePoseSample, SamplePublisher,
-    SampleSubscriber, Stream, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
+    SampleSubscriber, Stream, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
 use crate::links::igtl::{IgtlServer, IgtlStats};
@@ -43,6 +43,8 @@ pub struct LinksReport {
     pub igtl_messages_skipped: u64,
     pub igtl_clients_dropped: u64,
     pub images_sent: u64,
+    /// IMAGE message bytes serialised from shared memory (once, whatever the number of clients).
+    pub bytes_serialised: u64,
     /// US frames whose pose did not come while the frame could be held (or came invalid).
     pub images_without_pose: u64,
     pub serial_poses_sent: u64,
@@ -71,6 +73,7 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         }
     }
     let mut us = FrameSubscriber::create(&node, Stream::Us, qos)?;
+    let wake = Wakeup::new(&node, &[IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE, Stream::Us.service_name()], qos)?;
     let mut serial = match &config.serial {
         Some((path, baud)) => Some(SerialLink::new(
             open_port(path, *baud, Duration::from_millis(1)).map_err(|e| NodeError::Setup(e.to_string()))?,
@@ -97,7 +100,12 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
             idle = false;
             if p.flags & FLAG_END_OF_STREAM == 0 && p.valid == 1 {
                 if let Some(s) = &server {
-                    s.broadcast(igtl::transform("ProbeToReference", p.t_ns, next_id(), &pose_from_parts(&p.translation_mm, &p.rotation_xyzw)));
+                    s.broadcast(igtl::transform(
+                        "ProbeToReference",
+                        p.t_ns,
+                        next_id(),
+                        &pose_from_parts(&p.translation_mm, &p.rotation_xyzw),
+                    ));
                 }
             }
         }
@@ -143,10 +151,15 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
             if p.valid == 1 {
                 if let (Some(s), true) = (&server, h.stride == h.width) {
                     let pose = pose_from_parts(&p.translation_mm, &p.rotation_xyzw);
-                    let image = igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels: frame.pixels(), spacing_mm: spacing };
+                    let image =
+                        igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels: frame.pixels(), spacing_mm: spacing };
                     let written = h.written_ns.to_string();
                     s.broadcast(igtl::transform("ImageToReference", h.capture_ns, next_id(), &pose));
-                    s.broadcast(igtl::image_with_metadata("Image_Reference", h.capture_ns, next_id(), &image, &pose, &[(WRITTEN_NS_KEY, &written)]));
+                    // The frame's one copy: serialised from shared memory into the message all clients share.
+                    let message =
+                        igtl::image_with_metadata("Image_Reference", h.capture_ns, next_id(), &image, &pose, &[(WRITTEN_NS_KEY, &written)]);
+                    report.bytes_serialised += message.len() as u64;
+                    s.broadcast(message);
                     report.images_sent += 1;
                 }
             } else {
@@ -174,7 +187,7 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
             }
         }
         if idle {
-            std::thread::sleep(POLL);
+            wake.wait(IDLE_WAKE)?;
         }
     }
     report.images_without_pose += held.len() as u64;

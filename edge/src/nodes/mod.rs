@@ -72,6 +72,6 @@ pub fn load_calibration(path: &Path) -> Result<Calibration, NodeError> {
     }
 }
 
-/// How long an idle node sleeps before looking at its subscriptions again. Half a millisecond
-/// keeps the added latency well under the budget at a few percent of a core for all nodes.
-pub const POLL: Duration = Duration::from_micros(500);
+/// The longest an idle node sleeps without news from its inputs (it wakes on every sample):
+/// how soon it sees a stop request or an input that has gone silent.
+pub const IDLE_WAKE: Duration = Duration::from_millis(50);

@@ -21,10 +21,10 @@ use sonotrack_shared::session::msgs::{
 use sonotrack_shared::session::{topics, SessionWriter, CALIBRATION_ATTACHMENT};
 use sonotrack_shared::Nanos;
 
-use super::{NodeError, Stop, POLL};
+use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     monotonic_ns, node, pose_from_parts, view_pose_service_name, BusQos, FrameSubscriber, HolderEventSample, ImagePoseSample,
-    ProbePoseSample, SampleSubscriber, Stream, ViewPoseSample, FLAG_END_OF_STREAM, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
+    ProbePoseSample, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
 use crate::track::TrackingConfig;
@@ -38,6 +38,8 @@ pub struct RecorderReport {
     /// Frames published that the recorder never saw (it fell behind), per stream.
     pub missed: [u64; 3],
     pub poses: u64,
+    /// Frame bytes serialised into the file (from shared memory, no copy before it).
+    pub bytes_serialised: u64,
     /// Chunks closed by the once-a-second rule.
     pub chunks_closed: u64,
 }
@@ -70,6 +72,20 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
         FrameSubscriber::create(&node, Stream::CamRightMjpeg, qos)?,
         FrameSubscriber::create(&node, Stream::Us, qos)?,
     ];
+    let wake = Wakeup::new(
+        &node,
+        &[
+            view_pose_service_name(0),
+            view_pose_service_name(1),
+            PROBE_POSE_SERVICE,
+            IMAGE_POSE_SERVICE,
+            HOLDER_EVENT_SERVICE,
+            Stream::CamLeftMjpeg.service_name(),
+            Stream::CamRightMjpeg.service_name(),
+            Stream::Us.service_name(),
+        ],
+        qos,
+    )?;
     tracing::info!(dir = %dir.display(), "recorder listening");
     let mut report = RecorderReport::default();
     // Arrival (log) time minus written time of the newest frame: log times for the poses, which
@@ -117,32 +133,39 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
                 let Some(o) = out.as_mut() else { continue };
                 if !wrote_tf {
                     let tf = TfMessage {
-                        transforms: [("cam_left", cfg.rig[0].t_probe_cam), ("cam_right", cfg.rig[1].t_probe_cam), ("us_image", cfg.t_probe_image)]
-                            .map(|(child, t)| TransformStamped { header: Header::new(h.arrival_ns, "probe"), child_frame_id: child.into(), transform: t })
-                            .to_vec(),
+                        transforms: [
+                            ("cam_left", cfg.rig[0].t_probe_cam),
+                            ("cam_right", cfg.rig[1].t_probe_cam),
+                            ("us_image", cfg.t_probe_image),
+                        ]
+                        .map(|(child, t)| TransformStamped {
+                            header: Header::new(h.arrival_ns, "probe"),
+                            child_frame_id: child.into(),
+                            transform: t,
+                        })
+                        .to_vec(),
                     };
                     o.writer.write(topics::TF_STATIC, &tf, h.arrival_ns, h.arrival_ns, None).map_err(|e| fail(&o.file, e))?;
                     wrote_tf = true;
                 }
                 let seq = Some(h.device_sequence as u32);
+                // Serialised straight from shared memory: the one copy is the file's own.
                 let written = if k < 2 {
                     let (frame_id, topic, info_topic) = [
                         ("cam_left", topics::CAM_LEFT_COMPRESSED, topics::CAM_LEFT_INFO),
                         ("cam_right", topics::CAM_RIGHT_COMPRESSED, topics::CAM_RIGHT_INFO),
                     ][k];
-                    let msg = CompressedImage { header: Header::new(h.capture_ns, frame_id), format: "jpeg".into(), data: held.pixels().to_vec() };
+                    let data = CompressedImage::encode_borrowed(&Header::new(h.capture_ns, frame_id), "jpeg", held.pixels());
+                    report.bytes_serialised += data.len() as u64;
                     let info = CameraInfo::from_calibration(&cal.cameras[["left", "right"][k]], frame_id, h.capture_ns);
                     o.writer
-                        .write(topic, &msg, h.arrival_ns, h.device_ns, seq)
+                        .write_encoded::<CompressedImage>(topic, &data, h.arrival_ns, h.device_ns, seq)
                         .and_then(|_| o.writer.write(info_topic, &info, h.arrival_ns, h.device_ns, seq))
                 } else {
-                    let data = if h.stride == h.width {
-                        held.pixels().to_vec()
-                    } else {
-                        held.pixels().chunks(h.stride as usize).flat_map(|r| &r[..h.width as usize]).copied().collect()
-                    };
-                    let msg = Image::mono8(Header::new(h.capture_ns, "us_image"), h.width, h.height, data);
-                    o.writer.write(topics::US_IMAGE, &msg, h.arrival_ns, h.device_ns, seq)
+                    let data =
+                        Image::encode_mono8(&Header::new(h.capture_ns, "us_image"), h.width, h.height, held.pixels(), h.stride as usize);
+                    report.bytes_serialised += data.len() as u64;
+                    o.writer.write_encoded::<Image>(topics::US_IMAGE, &data, h.arrival_ns, h.device_ns, seq)
                 };
                 written.map_err(|e| fail(&o.file, e))?;
                 report.frames[k] += 1;
@@ -221,7 +244,7 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
             }
         }
         if idle {
-            std::thread::sleep(POLL);
+            wake.wait(IDLE_WAKE)?;
         }
     }
     if let Some(o) = out.take() {

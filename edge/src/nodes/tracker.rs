@@ -7,10 +7,10 @@ use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 
-use super::{NodeError, Stop, POLL};
+use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, SamplePublisher, Stream, StreamStats, TagSample, ViewPoseSample,
-    FLAG_END_OF_STREAM, FLAG_UNREADABLE, MAX_TAGS,
+    Wakeup, FLAG_END_OF_STREAM, FLAG_UNREADABLE, MAX_TAGS,
 };
 use crate::fuse::adjoint;
 use crate::recording::CameraTracker;
@@ -46,6 +46,7 @@ pub fn run(
     let stream = [Stream::CamLeft, Stream::CamRight][camera];
     let poses = SamplePublisher::<ViewPoseSample>::create(&node, view_pose_service_name(camera), qos)?;
     let mut frames = FrameSubscriber::create(&node, stream, qos)?;
+    let wake = Wakeup::new(&node, &[stream.service_name()], qos)?;
     tracing::info!(service = stream.service_name(), "tracker listening");
     let t_cam_probe = rig.t_probe_cam.inverse();
     let mut report = TrackerReport { camera: name.into(), ..Default::default() };
@@ -97,7 +98,7 @@ pub fn run(
             Some(out)
         })?;
         match sample {
-            None => std::thread::sleep(POLL),
+            None => wake.wait(IDLE_WAKE)?,
             Some(None) => {}
             Some(Some(s)) => {
                 poses.publish(&s)?;

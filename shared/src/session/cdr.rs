@@ -70,6 +70,11 @@ impl CdrWriter {
         self.buf.push(0);
     }
     /// `uint8[]`: a length then the bytes.
+    /// Bytes with no length in front (the caller wrote the sequence length).
+    pub fn raw(&mut self, b: &[u8]) {
+        self.buf.extend_from_slice(b);
+    }
+
     pub fn bytes(&mut self, b: &[u8]) {
         self.u32(b.len() as u32);
         self.buf.extend_from_slice(b);

@@ -198,13 +198,24 @@ impl<W: Write + Seek> SessionWriter<W> {
         publish_time: Nanos,
         sequence: Option<u32>,
     ) -> Result<(), SessionError> {
+        self.write_encoded::<M>(topic, &msg.encode(), log_time, publish_time, sequence)
+    }
+
+    /// Writes a message already encoded as `M`'s CDR (from [`msgs`]' borrowed encoders).
+    pub fn write_encoded<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        data: &[u8],
+        log_time: Nanos,
+        publish_time: Nanos,
+        sequence: Option<u32>,
+    ) -> Result<(), SessionError> {
         let channel_id = self.channel::<M>(topic)?;
         let seq = self.sequences.entry(channel_id).or_insert(0);
         let sequence = sequence.unwrap_or(*seq);
         *seq = sequence.wrapping_add(1);
-        let data = msg.encode();
         let header = mcap::records::MessageHeader { channel_id, sequence, log_time: nonneg(log_time), publish_time: nonneg(publish_time) };
-        self.writer().write_to_known_channel(&header, &data).map_err(|e| self.err(e))?;
+        self.writer().write_to_known_channel(&header, data).map_err(|e| self.err(e))?;
         self.close_chunk_if_due(log_time)
     }
 

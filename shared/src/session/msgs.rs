@@ -262,6 +262,26 @@ impl Image {
     }
 }
 
+impl Image {
+    /// The CDR bytes of a mono8 image straight from pixels held elsewhere (a shared-memory
+    /// frame), rows `stride` apart, packed on the way: the one copy is the serialisation itself.
+    pub fn encode_mono8(header: &Header, width: u32, height: u32, pixels: &[u8], stride: usize) -> Vec<u8> {
+        let n = (width * height) as usize;
+        let mut w = CdrWriter::with_capacity(n + 64);
+        header.write(&mut w);
+        w.u32(height);
+        w.u32(width);
+        w.string("mono8");
+        w.u8(0);
+        w.u32(width);
+        w.u32(n as u32);
+        for row in pixels.chunks(stride.max(1)).take(height as usize) {
+            w.raw(&row[..(width as usize).min(row.len())]);
+        }
+        w.finish()
+    }
+}
+
 impl RosMessage for Image {
     const TYPE: &'static str = "sensor_msgs/msg/Image";
     fn encode(&self) -> Vec<u8> {
@@ -304,14 +324,21 @@ pub struct CompressedImage {
     pub data: Vec<u8>,
 }
 
+impl CompressedImage {
+    /// The CDR bytes straight from data held elsewhere (a shared-memory frame).
+    pub fn encode_borrowed(header: &Header, format: &str, data: &[u8]) -> Vec<u8> {
+        let mut w = CdrWriter::with_capacity(data.len() + 64);
+        header.write(&mut w);
+        w.string(format);
+        w.bytes(data);
+        w.finish()
+    }
+}
+
 impl RosMessage for CompressedImage {
     const TYPE: &'static str = "sensor_msgs/msg/CompressedImage";
     fn encode(&self) -> Vec<u8> {
-        let mut w = CdrWriter::with_capacity(self.data.len() + 64);
-        self.header.write(&mut w);
-        w.string(&self.format);
-        w.bytes(&self.data);
-        w.finish()
+        Self::encode_borrowed(&self.header, &self.format, &self.data)
     }
     fn decode(b: &[u8]) -> Result<Self, CdrError> {
         let mut r = CdrReader::new(b)?;
@@ -629,6 +656,10 @@ mod tests {
             roi: (0, 0, 0, 0, false),
         };
         assert_eq!(CameraInfo::decode(&ci.encode()).unwrap(), ci);
+        // Pixels with a row stride are packed by the borrowed encoder.
+        let strided = [1u8, 2, 3, 99, 4, 5, 6, 99];
+        let img = Image::decode(&Image::encode_mono8(&Header::new(7, "us_image"), 3, 2, &strided, 4)).unwrap();
+        assert_eq!(img, Image::mono8(Header::new(7, "us_image"), 3, 2, vec![1, 2, 3, 4, 5, 6]));
         let tc = TagCorners { header: h.clone(), ids: vec![3, 17], corners: (0..16).map(|v| v as f32).collect(), visible: vec![1; 8] };
         assert_eq!(TagCorners::decode(&tc.encode()).unwrap(), tc);
     }
