@@ -219,6 +219,19 @@ fn main() {
         };
         println!("  {node}: missed {missed}");
     }
+    let cpu_of: Vec<String> = summary["reports"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            format!(
+                "{} {:.1} %",
+                r[0].as_str().unwrap(),
+                100.0 * r[1]["cpu_s"].as_f64().unwrap_or(f64::NAN) / summary["seconds"].as_f64().unwrap()
+            )
+        })
+        .collect();
+    println!("CPU per node, share of one core over the run: {}", cpu_of.join(", "));
     println!(
         "frames dropped on the bus: {dropped} (goal 0); fuser: {} US frames, {} posed, views missing {}",
         fuser["us_frames"], fuser["image_poses_valid"], fuser["views_missing"]

@@ -250,7 +250,9 @@ struct ReportArg {
 
 /// Prints a node's report and writes it where asked.
 fn finish_node<T: Serialize>(report: &ReportArg, what: &T) -> Result<bool, String> {
-    let json = serde_json::to_string(what).map_err(|e| e.to_string())?;
+    let mut value = serde_json::to_value(what).map_err(|e| e.to_string())?;
+    value["cpu_s"] = sonotrack_edge::supervisor::cpu_seconds().into();
+    let json = value.to_string();
     eprintln!("{json}");
     if let Some(p) = &report.report {
         std::fs::write(p, &json).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -493,6 +495,18 @@ fn run_graph(
         (None, Some(d)) => Source::Devices(d),
         (None, None) => return Err("run: the config has no [devices] and no --replay was given".into()),
     };
+    let run_dir =
+        run_dir.map(Path::to_path_buf).unwrap_or_else(|| std::env::temp_dir().join(format!("sonotrack-run-{}", std::process::id())));
+    std::fs::create_dir_all(&run_dir).map_err(|e| format!("{}: {e}", run_dir.display()))?;
+    // The nodes read the calibration from a file of its own, not each from the whole recording.
+    let calibration = if calibration.extension().is_some_and(|e| e == "mcap") {
+        let cal = sonotrack_edge::nodes::load_calibration(&calibration).map_err(|e| e.to_string())?;
+        let path = run_dir.join("calibration.toml");
+        std::fs::write(&path, cal.to_toml_string().map_err(|e| e.to_string())?).map_err(|e| format!("{}: {e}", path.display()))?;
+        path
+    } else {
+        calibration
+    };
     let nodes = graph(source, &calibration, &cfg);
     let cleaned = clean_up_dead_nodes();
     let qos = BusQos::default();
@@ -502,8 +516,6 @@ fn run_graph(
         footprint as f64 / (1 << 20) as f64,
         nodes.len()
     );
-    let run_dir =
-        run_dir.map(Path::to_path_buf).unwrap_or_else(|| std::env::temp_dir().join(format!("sonotrack-run-{}", std::process::id())));
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
     let mut summary = supervise(nodes, &run_dir, &stop).map_err(|e| e.to_string())?;
     let mut value = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
@@ -567,7 +579,7 @@ fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize, report_to: Opt
         s.undecodable.iter().sum::<u64>()
     );
     if let Some(p) = report_to {
-        let json = serde_json::json!({"frames": s.frames, "undecodable": s.undecodable, "seconds": s.seconds});
+        let json = serde_json::json!({"frames": s.frames, "undecodable": s.undecodable, "seconds": s.seconds, "cpu_s": sonotrack_edge::supervisor::cpu_seconds()});
         std::fs::write(p, json.to_string()).map_err(|e| format!("{}: {e}", p.display()))?;
     }
     Ok(true)

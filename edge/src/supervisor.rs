@@ -48,17 +48,26 @@ pub struct RunSummary {
     pub reports: Vec<(String, serde_json::Value)>,
 }
 
+/// CPU seconds (user and system) of this process alone.
+pub fn cpu_seconds() -> f64 {
+    proc_stat_seconds(11..13)
+}
+
 /// CPU seconds of this process and of its children already waited for (/proc/self/stat
 /// utime, stime, cutime, cstime).
 pub fn cpu_seconds_with_children() -> f64 {
+    proc_stat_seconds(11..15)
+}
+
+fn proc_stat_seconds(fields_after_state: std::ops::Range<usize>) -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     // Fields after the command name, which is in parentheses and may hold spaces.
     let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
     let fields: Vec<f64> = rest.split_whitespace().map(|f| f.parse().unwrap_or(0.0)).collect();
     // SAFETY: sysconf only reads a constant.
     let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
-    // utime is field 14 of the whole line: index 11 after the state (field 3 is index 0).
-    fields.get(11..15).map_or(0.0, |f| f.iter().sum::<f64>() / ticks.max(1.0))
+    // utime is field 14 of the whole line: index 11 counting from the state (field 3).
+    fields.get(fields_after_state).map_or(0.0, |f| f.iter().sum::<f64>() / ticks.max(1.0))
 }
 
 fn signal(child: &Child, sig: i32) {
