@@ -192,35 +192,7 @@ enum Command {
     /// The whole edge: every node as its own process, supervised (a node that dies is restarted;
     /// SIGINT/SIGTERM stop them all). Live devices from --config, or a recording with --replay
     /// (its attached calibration unless --config names one). Prints the run's summary as JSON.
-    Run {
-        /// edge.toml: devices, calibration, OpenIGTLink, serial link, recording folder.
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Feed the graph from this recording instead of the devices.
-        #[arg(long)]
-        replay: Option<PathBuf>,
-        /// With --replay: 1.0 is the recorded pace, `max` as fast as possible.
-        #[arg(long, default_value = "1.0")]
-        speed: String,
-        /// Record into this folder (overrides the config's [record] dir).
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// OpenIGTLink port (overrides the config; 0 picks a free one, printed at start).
-        #[arg(long)]
-        igtl_port: Option<u16>,
-        /// Take no frames until this many OpenIGTLink clients are connected (a replay waits).
-        #[arg(long)]
-        igtl_wait_clients: Option<usize>,
-        /// Serial port of the pose link (overrides the config).
-        #[arg(long)]
-        serial: Option<PathBuf>,
-        /// Where the nodes' reports go (default: a folder under the system's temp dir).
-        #[arg(long)]
-        run_dir: Option<PathBuf>,
-        /// Also write the summary to this file.
-        #[arg(long)]
-        report: Option<PathBuf>,
-    },
+    Run(RunArgs),
     /// List the V4L2 devices here (/dev/video*): the card, every mode it offers, and the mode the
     /// edge would take as a tracking camera and as a frame grabber (or why it cannot).
     Devices,
@@ -239,6 +211,37 @@ enum Command {
         #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
     },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// edge.toml: devices, calibration, OpenIGTLink, serial link, recording folder.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Feed the graph from this recording instead of the devices.
+    #[arg(long)]
+    replay: Option<PathBuf>,
+    /// With --replay: 1.0 is the recorded pace, `max` as fast as possible.
+    #[arg(long, default_value = "1.0")]
+    speed: String,
+    /// Record into this folder (overrides the config's [record] dir).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// OpenIGTLink port (overrides the config; 0 picks a free one, printed at start).
+    #[arg(long)]
+    igtl_port: Option<u16>,
+    /// Take no frames until this many OpenIGTLink clients are connected (a replay waits).
+    #[arg(long)]
+    igtl_wait_clients: Option<usize>,
+    /// Serial port of the pose link (overrides the config).
+    #[arg(long)]
+    serial: Option<PathBuf>,
+    /// Where the nodes' reports go (default: a folder under the system's temp dir).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    /// Also write the summary to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -454,19 +457,14 @@ fn capture_node(device: &Path, stream: &str, calibration: &Path, report: &Report
     finish_node(report, &r)
 }
 
-fn run_graph(
-    config: Option<&Path>,
-    replay: Option<&Path>,
-    speed: &str,
-    record: Option<&Path>,
-    (igtl_port, igtl_wait_clients): (Option<u16>, Option<usize>),
-    serial: Option<&Path>,
-    run_dir: Option<&Path>,
-    report: Option<&Path>,
-) -> Result<bool, String> {
+fn run_graph(args: &RunArgs) -> Result<bool, String> {
     use sonotrack_edge::bus::{clean_up_dead_nodes, BusQos, Stream};
     use sonotrack_edge::nodes::Stop;
     use sonotrack_edge::supervisor::{graph, supervise, EdgeConfig, RecordConfig, SerialConfig, Source};
+    let RunArgs { config, replay, speed, record, igtl_port, igtl_wait_clients, serial, run_dir, report } = args;
+    let (config, replay, record, serial, run_dir, report) =
+        (config.as_deref(), replay.as_deref(), record.as_deref(), serial.as_deref(), run_dir.as_deref(), report.as_deref());
+    let (igtl_port, igtl_wait_clients) = (*igtl_port, *igtl_wait_clients);
     parse_speed(speed)?;
     let mut cfg = match config {
         Some(p) => EdgeConfig::load(p).map_err(|e| e.to_string())?,
@@ -887,16 +885,7 @@ fn main() -> ExitCode {
         ),
         Command::Recorder { calibration, dir, report } => recorder_node(calibration, dir, report),
         Command::Capture { device, stream, calibration, report } => capture_node(device, stream, calibration, report),
-        Command::Run { config, replay, speed, record, igtl_port, igtl_wait_clients, serial, run_dir, report } => run_graph(
-            config.as_deref(),
-            replay.as_deref(),
-            speed,
-            record.as_deref(),
-            (*igtl_port, *igtl_wait_clients),
-            serial.as_deref(),
-            run_dir.as_deref(),
-            report.as_deref(),
-        ),
+        Command::Run(args) => run_graph(args),
         Command::IgtlReplay { session, port, bind, speed, wait_clients } => igtl_replay(session, *bind, *port, speed, *wait_clients),
     };
     match result {

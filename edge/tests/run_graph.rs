@@ -256,6 +256,12 @@ fn run_names_what_it_cannot_start() {
     let out = Command::new(bin()).arg("run").arg("--config").arg(&cfg).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("edge.toml") && err.contains("cam_right"), "{err}");
+    // A recording folder that cannot be written stops the recorder loudly, naming it.
+    let input = dir.join("x.mcap");
+    simulate(&SimConfig::new(Pattern::Linear, 3, 0.5), &input, None).unwrap();
+    let out = Command::new(bin()).args(["recorder", "--dir", "/proc/sonotrack-rec", "--calibration"]).arg(&input).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("/proc/sonotrack-rec"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -339,5 +345,43 @@ fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recor
     let n = |k: usize| Session::open(&rec.join(format!("session-{k:03}.mcap"))).unwrap().decode::<Image>(topics::US_IMAGE).unwrap().len();
     let (first, second) = (n(0), n(1));
     assert!(first >= 25 && second >= 25 && first + second + 20 < us_total, "{first} + {second} of {us_total}: a pause between");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp_dir("term");
+    let (input, rec) = (dir.join("b.mcap"), dir.join("rec"));
+    simulate(&SimConfig::new(Pattern::Backforth, 24, 3.0), &input, None).unwrap();
+    let mut run = Command::new(bin())
+        .args(["run", "--replay"])
+        .arg(&input)
+        .arg("--record")
+        .arg(&rec)
+        .args(["--igtl-port", "0", "--speed", "0.5", "--run-dir"])
+        .arg(dir.join("nodes"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(run.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    wait_for(&rx, &mut seen, "OpenIGTLink on ");
+    std::thread::sleep(Duration::from_secs(2));
+    let pids: Vec<i32> = seen.iter().filter(|(_, l)| l.starts_with("started ")).map(|(_, l)| pid_of(l)).collect();
+    assert_eq!(pids.len(), 6, "{seen:?}");
+    let asked = Instant::now();
+    // SAFETY: kill only signals the process this test started.
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let summary = finish(run);
+    assert!(asked.elapsed() < Duration::from_secs(6), "stopped after {:?}", asked.elapsed());
+    for pid in pids {
+        // SAFETY: signal 0 only asks whether the process exists.
+        assert!(unsafe { libc::kill(pid, 0) } != 0, "node {pid} still running");
+    }
+    assert!(reports(&summary, "recorder").len() == 1, "the recorder ended cleanly and reported: {summary}");
+    let s = Session::open(&rec.join("session-000.mcap")).expect("a whole file: the recorder finished it");
+    assert!(s.decode::<Image>(topics::US_IMAGE).unwrap().len() > 20);
     std::fs::remove_dir_all(&dir).ok();
 }
