@@ -1,7 +1,8 @@
 //! `sonotrack-host`: the host side, where tracked sessions become numbers and volumes.
 //!
-//! Today it scores one pose stream of a session against another with the paper's trajectory
-//! metrics; volume compounding and reports grow here next (see the open issues).
+//! `reconstruct` compounds a PLUS tracked sequence with a PLUS configuration into a volume, as
+//! PLUS's volume reconstructor does; `trajectory-metrics` scores one pose stream of a session
+//! against another with the paper's trajectory metrics.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -40,6 +41,56 @@ enum Command {
         #[arg(long = "max-gap-ms", default_value_t = 50.0)]
         max_gap_ms: f64,
     },
+    /// Compound a PLUS tracked sequence (.igs.mha) into a volume with the VolumeReconstruction
+    /// settings of a PLUS device-set configuration (forward compounding, nearest neighbour or
+    /// trilinear, MEAN / MAXIMUM / LATEST, clip rectangle, STICK hole filling), on PLUS's grid.
+    /// Writes MetaImage (.mha) or NRRD (.nrrd).
+    Reconstruct {
+        /// The PLUS device-set XML (CoordinateDefinitions and VolumeReconstruction).
+        #[arg(long)]
+        plus_config: PathBuf,
+        /// The tracked sequence.
+        #[arg(long)]
+        sequence: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Threads (the volume is the same for any number).
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+}
+
+fn reconstruct(config: &std::path::Path, sequence: &std::path::Path, out: &std::path::Path, threads: usize) -> Result<(), String> {
+    use sonotrack_host::plus::{PlusConfig, TrackedSequence};
+    let config = PlusConfig::read(config).map_err(|e| e.to_string())?;
+    let begun = std::time::Instant::now();
+    let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
+    let read_s = begun.elapsed().as_secs_f64();
+    let begun = std::time::Instant::now();
+    let r = sonotrack_host::reconstruct::reconstruct(&seq, &config, threads).map_err(|e| e.to_string())?;
+    let s = begun.elapsed().as_secs_f64();
+    let g = r.grid;
+    match out.extension().and_then(|e| e.to_str()) {
+        Some("nrrd") => sonotrack_host::metaimage::write_nrrd(out, g.dims, g.spacing, g.origin, &r.values),
+        _ => sonotrack_host::metaimage::MetaImage::write_volume(out, g.dims, g.spacing, g.origin, &r.values),
+    }
+    .map_err(|e| e.to_string())?;
+    println!(
+        "{}: {} frames ({} skipped: transforms not OK), {}x{}x{} voxels at {:?} mm, origin {:.4?}; {} voxels reached, {} holes filled; read {:.2} s, compounded {:.3} s",
+        out.display(),
+        r.frames_used,
+        r.frames_skipped,
+        g.dims[0],
+        g.dims[1],
+        g.dims[2],
+        g.spacing,
+        g.origin,
+        r.voxels_hit,
+        r.holes_filled,
+        read_s,
+        s
+    );
+    Ok(())
 }
 
 fn poses(s: &Session, topic: &str) -> Result<Vec<(i64, nalgebra::Isometry3<f64>)>, String> {
@@ -76,6 +127,7 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
+        Command::Reconstruct { plus_config, sequence, out, threads } => reconstruct(plus_config, sequence, out, *threads),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

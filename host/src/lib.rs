@@ -1,0 +1,11 @@
+//! The host: where tracked frames become volumes.
+//!
+//! - [`metaimage`]: MetaImage files (PLUS sequences and volumes, 3D Slicer's `.mha`);
+//! - [`plus`]: PLUS's tracked sequences and device-set configuration;
+//! - [`compound`]: forward compounding into a grid, normalisation, hole filling (pure);
+//! - [`reconstruct`]: a PLUS sequence and configuration through the compounding, as PLUS does it.
+
+pub mod compound;
+pub mod metaimage;
+pub mod plus;
+pub mod reconstruct;

@@ -1,0 +1,183 @@
+//! MetaImage (`.mha`, `.mhd` with `.raw`/`.zraw`): the volume format PLUS and 3D Slicer share, and
+//! the container of PLUS's tracked sequences (`.igs.mha`, whose header also carries every frame's
+//! transforms). Reads 8-bit images, raw or zlib-compressed, header fields kept in order; writes
+//! 8-bit volumes. Bad input is an error naming the file and the field.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// Why a MetaImage file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum MetaImageError {
+    #[error("{file}: {source}")]
+    Io { file: String, source: std::io::Error },
+    #[error("{file}: field {field}: {what}")]
+    Field { file: String, field: String, what: String },
+    #[error("{file}: pixel data: {what}")]
+    Data { file: String, what: String },
+}
+
+/// An 8-bit image of 2 or 3 dimensions (a 3-D one may be a sequence of 2-D frames).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MetaImage {
+    /// Every header field before `ElementDataFile`, in order.
+    pub fields: Vec<(String, String)>,
+    /// x, y, z (z is 1 for a 2-D image).
+    pub dims: [usize; 3],
+    pub spacing: [f64; 3],
+    pub offset: [f64; 3],
+    /// x fastest, then y, then z.
+    pub data: Vec<u8>,
+}
+
+impl MetaImage {
+    /// A header field's value.
+    pub fn field(&self, key: &str) -> Option<&str> {
+        self.fields.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+
+    pub fn read(path: &Path) -> Result<MetaImage, MetaImageError> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| MetaImageError::Io { file: file.clone(), source })?;
+        let field_err = |field: &str, what: String| MetaImageError::Field { file: file.clone(), field: field.into(), what };
+        let mut fields: Vec<(String, String)> = Vec::new();
+        let mut at = 0;
+        let mut data_file = None;
+        while at < bytes.len() {
+            let end = bytes[at..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |n| at + n);
+            let line = String::from_utf8_lossy(&bytes[at..end]).trim().to_string();
+            at = end + 1;
+            if line.is_empty() {
+                continue;
+            }
+            let Some((k, v)) = line.split_once('=') else {
+                return Err(field_err(&line, "expected `key = value` in the header".into()));
+            };
+            let (k, v) = (k.trim().to_string(), v.trim().to_string());
+            if k == "ElementDataFile" {
+                data_file = Some(v);
+                break;
+            }
+            fields.push((k, v));
+        }
+        let data_file = data_file.ok_or_else(|| field_err("ElementDataFile", "missing: the header never ends".into()))?;
+        let get = |key: &str| fields.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+        let ndims: usize =
+            get("NDims").ok_or_else(|| field_err("NDims", "missing".into()))?.parse().map_err(|e| field_err("NDims", format!("{e}")))?;
+        if !(2..=3).contains(&ndims) {
+            return Err(field_err("NDims", format!("{ndims}: only 2-D and 3-D images are read")));
+        }
+        let numbers = |key: &str, n: usize, default: Option<f64>| -> Result<[f64; 3], MetaImageError> {
+            let mut out = [default.unwrap_or(0.0); 3];
+            match get(key) {
+                None if default.is_some() => Ok(out),
+                None => Err(field_err(key, "missing".into())),
+                Some(v) => {
+                    let vals: Vec<f64> = v
+                        .split_whitespace()
+                        .map(|x| x.parse::<f64>())
+                        .collect::<Result<_, _>>()
+                        .map_err(|e| field_err(key, format!("{v:?}: {e}")))?;
+                    if vals.len() < n {
+                        return Err(field_err(key, format!("{v:?}: expected {n} numbers")));
+                    }
+                    out[..n].copy_from_slice(&vals[..n]);
+                    Ok(out)
+                }
+            }
+        };
+        let d = numbers("DimSize", ndims, None)?;
+        if d.iter().take(ndims).any(|&x| x < 1.0 || x.fract() != 0.0) {
+            return Err(field_err("DimSize", format!("{d:?}: expected positive integers")));
+        }
+        let dims = [d[0] as usize, d[1] as usize, if ndims == 3 { d[2] as usize } else { 1 }];
+        let spacing = numbers("ElementSpacing", ndims, Some(1.0))?;
+        let offset = numbers("Offset", ndims, Some(0.0)).or_else(|_| numbers("Origin", ndims, Some(0.0)))?;
+        let element = get("ElementType").ok_or_else(|| field_err("ElementType", "missing".into()))?;
+        if element != "MET_UCHAR" {
+            return Err(field_err("ElementType", format!("{element}: only MET_UCHAR (8-bit) images are read")));
+        }
+        if get("ElementNumberOfChannels").is_some_and(|c| c != "1") {
+            return Err(field_err("ElementNumberOfChannels", "only single-channel images are read".into()));
+        }
+        let compressed = get("CompressedData").is_some_and(|v| v.eq_ignore_ascii_case("true"));
+        let raw: Vec<u8> = if data_file == "LOCAL" {
+            bytes[at.min(bytes.len())..].to_vec()
+        } else {
+            let p: PathBuf = path.parent().unwrap_or(Path::new(".")).join(&data_file);
+            std::fs::read(&p).map_err(|source| MetaImageError::Io { file: p.display().to_string(), source })?
+        };
+        let expected = dims[0] * dims[1] * dims[2];
+        let data = if compressed {
+            let mut out = Vec::with_capacity(expected);
+            flate2::read::ZlibDecoder::new(&raw[..])
+                .take(expected as u64 + 1)
+                .read_to_end(&mut out)
+                .map_err(|e| MetaImageError::Data { file: file.clone(), what: format!("zlib: {e} (a truncated file?)") })?;
+            out
+        } else {
+            raw
+        };
+        if data.len() < expected {
+            return Err(MetaImageError::Data {
+                file,
+                what: format!("{} bytes, DimSize needs {expected}: the file is truncated", data.len()),
+            });
+        }
+        let mut data = data;
+        data.truncate(expected);
+        Ok(MetaImage { fields, dims, spacing, offset, data })
+    }
+
+    /// A 3-D volume as a `.mha` (uncompressed, so any reader takes it).
+    pub fn write_volume(path: &Path, dims: [usize; 3], spacing: [f64; 3], offset: [f64; 3], data: &[u8]) -> Result<(), MetaImageError> {
+        let file = path.display().to_string();
+        let header = format!(
+            "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = RAI\nBinaryData = True\nBinaryDataByteOrderMSB = False\n\
+             CompressedData = False\nTransformMatrix = 1 0 0 0 1 0 0 0 1\nOffset = {} {} {}\nCenterOfRotation = 0 0 0\n\
+             ElementSpacing = {} {} {}\nDimSize = {} {} {}\nElementNumberOfChannels = 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n",
+            offset[0], offset[1], offset[2], spacing[0], spacing[1], spacing[2], dims[0], dims[1], dims[2]
+        );
+        let mut bytes = header.into_bytes();
+        bytes.extend_from_slice(data);
+        std::fs::write(path, bytes).map_err(|source| MetaImageError::Io { file, source })
+    }
+}
+
+/// A 3-D 8-bit volume as NRRD (raw, one file: 3D Slicer and pynrrd open it), space in the
+/// reference frame's axes.
+pub fn write_nrrd(path: &Path, dims: [usize; 3], spacing: [f64; 3], origin: [f64; 3], data: &[u8]) -> Result<(), MetaImageError> {
+    let header = format!(
+        "NRRD0004\ntype: uint8\ndimension: 3\nspace: left-posterior-superior\nsizes: {} {} {}\n\
+         space directions: ({},0,0) (0,{},0) (0,0,{})\nkinds: domain domain domain\nendian: little\nencoding: raw\n\
+         space origin: ({},{},{})\n\n",
+        dims[0], dims[1], dims[2], spacing[0], spacing[1], spacing[2], origin[0], origin[1], origin[2]
+    );
+    let mut bytes = header.into_bytes();
+    bytes.extend_from_slice(data);
+    std::fs::write(path, bytes).map_err(|source| MetaImageError::Io { file: path.display().to_string(), source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_volume_written_reads_back_and_a_truncated_one_is_named() {
+        let dir = std::env::temp_dir().join(format!("sonotrack-mha-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("v.mha");
+        let data: Vec<u8> = (0..24).collect();
+        MetaImage::write_volume(&p, [2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], &data).unwrap();
+        let v = MetaImage::read(&p).unwrap();
+        assert_eq!((v.dims, v.spacing, v.offset, v.data.clone()), ([2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], data));
+        let bytes = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() - 5]).unwrap();
+        let e = MetaImage::read(&p).unwrap_err().to_string();
+        assert!(e.contains("v.mha") && e.contains("truncated"), "{e}");
+        std::fs::write(&p, b"NDims = 3\nDimSize = 2 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n").unwrap();
+        let e = MetaImage::read(&p).unwrap_err().to_string();
+        assert!(e.contains("DimSize") && e.contains("3 numbers"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

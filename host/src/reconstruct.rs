@@ -1,0 +1,88 @@
+//! A PLUS tracked sequence reconstructed with a PLUS configuration: each frame's
+//! `ImageToReference` resolved from the sequence's transforms and the configuration's fixed ones
+//! (frames whose transforms are not OK are skipped and counted), the grid PLUS would choose, the
+//! frames pasted, the holes filled.
+
+use nalgebra::Matrix4;
+
+use crate::compound::{fill_holes, grid_around, paste, Clip, Frame, Grid, Positions};
+use crate::plus::{resolve, PlusConfig, PlusError, TrackedSequence};
+
+/// What a reconstruction made.
+pub struct Reconstruction {
+    pub grid: Grid,
+    pub values: Vec<u8>,
+    pub frames_used: usize,
+    /// Frames left out: no valid `ImageToReference` (a transform whose status is not OK).
+    pub frames_skipped: usize,
+    /// Voxels a pixel reached, and holes filled.
+    pub voxels_hit: usize,
+    pub holes_filled: usize,
+}
+
+/// The largest deviation of a matrix's rotation part from a rotation (`|R^T R - I|`).
+fn rigidity_error(m: &Matrix4<f64>) -> f64 {
+    let r = m.fixed_view::<3, 3>(0, 0);
+    (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max()
+}
+
+pub fn reconstruct(sequence: &TrackedSequence, config: &PlusConfig, threads: usize) -> Result<Reconstruction, PlusError> {
+    let r = &config.reconstruction;
+    let bad = |what: String| PlusError::Content { file: sequence.file.clone(), what };
+    let mut matrices = Vec::new();
+    let mut skipped = 0;
+    for (k, f) in sequence.frames.iter().enumerate() {
+        for (name, m) in &f.transforms {
+            if rigidity_error(m) > 1e-3 {
+                return Err(bad(format!("frame {k}: {name} is not rigid (|R^T R - I| = {:.2e})", rigidity_error(m))));
+            }
+        }
+        match resolve(&r.image_frame, &r.reference_frame, &config.transforms, &f.transforms) {
+            Some(m) => matrices.push((k, m)),
+            None => skipped += 1,
+        }
+    }
+    if matrices.is_empty() {
+        return Err(bad(format!(
+            "no frame has a valid {}To{} transform ({} frames; transforms not OK are skipped)",
+            r.image_frame,
+            r.reference_frame,
+            sequence.frames.len()
+        )));
+    }
+    let frames: Vec<Frame> = matrices
+        .iter()
+        .map(|(k, m)| Frame { pixels: sequence.frame_pixels(*k), width: sequence.width, height: sequence.height, t_reference_pixel: *m })
+        .collect();
+    let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, sequence.width, sequence.height);
+    let grid = grid_around(&frames, &clip, r.spacing_mm).expect("frames");
+    check_memory(&grid).map_err(bad)?;
+    let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
+    let accumulated = paste(&grid, &frames, &clip, r.interpolation, r.compounding, positions, threads);
+    let volume = accumulated.normalise(r.interpolation, r.compounding);
+    let voxels_hit = volume.hit.iter().filter(|&&h| h).count();
+    let values = if r.fill_holes.is_empty() { volume.values.clone() } else { fill_holes(&volume, &r.fill_holes) };
+    let holes_filled = values.iter().zip(&volume.hit).filter(|(v, h)| !**h && **v > 0).count();
+    Ok(Reconstruction { grid, values, frames_used: frames.len(), frames_skipped: skipped, voxels_hit, holes_filled })
+}
+
+/// Refuses a grid the machine cannot hold (sums and weights, 8 bytes a voxel, and the output).
+fn check_memory(grid: &Grid) -> Result<(), String> {
+    let need = grid.voxels() as u64 * 10;
+    let available = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))
+        .map(|kib| kib * 1024);
+    match available {
+        Some(a) if need > a => Err(format!(
+            "a {}x{}x{} grid at {:?} mm needs {:.1} GiB, {:.1} GiB are available: use a coarser OutputSpacing",
+            grid.dims[0],
+            grid.dims[1],
+            grid.dims[2],
+            grid.spacing,
+            need as f64 / (1u64 << 30) as f64,
+            a as f64 / (1u64 << 30) as f64
+        )),
+        _ => Ok(()),
+    }
+}
