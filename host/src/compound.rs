@@ -171,7 +171,13 @@ fn paste_frame_into(
         let start = [o[0] + y as f64 * dy[0], o[1] + y as f64 * dy[1], o[2] + y as f64 * dy[2]];
         // The columns whose z falls in this slab (z is linear along the row).
         let (mut xa, mut xb) = (clip.x0 as f64, clip.x1 as f64);
-        let margin = if interpolation == Interpolation::Linear { 1.0 } else { 0.0 };
+        // Linear reaches a voxel further; fixed-point positions may differ from these doubles by
+        // half a 2^-14 step per row and per column stepped.
+        let margin = if interpolation == Interpolation::Linear { 1.0 } else { 0.0 }
+            + match positions {
+                Positions::Double => 1e-9,
+                Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
+            };
         if dx[2].abs() > 1e-12 {
             let (t0, t1) = ((zl - margin - start[2]) / dx[2], (zh + margin - start[2]) / dx[2]);
             xa = xa.max(t0.min(t1).floor() - 1.0);
