@@ -18,10 +18,10 @@ if [ ${#missing[@]} -gt 0 ]; then
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
 fi
-# The reference readers the tests check our files and streams with: MCAP, and pyigtl (with
-# crcmod and numpy) as a real OpenIGTLink client.
-python_packages=(mcap mcap-ros2-support pyigtl crcmod numpy)
-if ! python3 -c "import mcap, mcap_ros2, pyigtl, crcmod, numpy" 2>/dev/null; then
+# The reference readers the tests check our files and streams with: MCAP, pyigtl (with crcmod
+# and numpy) as a real OpenIGTLink client, SimpleITK for volumes.
+python_packages=(mcap mcap-ros2-support pyigtl crcmod numpy SimpleITK)
+if ! python3 -c "import mcap, mcap_ros2, pyigtl, crcmod, numpy, SimpleITK" 2>/dev/null; then
     python3 -m pip install -q "${python_packages[@]}" 2>/dev/null \
         || python3 -m pip install -q --break-system-packages "${python_packages[@]}"
 fi
