@@ -95,18 +95,18 @@ pub fn grid_around(frames: &[Frame], clip: &Clip, spacing: [f64; 3]) -> Option<G
     Some(Grid { origin: lo, spacing, dims })
 }
 
-/// What the pasting accumulated, before normalisation (8 bytes a voxel).
-pub struct Accumulated {
-    pub grid: Grid,
-    /// Nearest neighbour: the integer sum of values (MEAN), or the value (MAXIMUM, LATEST).
-    /// Linear: the weighted sum.
-    sums: Vec<f32>,
-    /// How many pixels (nearest neighbour) or how much weight (linear) reached each voxel.
-    weights: Vec<f32>,
+/// What the pasting accumulated, before normalisation.
+pub enum Accumulated {
+    /// Nearest neighbour (2 bytes a voxel): the value so far (the running mean, the maximum or
+    /// the latest) and how many pixels reached the voxel (saturating at 255).
+    Nearest { grid: Grid, values: Vec<u8>, counts: Vec<u8> },
+    /// Trilinear (8 bytes a voxel): weighted sums and weights.
+    Linear { grid: Grid, sums: Vec<f32>, weights: Vec<f32>, compounding: Compounding },
 }
 
-/// Pastes every frame into `grid`. `threads` only changes how fast: the work is split by slabs of
-/// the output along z, each slab taking every frame's pixels that fall in it, in frame order.
+/// Pastes every frame into `grid`. `threads` only changes how fast: the output is cut into slabs
+/// along z, each thread takes whole slabs, and a slab takes every frame's pixels that fall in it,
+/// in frame order.
 pub fn paste(
     grid: &Grid,
     frames: &[Frame],
@@ -117,21 +117,37 @@ pub fn paste(
     threads: usize,
 ) -> Accumulated {
     let plane = grid.dims[0] * grid.dims[1];
-    let slabs = threads.max(1) * 4;
-    let per = grid.dims[2].div_ceil(slabs).max(1);
-    let mut sums = vec![0f32; grid.voxels()];
-    let mut weights = vec![0f32; grid.voxels()];
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().expect("a thread pool");
-    pool.install(|| {
-        sums.par_chunks_mut(per * plane).zip(weights.par_chunks_mut(per * plane)).enumerate().for_each(|(slab, (s, w))| {
-            let z0 = slab * per;
-            let z1 = (z0 + per).min(grid.dims[2]);
-            for f in frames {
-                paste_frame_into(grid, f, clip, interpolation, compounding, positions, z0, z1, s, w);
-            }
-        });
-    });
-    Accumulated { grid: *grid, sums, weights }
+    let threads = threads.max(1);
+    // A few slabs a thread, so that a sweep that crowds some slabs does not leave a core idle.
+    let per = grid.dims[2].div_ceil(threads * 3).max(1);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+    let slab = |z0: usize| (z0, (z0 + per).min(grid.dims[2]));
+    match interpolation {
+        Interpolation::NearestNeighbor => {
+            let (mut values, mut counts) = (vec![0u8; grid.voxels()], vec![0u8; grid.voxels()]);
+            pool.install(|| {
+                values.par_chunks_mut(per * plane).zip(counts.par_chunks_mut(per * plane)).enumerate().for_each(|(k, (v, c))| {
+                    let (z0, z1) = slab(k * per);
+                    for f in frames {
+                        paste_nearest(grid, f, clip, compounding, positions, z0, z1, v, c);
+                    }
+                });
+            });
+            Accumulated::Nearest { grid: *grid, values, counts }
+        }
+        Interpolation::Linear => {
+            let (mut sums, mut weights) = (vec![0f32; grid.voxels()], vec![0f32; grid.voxels()]);
+            pool.install(|| {
+                sums.par_chunks_mut(per * plane).zip(weights.par_chunks_mut(per * plane)).enumerate().for_each(|(k, (s, w))| {
+                    let (z0, z1) = slab(k * per);
+                    for f in frames {
+                        paste_linear(grid, f, clip, compounding, z0, z1, s, w);
+                    }
+                });
+            });
+            Accumulated::Linear { grid: *grid, sums, weights, compounding }
+        }
+    }
 }
 
 /// The matrix from pixel (column, row, 0, 1) to continuous voxel index.
@@ -144,128 +160,197 @@ fn pixel_to_index(grid: &Grid, f: &Frame) -> Matrix4<f64> {
     to_index * f.t_reference_pixel
 }
 
-#[allow(clippy::too_many_arguments)]
-fn paste_frame_into(
-    grid: &Grid,
-    f: &Frame,
-    clip: &Clip,
-    interpolation: Interpolation,
-    compounding: Compounding,
-    positions: Positions,
-    z0: usize,
-    z1: usize,
-    sums: &mut [f32],
-    weights: &mut [f32],
-) {
-    let m = pixel_to_index(grid, f);
-    let dx = [m[(0, 0)], m[(1, 0)], m[(2, 0)]];
-    let dy = [m[(0, 1)], m[(1, 1)], m[(2, 1)]];
-    let o = [m[(0, 3)], m[(1, 3)], m[(2, 3)]];
-    // Fixed point: round(value * 2^14), ties to even, as PLUS's `fixed` takes a double.
-    let fixed = |v: f64| (v * 16384.0).round_ties_even() as i64;
-    let (fdx, fdy, fo) = (dx.map(fixed), dy.map(fixed), o.map(fixed));
-    let [nx, ny, _] = grid.dims;
-    let plane = nx * ny;
-    let (zl, zh) = (z0 as f64 - 0.5, z1 as f64 - 0.5);
-    for y in clip.y0..=clip.y1 {
-        let start = [o[0] + y as f64 * dy[0], o[1] + y as f64 * dy[1], o[2] + y as f64 * dy[2]];
-        // The columns whose z falls in this slab (z is linear along the row).
+/// A frame's rows in index space: row `y` starts at `origin + y * dy` and steps `dx` a pixel.
+struct Rows {
+    dx: [f64; 3],
+    dy: [f64; 3],
+    origin: [f64; 3],
+}
+
+impl Rows {
+    fn new(grid: &Grid, f: &Frame) -> Rows {
+        let m = pixel_to_index(grid, f);
+        Rows { dx: [m[(0, 0)], m[(1, 0)], m[(2, 0)]], dy: [m[(0, 1)], m[(1, 1)], m[(2, 1)]], origin: [m[(0, 3)], m[(1, 3)], m[(2, 3)]] }
+    }
+
+    fn start(&self, y: usize) -> [f64; 3] {
+        std::array::from_fn(|a| self.origin[a] + y as f64 * self.dy[a])
+    }
+
+    /// The columns of row `y` (within the clip) whose z lies in `[zl, zh)`, widened by `margin`.
+    fn columns_in(&self, y: usize, clip: &Clip, zl: f64, zh: f64, margin: f64) -> Option<(usize, usize)> {
+        let s = self.start(y)[2];
         let (mut xa, mut xb) = (clip.x0 as f64, clip.x1 as f64);
-        // Linear reaches a voxel further; fixed-point positions may differ from these doubles by
-        // half a 2^-14 step per row and per column stepped.
-        let margin = if interpolation == Interpolation::Linear { 1.0 } else { 0.0 }
-            + match positions {
-                Positions::Double => 1e-9,
-                Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
-            };
-        if dx[2].abs() > 1e-12 {
-            let (t0, t1) = ((zl - margin - start[2]) / dx[2], (zh + margin - start[2]) / dx[2]);
+        if self.dx[2].abs() > 1e-12 {
+            let (t0, t1) = ((zl - margin - s) / self.dx[2], (zh + margin - s) / self.dx[2]);
             xa = xa.max(t0.min(t1).floor() - 1.0);
             xb = xb.min(t0.max(t1).ceil() + 1.0);
-        } else if start[2] < zl - margin || start[2] >= zh + margin {
-            continue;
+        } else if s < zl - margin || s >= zh + margin {
+            return None;
         }
-        if xa > xb {
-            continue;
-        }
+        (xa <= xb).then(|| (xa as usize, xb as usize))
+    }
+}
+
+/// `floor(x / d)` for `x < 2^16`, `1 <= d <= 255`, without a division: `(x * M) >> 32` with
+/// `M = floor(2^32 / d) + 1` (checked over every case in a test).
+const RECIPROCALS: [u64; 256] = {
+    let mut r = [0u64; 256];
+    let mut d = 1;
+    while d < 256 {
+        r[d] = (1u64 << 32) / d as u64 + 1;
+        d += 1;
+    }
+    r
+};
+
+#[inline(always)]
+fn divide(x: u32, d: u32) -> u32 {
+    ((x as u64 * RECIPROCALS[d as usize]) >> 32) as u32
+}
+
+/// PLUS's integer running mean of 8-bit values. PLUS weighs each pixel 256 in a 16-bit
+/// accumulator and brings the mean down to an integer at every step, `(v 256 + m a) / (a + 256)`,
+/// which for `c` pixels so far (`a = 256 c`) is `(v + m c) / (c + 1)`; the truncations add up to
+/// about a grey level over the ~36 pixels a 0.5 mm voxel takes from a 0.08 mm frame, which is why
+/// a mean normalised once at the end does not match PLUS's volumes. From the 256th pixel on
+/// (the accumulator full) the voxel is filtered recursively with weights 255/256 and 1/256.
+#[inline(always)]
+fn running_mean(value: &mut u8, count: &mut u8, v: u8) {
+    let (m, c) = (*value as u32, *count as u32);
+    if c < 255 {
+        *value = divide(v as u32 + m * c, c + 1) as u8;
+        *count += 1;
+    } else {
+        *value = (v as f64 * (1.0 / 256.0) + m as f64 * (255.0 / 256.0)) as u8;
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn paste_nearest(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, positions: Positions, z0: usize, z1: usize, values: &mut [u8], counts: &mut [u8]) {
+    let rows = Rows::new(grid, f);
+    // Fixed point: round(value * 2^14), ties to even, as PLUS's `fixed` takes a double.
+    let fixed = |v: f64| (v * 16384.0).round_ties_even() as i64;
+    let (fdx, fdy, fo) = (rows.dx.map(fixed), rows.dy.map(fixed), rows.origin.map(fixed));
+    // Fixed-point positions may differ from the doubles the columns are chosen with by half a
+    // 2^-14 step per row and per column stepped.
+    let margin = match positions {
+        Positions::Double => 1e-9,
+        Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
+    };
+    let [nx, ny, _] = grid.dims;
+    let (nx64, ny64, z0i, z1i) = (nx as i64, ny as i64, z0 as i64, z1 as i64);
+    for y in clip.y0..=clip.y1 {
+        let Some((xa, xb)) = rows.columns_in(y, clip, z0 as f64 - 0.5, z1 as f64 - 0.5, margin) else { continue };
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
-        for x in xa as usize..=xb as usize {
-            let v = row[x] as f64;
-            let p = [start[0] + x as f64 * dx[0], start[1] + x as f64 * dx[1], start[2] + x as f64 * dx[2]];
-            match interpolation {
-                Interpolation::NearestNeighbor => {
-                    let (i, j, k) = match positions {
-                        Positions::Double => ((p[0] + 0.5).floor(), (p[1] + 0.5).floor(), (p[2] + 0.5).floor()),
-                        Positions::Fixed14 => {
-                            let r = |a: usize| ((fo[a] + y as i64 * fdy[a] + x as i64 * fdx[a] + (1 << 13)) >> 14) as f64;
-                            (r(0), r(1), r(2))
-                        }
-                    };
-                    if i < 0.0 || j < 0.0 || k < z0 as f64 || i >= nx as f64 || j >= ny as f64 || k >= z1 as f64 {
-                        continue;
-                    }
-                    let at = (k as usize - z0) * plane + j as usize * nx + i as usize;
-                    if compounding == Compounding::Mean {
-                        running_mean(&mut sums[at], &mut weights[at], v);
-                    } else {
-                        accumulate(compounding, &mut sums[at], &mut weights[at], v, 1.0);
-                    }
+        let s = rows.start(y);
+        let fs = [fo[0] + y as i64 * fdy[0], fo[1] + y as i64 * fdy[1], fo[2] + y as i64 * fdy[2]];
+        let mut put = |x: usize, i: i64, j: i64, k: i64| {
+            if i < 0 || j < 0 || i >= nx64 || j >= ny64 || k < z0i || k >= z1i {
+                return;
+            }
+            let at = ((k - z0i) as usize * ny + j as usize) * nx + i as usize;
+            let (v, c) = (&mut values[at], &mut counts[at]);
+            match compounding {
+                Compounding::Mean => running_mean(v, c, row[x]),
+                Compounding::Maximum => {
+                    *v = if *c == 0 { row[x] } else { (*v).max(row[x]) };
+                    *c = c.saturating_add(1);
                 }
-                Interpolation::Linear => {
-                    let base = [p[0].floor(), p[1].floor(), p[2].floor()];
-                    let fr = [p[0] - base[0], p[1] - base[1], p[2] - base[2]];
-                    for c in 0..8 {
-                        let off = [(c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64];
-                        let (i, j, k) = (base[0] + off[0], base[1] + off[1], base[2] + off[2]);
-                        if i < 0.0 || j < 0.0 || k < z0 as f64 || i >= nx as f64 || j >= ny as f64 || k >= z1 as f64 {
-                            continue;
-                        }
-                        let w = (0..3).map(|a| if off[a] == 1.0 { fr[a] } else { 1.0 - fr[a] }).product::<f64>();
-                        if w <= 0.0 {
-                            continue;
-                        }
-                        let at = (k as usize - z0) * plane + j as usize * nx + i as usize;
-                        accumulate(compounding, &mut sums[at], &mut weights[at], v, w);
-                    }
+                Compounding::Latest => {
+                    *v = row[x];
+                    *c = c.saturating_add(1);
+                }
+            }
+        };
+        match positions {
+            Positions::Fixed14 => {
+                let mut p = [fs[0] + xa as i64 * fdx[0], fs[1] + xa as i64 * fdx[1], fs[2] + xa as i64 * fdx[2]];
+                for x in xa..=xb {
+                    put(x, (p[0] + 8192) >> 14, (p[1] + 8192) >> 14, (p[2] + 8192) >> 14);
+                    p = [p[0] + fdx[0], p[1] + fdx[1], p[2] + fdx[2]];
+                }
+            }
+            Positions::Double => {
+                // Rounding half up by truncation of a shifted positive number (indices > -4096).
+                let r = |v: f64| (v + 4096.5) as i64 - 4096;
+                for x in xa..=xb {
+                    let xf = x as f64;
+                    put(x, r(s[0] + xf * rows.dx[0]), r(s[1] + xf * rows.dx[1]), r(s[2] + xf * rows.dx[2]));
                 }
             }
         }
     }
 }
 
-/// PLUS's integer running mean of 8-bit values: each pixel weighs 256 in a 16-bit accumulator,
-/// the mean is brought down to an integer at every step (the truncations add up to about a grey
-/// level over the ~36 pixels a 0.5 mm voxel takes from a 0.08 mm frame, which is why a mean
-/// normalised once at the end does not match PLUS's volumes); past 255 pixels the voxel is
-/// filtered recursively with weights 255/256 and 1/256.
-fn running_mean(value: &mut f32, acc: &mut f32, v: f64) {
-    const MULTIPLIER: u32 = 256;
-    const THRESHOLD: u32 = 65279;
-    let (out, a) = (*value as u32, *acc as u32);
-    if a <= THRESHOLD {
-        let newa = a + MULTIPLIER;
-        *value = ((v as u32 * MULTIPLIER + out * a) / newa) as f32;
-        *acc = newa.min(65535) as f32;
-    } else {
-        *value = (v * (1.0 / 256.0) + out as f64 * (255.0 / 256.0)) as u8 as f32;
+#[allow(clippy::too_many_arguments)]
+fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z0: usize, z1: usize, sums: &mut [f32], weights: &mut [f32]) {
+    let rows = Rows::new(grid, f);
+    let [nx, ny, _] = grid.dims;
+    let plane = nx * ny;
+    let (nx64, ny64, z0i, z1i) = (nx as i64, ny as i64, z0 as i64, z1 as i64);
+    let offsets = [0, 1, nx, nx + 1, plane, plane + 1, plane + nx, plane + nx + 1];
+    for y in clip.y0..=clip.y1 {
+        // A pixel reaches the voxels below and above it in z.
+        let Some((xa, xb)) = rows.columns_in(y, clip, z0 as f64 - 1.0, z1 as f64, 1e-9) else { continue };
+        let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        let s = rows.start(y);
+        for x in xa..=xb {
+            let xf = x as f64;
+            let p = [s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]];
+            // Truncation of a shifted positive number is the floor.
+            let b = [(p[0] + 4096.0) as i64 - 4096, (p[1] + 4096.0) as i64 - 4096, (p[2] + 4096.0) as i64 - 4096];
+            let fx = (p[0] - b[0] as f64) as f32;
+            let fy = (p[1] - b[1] as f64) as f32;
+            let fz = (p[2] - b[2] as f64) as f32;
+            let w = [
+                (1.0 - fx) * (1.0 - fy) * (1.0 - fz),
+                fx * (1.0 - fy) * (1.0 - fz),
+                (1.0 - fx) * fy * (1.0 - fz),
+                fx * fy * (1.0 - fz),
+                (1.0 - fx) * (1.0 - fy) * fz,
+                fx * (1.0 - fy) * fz,
+                (1.0 - fx) * fy * fz,
+                fx * fy * fz,
+            ];
+            let v = row[x] as f32;
+            if b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx64 && b[1] + 1 < ny64 && b[2] >= z0i && b[2] + 1 < z1i {
+                // All eight inside this slab: no checks.
+                let base = ((b[2] - z0i) as usize * ny + b[1] as usize) * nx + b[0] as usize;
+                for c in 0..8 {
+                    linear_put(compounding, &mut sums[base + offsets[c]], &mut weights[base + offsets[c]], v, w[c]);
+                }
+            } else {
+                for c in 0..8 {
+                    let (i, j, k) = (b[0] + (c & 1) as i64, b[1] + ((c >> 1) & 1) as i64, b[2] + ((c >> 2) & 1) as i64);
+                    if i < 0 || j < 0 || i >= nx64 || j >= ny64 || k < z0i || k >= z1i || w[c] <= 0.0 {
+                        continue;
+                    }
+                    let at = ((k - z0i) as usize * ny + j as usize) * nx + i as usize;
+                    linear_put(compounding, &mut sums[at], &mut weights[at], v, w[c]);
+                }
+            }
+        }
     }
 }
 
-fn accumulate(compounding: Compounding, sum: &mut f32, weight: &mut f32, v: f64, w: f64) {
-    let (v, w) = (v as f32, w as f32);
+#[inline(always)]
+fn linear_put(compounding: Compounding, sum: &mut f32, weight: &mut f32, v: f32, w: f32) {
     match compounding {
         Compounding::Mean => {
             *sum += v * w;
             *weight += w;
         }
         Compounding::Maximum => {
-            if *weight == 0.0 || v > *sum {
+            if w > 0.0 && (*weight == 0.0 || v > *sum) {
                 *sum = v;
             }
             *weight += w;
         }
         Compounding::Latest => {
-            *sum = v;
+            if w > 0.0 {
+                *sum = v;
+            }
             *weight += w;
         }
     }
@@ -280,19 +365,55 @@ pub struct Volume {
 
 impl Accumulated {
     /// Normalises (a linear mean: the weighted sum over the weight, rounded; a nearest-neighbour
-    /// mean is already its running value); a voxel no pixel reached is 0.
-    pub fn normalise(&self, interpolation: Interpolation, compounding: Compounding) -> Volume {
-        let values = self
-            .sums
-            .iter()
-            .zip(&self.weights)
-            .map(|(&s, &w)| match (interpolation, compounding, w > 0.0) {
-                (_, _, false) => 0,
-                (Interpolation::Linear, Compounding::Mean, true) => (s / w).round().clamp(0.0, 255.0) as u8,
-                (_, _, true) => s.clamp(0.0, 255.0) as u8,
-            })
-            .collect();
-        Volume { grid: self.grid, values, hit: self.weights.iter().map(|&w| w > 0.0).collect() }
+    /// value is already final); a voxel no pixel reached is 0.
+    pub fn normalise(self) -> Volume {
+        match self {
+            Accumulated::Nearest { grid, values, counts } => Volume { grid, values, hit: counts.iter().map(|&c| c > 0).collect() },
+            Accumulated::Linear { grid, sums, weights, compounding } => {
+                let values = sums
+                    .iter()
+                    .zip(&weights)
+                    .map(|(&s, &w)| match (compounding, w > 0.0) {
+                        (_, false) => 0,
+                        (Compounding::Mean, true) => (s / w).round().clamp(0.0, 255.0) as u8,
+                        (_, true) => s.clamp(0.0, 255.0) as u8,
+                    })
+                    .collect();
+                Volume { grid, values, hit: weights.iter().map(|&w| w > 0.0).collect() }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reciprocal_division_is_exact_for_every_running_mean_step() {
+        for d in 1..=255u32 {
+            for x in 0..=(255 + 255 * 254) {
+                assert_eq!(divide(x, d), x / d, "{x} / {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_running_mean_is_plus_integer_arithmetic() {
+        // PLUS: acc 0 -> 256 -> 512 ...; value (v 256 + m acc) / (acc + 256), truncated.
+        let (mut m, mut c) = (0u8, 0u8);
+        let (mut pm, mut acc) = (0u32, 0u32);
+        for v in [200u8, 13, 77, 255, 0, 91, 91, 90].iter().cycle().take(300) {
+            running_mean(&mut m, &mut c, *v);
+            if acc <= 65279 {
+                let newa = acc + 256;
+                pm = (*v as u32 * 256 + pm * acc) / newa;
+                acc = newa.min(65535);
+            } else {
+                pm = (*v as f64 / 256.0 + pm as f64 * 255.0 / 256.0) as u32;
+            }
+            assert_eq!(m as u32, pm);
+        }
     }
 }
 

@@ -3,9 +3,11 @@
 //! - [`metaimage`]: MetaImage files (PLUS sequences and volumes, 3D Slicer's `.mha`);
 //! - [`plus`]: PLUS's tracked sequences and device-set configuration;
 //! - [`compound`]: forward compounding into a grid, normalisation, hole filling (pure);
+//! - [`session`]: a sonotrack session's US frames with the edge's or the true poses;
 //! - [`reconstruct`]: a PLUS sequence and configuration through the compounding, as PLUS does it.
 
 pub mod compound;
 pub mod metaimage;
 pub mod plus;
 pub mod reconstruct;
+pub mod session;

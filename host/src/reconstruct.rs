@@ -59,7 +59,7 @@ pub fn reconstruct(sequence: &TrackedSequence, config: &PlusConfig, threads: usi
     check_memory(&grid).map_err(bad)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
     let accumulated = paste(&grid, &frames, &clip, r.interpolation, r.compounding, positions, threads);
-    let volume = accumulated.normalise(r.interpolation, r.compounding);
+    let volume = accumulated.normalise();
     let voxels_hit = volume.hit.iter().filter(|&&h| h).count();
     let values = if r.fill_holes.is_empty() { volume.values.clone() } else { fill_holes(&volume, &r.fill_holes) };
     let holes_filled = values.iter().zip(&volume.hit).filter(|(v, h)| !**h && **v > 0).count();

@@ -1,0 +1,148 @@
+//! Compounding speed: input pixels per second and frames per second for nearest-neighbour and
+//! trilinear MEAN compounding (no hole filling) on PLUS's spine phantom sequence (820x616, 0.5 mm)
+//! and on a 30 s simulated session (256x256, 0.25 mm, true poses), with 1 and 2 threads, each
+//! beside a plain single-threaded loop measured in the same run (one matrix product per pixel,
+//! float accumulation, what a first C version would do). Medians of several runs.
+//!
+//! `cargo bench -p sonotrack-host --bench compounding -- [--session S.mcap] [--runs 5]`
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Parser;
+use nalgebra::{Matrix4, Vector4};
+use sonotrack_host::compound::{grid_around, paste, Clip, Frame, Grid, Positions};
+use sonotrack_host::plus::{resolve, Compounding, Interpolation, PlusConfig, TrackedSequence};
+
+#[derive(Parser)]
+struct Args {
+    /// A 30 s session (default: bench_out/v1/s_301.mcap, simulated when missing).
+    #[arg(long)]
+    session: Option<PathBuf>,
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    #[arg(long, hide = true)]
+    bench: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The anchor: per pixel a full matrix product, per voxel float sums, no stepping, one thread.
+fn plain_loop(grid: &Grid, frames: &[Frame], interpolation: Interpolation) -> (Vec<f32>, Vec<f32>) {
+    let mut sums = vec![0f32; grid.voxels()];
+    let mut weights = vec![0f32; grid.voxels()];
+    let [nx, ny, nz] = grid.dims;
+    for f in frames {
+        let mut to_index = Matrix4::identity();
+        for a in 0..3 {
+            to_index[(a, a)] = 1.0 / grid.spacing[a];
+            to_index[(a, 3)] = -grid.origin[a] / grid.spacing[a];
+        }
+        let m = to_index * f.t_reference_pixel;
+        for y in 0..f.height {
+            for x in 0..f.width {
+                let p = m * Vector4::new(x as f64, y as f64, 0.0, 1.0);
+                let v = f.pixels[y * f.width + x] as f32;
+                match interpolation {
+                    Interpolation::NearestNeighbor => {
+                        let (i, j, k) = ((p[0] + 0.5).floor(), (p[1] + 0.5).floor(), (p[2] + 0.5).floor());
+                        if i >= 0.0 && j >= 0.0 && k >= 0.0 && (i as usize) < nx && (j as usize) < ny && (k as usize) < nz {
+                            let at = (k as usize * ny + j as usize) * nx + i as usize;
+                            sums[at] += v;
+                            weights[at] += 1.0;
+                        }
+                    }
+                    Interpolation::Linear => {
+                        let b = [p[0].floor(), p[1].floor(), p[2].floor()];
+                        let fr = [(p[0] - b[0]) as f32, (p[1] - b[1]) as f32, (p[2] - b[2]) as f32];
+                        for c in 0..8 {
+                            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+                            let (i, j, k) = (b[0] + o[0] as f64, b[1] + o[1] as f64, b[2] + o[2] as f64);
+                            if i >= 0.0 && j >= 0.0 && k >= 0.0 && (i as usize) < nx && (j as usize) < ny && (k as usize) < nz {
+                                let w: f32 = (0..3).map(|a| if o[a] == 1 { fr[a] } else { 1.0 - fr[a] }).product();
+                                let at = (k as usize * ny + j as usize) * nx + i as usize;
+                                sums[at] += v * w;
+                                weights[at] += w;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (sums, weights)
+}
+
+fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
+    let pixels = frames.iter().map(|_| (clip.x1 - clip.x0 + 1) * (clip.y1 - clip.y0 + 1)).sum::<usize>() as f64;
+    println!("\n{name}: {} frames of {}x{}, grid {}x{}x{} at {} mm", frames.len(), frames[0].width, frames[0].height, grid.dims[0], grid.dims[1], grid.dims[2], grid.spacing[0]);
+    println!("| interpolation | threads | ours M px/s | frames/s | plain loop M px/s (1 thread) | ratio |");
+    println!("|---|---|---|---|---|---|");
+    for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
+        let plain = median((0..runs).map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(plain_loop(grid, frames, interpolation));
+            t.elapsed().as_secs_f64()
+        }).collect());
+        for threads in [1, 2] {
+            let ours = median((0..runs).map(|_| {
+                let t = Instant::now();
+                std::hint::black_box(paste(grid, frames, clip, interpolation, Compounding::Mean, Positions::Double, threads));
+                t.elapsed().as_secs_f64()
+            }).collect());
+            println!(
+                "| {interpolation:?} | {threads} | {:.1} | {:.0} | {:.1} | {:.2} |",
+                pixels / ours / 1e6,
+                frames.len() as f64 / ours,
+                pixels / plain / 1e6,
+                plain / ours
+            );
+        }
+    }
+}
+
+fn main() {
+    std::env::set_current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
+    let args = Args::parse();
+    let plus = Path::new("../shared/data/plus");
+    let config = PlusConfig::read(&plus.join("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
+    let seq = TrackedSequence::read(&plus.join("SpinePhantomFreehand.igs.mha")).unwrap();
+    let r = &config.reconstruction;
+    let frames: Vec<Frame> = seq
+        .frames
+        .iter()
+        .enumerate()
+        .filter_map(|(k, f)| {
+            resolve(&r.image_frame, &r.reference_frame, &config.transforms, &f.transforms)
+                .map(|m| Frame { pixels: seq.frame_pixels(k), width: seq.width, height: seq.height, t_reference_pixel: m })
+        })
+        .collect();
+    let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, seq.width, seq.height);
+    let grid = grid_around(&frames, &clip, r.spacing_mm).unwrap();
+    bench("PLUS SpinePhantomFreehand", &grid, &frames, &clip, args.runs);
+
+    let session_path = args.session.unwrap_or_else(|| PathBuf::from("bench_out/v1/s_301.mcap"));
+    let session_path = if session_path.exists() {
+        session_path
+    } else {
+        let p = std::env::temp_dir().join("sonotrack-bench-compounding.mcap");
+        eprintln!("simulating a 30 s session into {}", p.display());
+        let cfg = sonotrack_hil_tests::schedule::SimConfig::new(sonotrack_hil_tests::motion::Pattern::S, 3, 30.0);
+        sonotrack_hil_tests::session::simulate(&cfg, &p, None).unwrap();
+        p
+    };
+    let session = sonotrack_shared::session::Session::open(&session_path).unwrap();
+    let sf = sonotrack_host::session::session_frames(&session, sonotrack_host::session::PoseSource::GroundTruth).unwrap();
+    let frames: Vec<Frame> = sf
+        .pixels
+        .iter()
+        .zip(&sf.t_board_pixel)
+        .map(|(p, m)| Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m })
+        .collect();
+    let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
+    let grid = grid_around(&frames, &clip, [0.25; 3]).unwrap();
+    bench(&format!("simulated session {}", session_path.display()), &grid, &frames, &clip, args.runs);
+}

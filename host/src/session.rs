@@ -1,0 +1,76 @@
+//! A sonotrack session as frames to compound: every US frame (`/us/image_raw`) with the pose of
+//! its image origin in the board, from the edge (`/sonotrack/image_pose`, written by `process` or
+//! the recorder; matched by stamp) or from the simulator's ground truth (`/gt/image_pose`, matched
+//! by the frame's sequence number), and the calibration's
+//! pixel spacing. A frame without a pose is left out and counted.
+
+use nalgebra::Matrix4;
+use sonotrack_shared::session::msgs::{Image, PoseStamped};
+use sonotrack_shared::session::{topics, Session, SessionError};
+
+/// Where the poses come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PoseSource {
+    /// The edge's: `/sonotrack/image_pose`.
+    Edge,
+    /// The simulator's ground truth: `/gt/image_pose`.
+    GroundTruth,
+}
+
+impl PoseSource {
+    pub fn topic(self) -> &'static str {
+        match self {
+            PoseSource::Edge => topics::IMAGE_POSE,
+            PoseSource::GroundTruth => topics::GT_IMAGE_POSE,
+        }
+    }
+}
+
+/// US frames with their `T_board_pixel` (pixel column, row, 0 to board millimetres).
+pub struct SessionFrames {
+    pub width: usize,
+    pub height: usize,
+    pub pixels: Vec<Vec<u8>>,
+    pub t_board_pixel: Vec<Matrix4<f64>>,
+    pub without_pose: usize,
+}
+
+pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFrames, SessionError> {
+    let bad = |topic: &str, what: String| SessionError::Topic { file: session.file.clone(), topic: topic.into(), what };
+    let cal = session.calibration()?;
+    let [sx, sy] = cal.ultrasound.pixel_spacing_mm;
+    if session.channel_by_topic(poses.topic()).is_none() {
+        return Err(bad(poses.topic(), format!("missing: {}", match poses {
+            PoseSource::Edge => "track it first (sonotrack-edge process), or use --poses gt",
+            PoseSource::GroundTruth => "not a simulated session; use --poses edge",
+        })));
+    }
+    // The edge stamps a frame's pose with the frame's own stamp; the simulator's truth is at the
+    // frame's true capture time, so it is found by the frame's sequence number instead.
+    let key = |sequence: u32, stamp: i64| match poses {
+        PoseSource::Edge => stamp,
+        PoseSource::GroundTruth => sequence as i64,
+    };
+    let by_key: std::collections::HashMap<i64, nalgebra::Isometry3<f64>> =
+        session.decode::<PoseStamped>(poses.topic())?.into_iter().map(|(m, p)| (key(m.sequence, p.header.stamp), p.pose)).collect();
+    let scale = Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0));
+    let mut out = SessionFrames { width: 0, height: 0, pixels: Vec::new(), t_board_pixel: Vec::new(), without_pose: 0 };
+    for (m, image) in session.decode::<Image>(topics::US_IMAGE)? {
+        if image.encoding != "mono8" || image.step != image.width {
+            return Err(bad(topics::US_IMAGE, format!("{} with step {}, expected packed mono8", image.encoding, image.step)));
+        }
+        if out.pixels.is_empty() {
+            (out.width, out.height) = (image.width as usize, image.height as usize);
+        } else if (out.width, out.height) != (image.width as usize, image.height as usize) {
+            return Err(bad(topics::US_IMAGE, format!("frames change size to {}x{}", image.width, image.height)));
+        }
+        match by_key.get(&key(m.sequence, image.header.stamp)) {
+            Some(p) => {
+                out.t_board_pixel.push(p.to_homogeneous() * scale);
+                out.pixels.push(image.data);
+            }
+            None => out.without_pose += 1,
+        }
+    }
+    Ok(out)
+}
