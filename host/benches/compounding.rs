@@ -78,21 +78,38 @@ fn plain_loop(grid: &Grid, frames: &[Frame], interpolation: Interpolation) -> (V
 
 fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
     let pixels = frames.iter().map(|_| (clip.x1 - clip.x0 + 1) * (clip.y1 - clip.y0 + 1)).sum::<usize>() as f64;
-    println!("\n{name}: {} frames of {}x{}, grid {}x{}x{} at {} mm", frames.len(), frames[0].width, frames[0].height, grid.dims[0], grid.dims[1], grid.dims[2], grid.spacing[0]);
+    println!(
+        "\n{name}: {} frames of {}x{}, grid {}x{}x{} at {} mm",
+        frames.len(),
+        frames[0].width,
+        frames[0].height,
+        grid.dims[0],
+        grid.dims[1],
+        grid.dims[2],
+        grid.spacing[0]
+    );
     println!("| interpolation | threads | ours M px/s | frames/s | plain loop M px/s (1 thread) | ratio |");
     println!("|---|---|---|---|---|---|");
     for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
-        let plain = median((0..runs).map(|_| {
-            let t = Instant::now();
-            std::hint::black_box(plain_loop(grid, frames, interpolation));
-            t.elapsed().as_secs_f64()
-        }).collect());
+        let plain = median(
+            (0..runs)
+                .map(|_| {
+                    let t = Instant::now();
+                    std::hint::black_box(plain_loop(grid, frames, interpolation));
+                    t.elapsed().as_secs_f64()
+                })
+                .collect(),
+        );
         for threads in [1, 2] {
-            let ours = median((0..runs).map(|_| {
-                let t = Instant::now();
-                std::hint::black_box(paste(grid, frames, clip, interpolation, Compounding::Mean, Positions::Double, threads));
-                t.elapsed().as_secs_f64()
-            }).collect());
+            let ours = median(
+                (0..runs)
+                    .map(|_| {
+                        let t = Instant::now();
+                        std::hint::black_box(paste(grid, frames, clip, interpolation, Compounding::Mean, Positions::Double, threads));
+                        t.elapsed().as_secs_f64()
+                    })
+                    .collect(),
+            );
             println!(
                 "| {interpolation:?} | {threads} | {:.1} | {:.0} | {:.1} | {:.2} |",
                 pixels / ours / 1e6,
@@ -116,8 +133,12 @@ fn main() {
         .iter()
         .enumerate()
         .filter_map(|(k, f)| {
-            resolve(&r.image_frame, &r.reference_frame, &config.transforms, &f.transforms)
-                .map(|m| Frame { pixels: seq.frame_pixels(k), width: seq.width, height: seq.height, t_reference_pixel: m })
+            resolve(&r.image_frame, &r.reference_frame, &config.transforms, &f.transforms).map(|m| Frame {
+                pixels: seq.frame_pixels(k),
+                width: seq.width,
+                height: seq.height,
+                t_reference_pixel: m,
+            })
         })
         .collect();
     let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, seq.width, seq.height);

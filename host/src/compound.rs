@@ -97,11 +97,12 @@ pub fn grid_around(frames: &[Frame], clip: &Clip, spacing: [f64; 3]) -> Option<G
 
 /// What the pasting accumulated, before normalisation.
 pub enum Accumulated {
-    /// Nearest neighbour (2 bytes a voxel): the value so far (the running mean, the maximum or
-    /// the latest) and how many pixels reached the voxel (saturating at 255).
-    Nearest { grid: Grid, values: Vec<u8>, counts: Vec<u8> },
-    /// Trilinear (8 bytes a voxel): weighted sums and weights.
-    Linear { grid: Grid, sums: Vec<f32>, weights: Vec<f32>, compounding: Compounding },
+    /// Nearest neighbour (2 bytes a voxel, side by side in one cache line): the value so far
+    /// (the running mean, the maximum or the latest) and how many pixels reached the voxel
+    /// (saturating at 255).
+    Nearest { grid: Grid, voxels: Vec<[u8; 2]> },
+    /// Trilinear (8 bytes a voxel): weighted sum and weight.
+    Linear { grid: Grid, voxels: Vec<[f32; 2]>, compounding: Compounding },
 }
 
 /// Pastes every frame into `grid`. `threads` only changes how fast: the output is cut into slabs
@@ -124,28 +125,28 @@ pub fn paste(
     let slab = |z0: usize| (z0, (z0 + per).min(grid.dims[2]));
     match interpolation {
         Interpolation::NearestNeighbor => {
-            let (mut values, mut counts) = (vec![0u8; grid.voxels()], vec![0u8; grid.voxels()]);
+            let mut voxels = vec![[0u8; 2]; grid.voxels()];
             pool.install(|| {
-                values.par_chunks_mut(per * plane).zip(counts.par_chunks_mut(per * plane)).enumerate().for_each(|(k, (v, c))| {
+                voxels.par_chunks_mut(per * plane).enumerate().for_each(|(k, v)| {
                     let (z0, z1) = slab(k * per);
                     for f in frames {
-                        paste_nearest(grid, f, clip, compounding, positions, z0, z1, v, c);
+                        paste_nearest(grid, f, clip, compounding, positions, z0, z1, v);
                     }
                 });
             });
-            Accumulated::Nearest { grid: *grid, values, counts }
+            Accumulated::Nearest { grid: *grid, voxels }
         }
         Interpolation::Linear => {
-            let (mut sums, mut weights) = (vec![0f32; grid.voxels()], vec![0f32; grid.voxels()]);
+            let mut voxels = vec![[0f32; 2]; grid.voxels()];
             pool.install(|| {
-                sums.par_chunks_mut(per * plane).zip(weights.par_chunks_mut(per * plane)).enumerate().for_each(|(k, (s, w))| {
+                voxels.par_chunks_mut(per * plane).enumerate().for_each(|(k, v)| {
                     let (z0, z1) = slab(k * per);
                     for f in frames {
-                        paste_linear(grid, f, clip, compounding, z0, z1, s, w);
+                        paste_linear(grid, f, clip, compounding, z0, z1, v);
                     }
                 });
             });
-            Accumulated::Linear { grid: *grid, sums, weights, compounding }
+            Accumulated::Linear { grid: *grid, voxels, compounding }
         }
     }
 }
@@ -216,18 +217,27 @@ fn divide(x: u32, d: u32) -> u32 {
 /// a mean normalised once at the end does not match PLUS's volumes. From the 256th pixel on
 /// (the accumulator full) the voxel is filtered recursively with weights 255/256 and 1/256.
 #[inline(always)]
-fn running_mean(value: &mut u8, count: &mut u8, v: u8) {
-    let (m, c) = (*value as u32, *count as u32);
+fn running_mean(voxel: &mut [u8; 2], v: u8) {
+    let (m, c) = (voxel[0] as u32, voxel[1] as u32);
     if c < 255 {
-        *value = divide(v as u32 + m * c, c + 1) as u8;
-        *count += 1;
+        voxel[0] = divide(v as u32 + m * c, c + 1) as u8;
+        voxel[1] += 1;
     } else {
-        *value = (v as f64 * (1.0 / 256.0) + m as f64 * (255.0 / 256.0)) as u8;
+        voxel[0] = (v as f64 * (1.0 / 256.0) + m as f64 * (255.0 / 256.0)) as u8;
     }
 }
 
 #[allow(clippy::too_many_arguments)]
-fn paste_nearest(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, positions: Positions, z0: usize, z1: usize, values: &mut [u8], counts: &mut [u8]) {
+fn paste_nearest(
+    grid: &Grid,
+    f: &Frame,
+    clip: &Clip,
+    compounding: Compounding,
+    positions: Positions,
+    z0: usize,
+    z1: usize,
+    voxels: &mut [[u8; 2]],
+) {
     let rows = Rows::new(grid, f);
     // Fixed point: round(value * 2^14), ties to even, as PLUS's `fixed` takes a double.
     let fixed = |v: f64| (v * 16384.0).round_ties_even() as i64;
@@ -250,16 +260,16 @@ fn paste_nearest(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, 
                 return;
             }
             let at = ((k - z0i) as usize * ny + j as usize) * nx + i as usize;
-            let (v, c) = (&mut values[at], &mut counts[at]);
+            let voxel = &mut voxels[at];
             match compounding {
-                Compounding::Mean => running_mean(v, c, row[x]),
+                Compounding::Mean => running_mean(voxel, row[x]),
                 Compounding::Maximum => {
-                    *v = if *c == 0 { row[x] } else { (*v).max(row[x]) };
-                    *c = c.saturating_add(1);
+                    voxel[0] = if voxel[1] == 0 { row[x] } else { voxel[0].max(row[x]) };
+                    voxel[1] = voxel[1].saturating_add(1);
                 }
                 Compounding::Latest => {
-                    *v = row[x];
-                    *c = c.saturating_add(1);
+                    voxel[0] = row[x];
+                    voxel[1] = voxel[1].saturating_add(1);
                 }
             }
         };
@@ -284,7 +294,7 @@ fn paste_nearest(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, 
 }
 
 #[allow(clippy::too_many_arguments)]
-fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z0: usize, z1: usize, sums: &mut [f32], weights: &mut [f32]) {
+fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z0: usize, z1: usize, voxels: &mut [[f32; 2]]) {
     let rows = Rows::new(grid, f);
     let [nx, ny, _] = grid.dims;
     let plane = nx * ny;
@@ -318,7 +328,7 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
                 // All eight inside this slab: no checks.
                 let base = ((b[2] - z0i) as usize * ny + b[1] as usize) * nx + b[0] as usize;
                 for c in 0..8 {
-                    linear_put(compounding, &mut sums[base + offsets[c]], &mut weights[base + offsets[c]], v, w[c]);
+                    linear_put(compounding, &mut voxels[base + offsets[c]], v, w[c]);
                 }
             } else {
                 for c in 0..8 {
@@ -327,7 +337,7 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
                         continue;
                     }
                     let at = ((k - z0i) as usize * ny + j as usize) * nx + i as usize;
-                    linear_put(compounding, &mut sums[at], &mut weights[at], v, w[c]);
+                    linear_put(compounding, &mut voxels[at], v, w[c]);
                 }
             }
         }
@@ -335,23 +345,23 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
 }
 
 #[inline(always)]
-fn linear_put(compounding: Compounding, sum: &mut f32, weight: &mut f32, v: f32, w: f32) {
+fn linear_put(compounding: Compounding, voxel: &mut [f32; 2], v: f32, w: f32) {
     match compounding {
         Compounding::Mean => {
-            *sum += v * w;
-            *weight += w;
+            voxel[0] += v * w;
+            voxel[1] += w;
         }
         Compounding::Maximum => {
-            if w > 0.0 && (*weight == 0.0 || v > *sum) {
-                *sum = v;
+            if w > 0.0 && (voxel[1] == 0.0 || v > voxel[0]) {
+                voxel[0] = v;
             }
-            *weight += w;
+            voxel[1] += w;
         }
         Compounding::Latest => {
             if w > 0.0 {
-                *sum = v;
+                voxel[0] = v;
             }
-            *weight += w;
+            voxel[1] += w;
         }
     }
 }
@@ -368,18 +378,19 @@ impl Accumulated {
     /// value is already final); a voxel no pixel reached is 0.
     pub fn normalise(self) -> Volume {
         match self {
-            Accumulated::Nearest { grid, values, counts } => Volume { grid, values, hit: counts.iter().map(|&c| c > 0).collect() },
-            Accumulated::Linear { grid, sums, weights, compounding } => {
-                let values = sums
+            Accumulated::Nearest { grid, voxels } => {
+                Volume { grid, values: voxels.iter().map(|v| v[0]).collect(), hit: voxels.iter().map(|v| v[1] > 0).collect() }
+            }
+            Accumulated::Linear { grid, voxels, compounding } => {
+                let values = voxels
                     .iter()
-                    .zip(&weights)
-                    .map(|(&s, &w)| match (compounding, w > 0.0) {
+                    .map(|&[s, w]| match (compounding, w > 0.0) {
                         (_, false) => 0,
                         (Compounding::Mean, true) => (s / w).round().clamp(0.0, 255.0) as u8,
                         (_, true) => s.clamp(0.0, 255.0) as u8,
                     })
                     .collect();
-                Volume { grid, values, hit: weights.iter().map(|&w| w > 0.0).collect() }
+                Volume { grid, values, hit: voxels.iter().map(|v| v[1] > 0.0).collect() }
             }
         }
     }
@@ -401,10 +412,10 @@ mod tests {
     #[test]
     fn the_running_mean_is_plus_integer_arithmetic() {
         // PLUS: acc 0 -> 256 -> 512 ...; value (v 256 + m acc) / (acc + 256), truncated.
-        let (mut m, mut c) = (0u8, 0u8);
+        let mut voxel = [0u8; 2];
         let (mut pm, mut acc) = (0u32, 0u32);
         for v in [200u8, 13, 77, 255, 0, 91, 91, 90].iter().cycle().take(300) {
-            running_mean(&mut m, &mut c, *v);
+            running_mean(&mut voxel, *v);
             if acc <= 65279 {
                 let newa = acc + 256;
                 pm = (*v as u32 * 256 + pm * acc) / newa;
@@ -412,7 +423,7 @@ mod tests {
             } else {
                 pm = (*v as f64 / 256.0 + pm as f64 * 255.0 / 256.0) as u32;
             }
-            assert_eq!(m as u32, pm);
+            assert_eq!(voxel[0] as u32, pm);
         }
     }
 }

@@ -40,10 +40,16 @@ pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFra
     let cal = session.calibration()?;
     let [sx, sy] = cal.ultrasound.pixel_spacing_mm;
     if session.channel_by_topic(poses.topic()).is_none() {
-        return Err(bad(poses.topic(), format!("missing: {}", match poses {
-            PoseSource::Edge => "track it first (sonotrack-edge process), or use --poses gt",
-            PoseSource::GroundTruth => "not a simulated session; use --poses edge",
-        })));
+        return Err(bad(
+            poses.topic(),
+            format!(
+                "missing: {}",
+                match poses {
+                    PoseSource::Edge => "track it first (sonotrack-edge process), or use --poses gt",
+                    PoseSource::GroundTruth => "not a simulated session; use --poses edge",
+                }
+            ),
+        ));
     }
     // The edge stamps a frame's pose with the frame's own stamp; the simulator's truth is at the
     // frame's true capture time, so it is found by the frame's sequence number instead.
