@@ -47,11 +47,27 @@ enum Command {
     /// Writes MetaImage (.mha) or NRRD (.nrrd).
     Reconstruct {
         /// The PLUS device-set XML (CoordinateDefinitions and VolumeReconstruction).
+        #[arg(long, requires = "sequence", conflicts_with = "session")]
+        plus_config: Option<PathBuf>,
+        /// The PLUS tracked sequence (.igs.mha).
+        #[arg(long, requires = "plus_config")]
+        sequence: Option<PathBuf>,
+        /// Or a sonotrack session (.mcap): its US frames with the edge's or the true poses.
+        #[arg(long, requires = "spacing")]
+        session: Option<PathBuf>,
+        /// With --session: the edge's poses (/sonotrack/image_pose) or the simulator's truth.
+        #[arg(long, value_enum, default_value = "edge")]
+        poses: Poses,
+        /// With --session: the voxel size, mm (never changed behind your back).
         #[arg(long)]
-        plus_config: PathBuf,
-        /// The tracked sequence.
+        spacing: Option<f64>,
+        /// With --session: nearest neighbour or trilinear.
+        #[arg(long, value_enum, default_value = "linear")]
+        interpolation: InterpolationArg,
+        /// With --session: fill holes with PLUS's STICK kernel (length limit 9 voxels).
         #[arg(long)]
-        sequence: PathBuf,
+        fill_holes: bool,
+        /// .mha (MetaImage) or .nrrd.
         #[arg(long)]
         out: PathBuf,
         /// Threads (the volume is the same for any number).
@@ -60,15 +76,79 @@ enum Command {
     },
 }
 
-fn reconstruct(config: &std::path::Path, sequence: &std::path::Path, out: &std::path::Path, threads: usize) -> Result<(), String> {
-    use sonotrack_host::plus::{PlusConfig, TrackedSequence};
-    let config = PlusConfig::read(config).map_err(|e| e.to_string())?;
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Poses {
+    Edge,
+    Gt,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum InterpolationArg {
+    Nn,
+    Linear,
+}
+
+struct ReconstructArgs<'a> {
+    plus_config: Option<&'a std::path::Path>,
+    sequence: Option<&'a std::path::Path>,
+    session: Option<&'a std::path::Path>,
+    poses: Poses,
+    spacing: Option<f64>,
+    interpolation: InterpolationArg,
+    fill_holes: bool,
+    out: &'a std::path::Path,
+    threads: usize,
+}
+
+fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
+    use sonotrack_host::plus::{Compounding, HoleFilling, Interpolation, PlusConfig, ReconstructionConfig, TrackedSequence};
     let begun = std::time::Instant::now();
-    let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
-    let read_s = begun.elapsed().as_secs_f64();
-    let begun = std::time::Instant::now();
-    let r = sonotrack_host::reconstruct::reconstruct(&seq, &config, threads).map_err(|e| e.to_string())?;
-    let s = begun.elapsed().as_secs_f64();
+    let (r, read_s) = match (a.plus_config, a.sequence, a.session) {
+        (Some(config), Some(sequence), None) => {
+            let config = PlusConfig::read(config).map_err(|e| e.to_string())?;
+            let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
+            let read_s = begun.elapsed().as_secs_f64();
+            (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s)
+        }
+        (None, None, Some(session)) => {
+            use sonotrack_host::session::{session_frames, PoseSource};
+            let spacing = a.spacing.filter(|s| *s > 0.0).ok_or("--spacing: a positive voxel size in mm")?;
+            let s = sonotrack_shared::session::Session::open(session).map_err(|e| e.to_string())?;
+            let source = match a.poses {
+                Poses::Edge => PoseSource::Edge,
+                Poses::Gt => PoseSource::GroundTruth,
+            };
+            let sf = session_frames(&s, source).map_err(|e| e.to_string())?;
+            let frames: Vec<sonotrack_host::compound::Frame> = sf
+                .pixels
+                .iter()
+                .zip(&sf.t_board_pixel)
+                .map(|(p, m)| sonotrack_host::compound::Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m })
+                .collect();
+            let settings = ReconstructionConfig {
+                spacing_mm: [spacing; 3],
+                clip_origin: [0, 0],
+                clip_size: [0, 0],
+                interpolation: match a.interpolation {
+                    InterpolationArg::Nn => Interpolation::NearestNeighbor,
+                    InterpolationArg::Linear => Interpolation::Linear,
+                },
+                compounding: Compounding::Mean,
+                fill_holes: if a.fill_holes { vec![HoleFilling::Stick { length_limit: 9, sticks_to_use: 1 }] } else { Vec::new() },
+                fixed_point: false,
+                image_frame: "us_image".into(),
+                reference_frame: "board".into(),
+            };
+            let read_s = begun.elapsed().as_secs_f64();
+            let mut r =
+                sonotrack_host::reconstruct::compound(&frames, &settings, a.threads).map_err(|e| format!("{}: {e}", session.display()))?;
+            r.frames_skipped = sf.without_pose;
+            (r, read_s)
+        }
+        _ => return Err("reconstruct: give --plus-config and --sequence, or --session and --spacing".into()),
+    };
+    let out = a.out;
+    let s = begun.elapsed().as_secs_f64() - read_s;
     let g = r.grid;
     match out.extension().and_then(|e| e.to_str()) {
         Some("nrrd") => sonotrack_host::metaimage::write_nrrd(out, g.dims, g.spacing, g.origin, &r.values),
@@ -76,7 +156,7 @@ fn reconstruct(config: &std::path::Path, sequence: &std::path::Path, out: &std::
     }
     .map_err(|e| e.to_string())?;
     println!(
-        "{}: {} frames ({} skipped: transforms not OK), {}x{}x{} voxels at {:?} mm, origin {:.4?}; {} voxels reached, {} holes filled; read {:.2} s, compounded {:.3} s",
+        "{}: {} frames ({} left out: no valid pose), {}x{}x{} voxels at {:?} mm, origin {:.4?}; {} voxels reached, {} holes filled; read {:.2} s, compounded {:.3} s",
         out.display(),
         r.frames_used,
         r.frames_skipped,
@@ -127,7 +207,19 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
-        Command::Reconstruct { plus_config, sequence, out, threads } => reconstruct(plus_config, sequence, out, *threads),
+        Command::Reconstruct { plus_config, sequence, session, poses, spacing, interpolation, fill_holes, out, threads } => {
+            reconstruct(ReconstructArgs {
+                plus_config: plus_config.as_deref(),
+                sequence: sequence.as_deref(),
+                session: session.as_deref(),
+                poses: *poses,
+                spacing: *spacing,
+                interpolation: *interpolation,
+                fill_holes: *fill_holes,
+                out,
+                threads: *threads,
+            })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

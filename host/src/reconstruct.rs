@@ -6,7 +6,7 @@
 use nalgebra::Matrix4;
 
 use crate::compound::{fill_holes, grid_around, paste, Clip, Frame, Grid, Positions};
-use crate::plus::{resolve, PlusConfig, PlusError, TrackedSequence};
+use crate::plus::{resolve, PlusConfig, PlusError, ReconstructionConfig, TrackedSequence};
 
 /// What a reconstruction made.
 pub struct Reconstruction {
@@ -54,16 +54,23 @@ pub fn reconstruct(sequence: &TrackedSequence, config: &PlusConfig, threads: usi
         .iter()
         .map(|(k, m)| Frame { pixels: sequence.frame_pixels(*k), width: sequence.width, height: sequence.height, t_reference_pixel: *m })
         .collect();
-    let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, sequence.width, sequence.height);
-    let grid = grid_around(&frames, &clip, r.spacing_mm).expect("frames");
-    check_memory(&grid).map_err(bad)?;
+    let mut out = compound(&frames, r, threads).map_err(bad)?;
+    out.frames_skipped = skipped;
+    Ok(out)
+}
+
+/// Compounds frames (all of one size) with the settings of a `VolumeReconstruction` element.
+pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> Result<Reconstruction, String> {
+    let Some(first) = frames.first() else { return Err("no frames to compound".into()) };
+    let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, first.width, first.height);
+    let grid = grid_around(frames, &clip, r.spacing_mm).expect("frames");
+    check_memory(&grid)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
-    let accumulated = paste(&grid, &frames, &clip, r.interpolation, r.compounding, positions, threads);
-    let volume = accumulated.normalise();
+    let volume = paste(&grid, frames, &clip, r.interpolation, r.compounding, positions, threads).normalise();
     let voxels_hit = volume.hit.iter().filter(|&&h| h).count();
     let values = if r.fill_holes.is_empty() { volume.values.clone() } else { fill_holes(&volume, &r.fill_holes) };
     let holes_filled = values.iter().zip(&volume.hit).filter(|(v, h)| !**h && **v > 0).count();
-    Ok(Reconstruction { grid, values, frames_used: frames.len(), frames_skipped: skipped, voxels_hit, holes_filled })
+    Ok(Reconstruction { grid, values, frames_used: frames.len(), frames_skipped: 0, voxels_hit, holes_filled })
 }
 
 /// Refuses a grid the machine cannot hold (sums and weights, 8 bytes a voxel, and the output).

@@ -1,0 +1,55 @@
+//! A simulated session compounded with its true poses: the NRRD opens in SimpleITK (the reader
+//! 3D Slicer's Python uses) with the grid the command printed and tissue in it; a session without
+//! the edge's poses is refused, naming the topic.
+
+use std::process::Command;
+
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::simulate;
+
+#[test]
+fn a_session_with_true_poses_becomes_a_volume_simpleitk_reads() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-session-volume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("l.mcap");
+    simulate(&SimConfig::new(Pattern::Linear, 5, 2.0), &input, None).unwrap();
+    let bin = env!("CARGO_BIN_EXE_sonotrack-host");
+    let out = dir.join("v.nrrd");
+    let o = Command::new(bin)
+        .args(["reconstruct", "--session"])
+        .arg(&input)
+        .args(["--poses", "gt", "--spacing", "0.3", "--fill-holes", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    println!("{printed}");
+    let dims: Vec<u64> =
+        printed.split(" voxels at").next().unwrap().rsplit(", ").next().unwrap().split('x').map(|v| v.parse().unwrap()).collect();
+    let script = format!(
+        "import SimpleITK as s; i = s.ReadImage('{}'); a = s.GetArrayFromImage(i); \
+         print(*i.GetSize(), *i.GetSpacing(), float((a > 0).mean()), int(a.max()))",
+        out.display()
+    );
+    let py = Command::new("python3").args(["-c", &script]).output().unwrap();
+    assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
+    let line = String::from_utf8_lossy(&py.stdout).to_string();
+    let f: Vec<f64> = line.split_whitespace().map(|v| v.parse().unwrap()).collect();
+    assert_eq!(f[..3].iter().map(|&v| v as u64).collect::<Vec<_>>(), dims, "SimpleITK's size is the printed grid");
+    assert_eq!(&f[3..6], &[0.3, 0.3, 0.3]);
+    // A linear sweep fills a good part of its bounding box, with tissue brighter than black.
+    assert!(f[6] > 0.2 && f[7] > 100.0, "{line}");
+    // The edge's poses are not in a raw simulated session: named, not guessed.
+    let o = Command::new(bin)
+        .args(["reconstruct", "--session"])
+        .arg(&input)
+        .args(["--spacing", "0.3", "--out"])
+        .arg(dir.join("x.nrrd"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("/sonotrack/image_pose"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
