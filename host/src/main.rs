@@ -74,6 +74,62 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// Score a tracked simulated session (the output of `sonotrack-edge process`, or a
+    /// recording of `sonotrack-edge run`) against its ground truth with the paper's metrics: the
+    /// US image centre's trajectory (MAE, FDR, ADR, MD, AD, HD_traj) and the vessels reconstructed
+    /// from the simulator's masks with the edge's poses against the same with the true poses
+    /// (HD_surf, Chamfer, Dice, Jaccard).
+    Eval {
+        session: PathBuf,
+        /// Voxel size, mm.
+        #[arg(long, default_value_t = 0.25)]
+        spacing: f64,
+        /// Also write both vessel volumes (NRRD) and surfaces (STL, PLY) here.
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+        /// One JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+}
+
+fn eval(session: &std::path::Path, spacing: f64, out_dir: Option<&std::path::Path>, json: bool, threads: usize) -> Result<(), String> {
+    if !(spacing > 0.0) {
+        return Err(format!("--spacing {spacing}: a positive voxel size in mm"));
+    }
+    let s = Session::open(session).map_err(|e| e.to_string())?;
+    let ev = sonotrack_host::evaluate::evaluate(&s, spacing, threads)?;
+    if let Some(dir) = out_dir {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let g = ev.grid;
+        for (name, (volume, mesh)) in [("edge", &ev.edge), ("truth", &ev.truth)] {
+            let io = |p: std::path::PathBuf, r: std::io::Result<()>| r.map_err(|e| format!("{}: {e}", p.display()));
+            sonotrack_host::metaimage::write_nrrd(&dir.join(format!("vessels_{name}.nrrd")), g.dims, g.spacing, g.origin, &volume.values)
+                .map_err(|e| e.to_string())?;
+            io(dir.join(format!("vessels_{name}.stl")), mesh.write_stl(&dir.join(format!("vessels_{name}.stl"))))?;
+            io(dir.join(format!("vessels_{name}.ply")), mesh.write_ply(&dir.join(format!("vessels_{name}.ply"))))?;
+        }
+    }
+    let t = &ev.trajectory;
+    let r = &ev.reconstruction;
+    if json {
+        let v = serde_json::json!({
+            "session": session.display().to_string(),
+            "frames": {"truth": ev.frames_true, "edge": ev.frames_edge},
+            "trajectory": {"mae": t.mae, "fdr_percent": t.fdr_percent, "adr_percent": t.adr_percent, "md_mm": t.md_mm, "ad_mm": t.ad_mm, "hd_traj_mm": t.hd_traj_mm},
+            "reconstruction": r,
+        });
+        println!("{v}");
+        return Ok(());
+    }
+    println!("{}: {} frames with true poses, {} with the edge's; grid {}x{}x{} at {spacing} mm", session.display(), ev.frames_true, ev.frames_edge, ev.grid.dims[0], ev.grid.dims[1], ev.grid.dims[2]);
+    println!("trajectory of the image centre: MAE x {:.3} y {:.3} z {:.3} mm, roll {:.3} pitch {:.3} yaw {:.3} deg; FDR {:.2} %, ADR {:.2} %, MD {:.3} mm, AD {:.3} mm, HD_traj {:.3} mm",
+        t.mae[0], t.mae[1], t.mae[2], t.mae[3], t.mae[4], t.mae[5], t.fdr_percent, t.adr_percent, t.md_mm, t.ad_mm, t.hd_traj_mm);
+    println!("vessels: HD_surf {:.3} mm, Chamfer {:.3} mm, Dice {:.4}, Jaccard {:.4} ({} voxels with the edge's poses, {} with the true ones)",
+        r.hd_surf_mm, r.chamfer_mm, r.dice, r.jaccard, r.voxels_predicted, r.voxels_reference);
+    Ok(())
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -207,6 +263,7 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
+        Command::Eval { session, spacing, out_dir, json, threads } => eval(session, *spacing, out_dir.as_deref(), *json, *threads),
         Command::Reconstruct { plus_config, sequence, session, poses, spacing, interpolation, fill_holes, out, threads } => {
             reconstruct(ReconstructArgs {
                 plus_config: plus_config.as_deref(),

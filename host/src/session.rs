@@ -32,10 +32,19 @@ pub struct SessionFrames {
     pub height: usize,
     pub pixels: Vec<Vec<u8>>,
     pub t_board_pixel: Vec<Matrix4<f64>>,
+    /// Each frame's sequence number and `T_board_image`.
+    pub sequences: Vec<u32>,
+    pub t_board_image: Vec<nalgebra::Isometry3<f64>>,
     pub without_pose: usize,
 }
 
 pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFrames, SessionError> {
+    frames_of(session, topics::US_IMAGE, poses)
+}
+
+/// The frames of any per-US-frame image topic (`/us/image_raw`, the simulator's vessel masks on
+/// `/gt/us_label`) with their poses.
+pub fn frames_of(session: &Session, image_topic: &str, poses: PoseSource) -> Result<SessionFrames, SessionError> {
     let bad = |topic: &str, what: String| SessionError::Topic { file: session.file.clone(), topic: topic.into(), what };
     let cal = session.calibration()?;
     let [sx, sy] = cal.ultrasound.pixel_spacing_mm;
@@ -60,20 +69,33 @@ pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFra
     let by_key: std::collections::HashMap<i64, nalgebra::Isometry3<f64>> =
         session.decode::<PoseStamped>(poses.topic())?.into_iter().map(|(m, p)| (key(m.sequence, p.header.stamp), p.pose)).collect();
     let scale = Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0));
-    let mut out = SessionFrames { width: 0, height: 0, pixels: Vec::new(), t_board_pixel: Vec::new(), without_pose: 0 };
-    for (m, image) in session.decode::<Image>(topics::US_IMAGE)? {
+    let mut out = SessionFrames {
+        width: 0,
+        height: 0,
+        pixels: Vec::new(),
+        t_board_pixel: Vec::new(),
+        sequences: Vec::new(),
+        t_board_image: Vec::new(),
+        without_pose: 0,
+    };
+    if session.channel_by_topic(image_topic).is_none() {
+        return Err(bad(image_topic, "missing".into()));
+    }
+    for (m, image) in session.decode::<Image>(image_topic)? {
         if image.encoding != "mono8" || image.step != image.width {
-            return Err(bad(topics::US_IMAGE, format!("{} with step {}, expected packed mono8", image.encoding, image.step)));
+            return Err(bad(image_topic, format!("{} with step {}, expected packed mono8", image.encoding, image.step)));
         }
         if out.pixels.is_empty() {
             (out.width, out.height) = (image.width as usize, image.height as usize);
         } else if (out.width, out.height) != (image.width as usize, image.height as usize) {
-            return Err(bad(topics::US_IMAGE, format!("frames change size to {}x{}", image.width, image.height)));
+            return Err(bad(image_topic, format!("frames change size to {}x{}", image.width, image.height)));
         }
         match by_key.get(&key(m.sequence, image.header.stamp)) {
             Some(p) => {
                 out.t_board_pixel.push(p.to_homogeneous() * scale);
                 out.pixels.push(image.data);
+                out.sequences.push(m.sequence);
+                out.t_board_image.push(*p);
             }
             None => out.without_pose += 1,
         }
