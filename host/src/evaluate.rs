@@ -28,7 +28,11 @@ pub struct Evaluation {
 const PAD_MM: f64 = 2.0;
 
 fn frames(sf: &SessionFrames) -> Vec<Frame<'_>> {
-    sf.pixels.iter().zip(&sf.t_board_pixel).map(|(p, m)| Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m }).collect()
+    sf.pixels
+        .iter()
+        .zip(&sf.t_board_pixel)
+        .map(|(p, m)| Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m })
+        .collect()
 }
 
 fn label_volume(grid: &Grid, sf: &SessionFrames, threads: usize) -> (Volume, Mesh) {
@@ -51,10 +55,15 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
     let cal = session.calibration().map_err(e)?;
     let u = &cal.ultrasound;
     let centre = Isometry3::from_parts(
-        Translation3::new((u.output_width as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[0], (u.output_height as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[1], 0.0),
+        Translation3::new(
+            (u.output_width as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[0],
+            (u.output_height as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[1],
+            0.0,
+        ),
         Default::default(),
     );
-    let by_seq: std::collections::HashMap<u32, Isometry3<f64>> = truth.sequences.iter().copied().zip(truth.t_board_image.iter().copied()).collect();
+    let by_seq: std::collections::HashMap<u32, Isometry3<f64>> =
+        truth.sequences.iter().copied().zip(truth.t_board_image.iter().copied()).collect();
     let (reference, estimate): (Vec<_>, Vec<_>) =
         edge.sequences.iter().zip(&edge.t_board_image).filter_map(|(s, p)| by_seq.get(s).map(|t| (t * centre, p * centre))).unzip();
     let trajectory = trajectory_metrics(&reference, &estimate, DEFAULT_TAU_MM).map_err(|x| format!("{}: {x}", session.file))?;

@@ -124,11 +124,21 @@ fn eval(session: &std::path::Path, spacing: f64, out_dir: Option<&std::path::Pat
         println!("{v}");
         return Ok(());
     }
-    println!("{}: {} frames with true poses, {} with the edge's; grid {}x{}x{} at {spacing} mm", session.display(), ev.frames_true, ev.frames_edge, ev.grid.dims[0], ev.grid.dims[1], ev.grid.dims[2]);
+    println!(
+        "{}: {} frames with true poses, {} with the edge's; grid {}x{}x{} at {spacing} mm",
+        session.display(),
+        ev.frames_true,
+        ev.frames_edge,
+        ev.grid.dims[0],
+        ev.grid.dims[1],
+        ev.grid.dims[2]
+    );
     println!("trajectory of the image centre: MAE x {:.3} y {:.3} z {:.3} mm, roll {:.3} pitch {:.3} yaw {:.3} deg; FDR {:.2} %, ADR {:.2} %, MD {:.3} mm, AD {:.3} mm, HD_traj {:.3} mm",
         t.mae[0], t.mae[1], t.mae[2], t.mae[3], t.mae[4], t.mae[5], t.fdr_percent, t.adr_percent, t.md_mm, t.ad_mm, t.hd_traj_mm);
-    println!("vessels: HD_surf {:.3} mm, Chamfer {:.3} mm, Dice {:.4}, Jaccard {:.4} ({} voxels with the edge's poses, {} with the true ones)",
-        r.hd_surf_mm, r.chamfer_mm, r.dice, r.jaccard, r.voxels_predicted, r.voxels_reference);
+    println!(
+        "vessels: HD_surf {:.3} mm, Chamfer {:.3} mm, Dice {:.4}, Jaccard {:.4} ({} voxels with the edge's poses, {} with the true ones)",
+        r.hd_surf_mm, r.chamfer_mm, r.dice, r.jaccard, r.voxels_predicted, r.voxels_reference
+    );
     Ok(())
 }
 

@@ -236,12 +236,18 @@ mod tests {
         let grid = Grid { origin: [0.0; 3], spacing: [0.25; 3], dims: [48, 48, 48] };
         let a = sphere(&grid, [6.0, 6.0, 6.0], 4.0);
         let mesh = isosurface(&grid, &a, 127.5);
-        let radii: Vec<f64> = mesh.vertices().iter().map(|p| ((p[0] - 6.0).powi(2) + (p[1] - 6.0).powi(2) + (p[2] - 6.0).powi(2)).sqrt()).collect();
+        let radii: Vec<f64> =
+            mesh.vertices().iter().map(|p| ((p[0] - 6.0).powi(2) + (p[1] - 6.0).powi(2) + (p[2] - 6.0).powi(2)).sqrt()).collect();
         let worst = radii.iter().map(|r| (r - 4.0).abs()).fold(0.0, f64::max);
         assert!(worst < 0.05, "vertices within 0.05 mm of the radius (worst {worst})");
         let b = sphere(&grid, [6.5, 6.0, 6.0], 4.0);
         let mb = isosurface(&grid, &b, 127.5);
-        let m = reconstruction_metrics(&mb, &mesh, &b.iter().map(|&x| x > 127.5).collect::<Vec<_>>(), &a.iter().map(|&x| x > 127.5).collect::<Vec<_>>());
+        let m = reconstruction_metrics(
+            &mb,
+            &mesh,
+            &b.iter().map(|&x| x > 127.5).collect::<Vec<_>>(),
+            &a.iter().map(|&x| x > 127.5).collect::<Vec<_>>(),
+        );
         assert!((m.hd_surf_mm - 0.5).abs() < 0.06, "{m:?}");
         // Two spheres 0.5 mm apart, radius 4: Dice = 1 - overlap loss of a lens.
         assert!(m.dice > 0.85 && m.dice < 0.93 && m.jaccard < m.dice, "{m:?}");
@@ -251,10 +257,14 @@ mod tests {
 
     #[test]
     fn the_kd_tree_finds_the_nearest_point_as_brute_force_does() {
-        let pts: Vec<[f64; 3]> = (0..500).map(|i| [((i * 37) % 101) as f64 * 0.3, ((i * 53) % 97) as f64 * 0.2, ((i * 11) % 89) as f64 * 0.1]).collect();
+        let pts: Vec<[f64; 3]> =
+            (0..500).map(|i| [((i * 37) % 101) as f64 * 0.3, ((i * 53) % 97) as f64 * 0.2, ((i * 11) % 89) as f64 * 0.1]).collect();
         let tree = KdTree::new(pts.clone());
         for q in [[1.0, 2.0, 3.0], [30.0, 0.0, 8.0], [-5.0, 40.0, 1.0]] {
-            let brute = pts.iter().map(|p| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()).fold(f64::INFINITY, f64::min);
+            let brute = pts
+                .iter()
+                .map(|p| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+                .fold(f64::INFINITY, f64::min);
             assert!((tree.nearest(&q) - brute).abs() < 1e-12);
         }
     }
