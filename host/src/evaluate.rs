@@ -2,7 +2,7 @@
 //! true ones, scored with the paper's metrics: the trajectory's (MAE, FDR, ADR, MD, AD, HD_traj of
 //! the US image centre, frames paired by sequence) and the reconstruction's (HD_surf, Chamfer,
 //! Dice, Jaccard of the vessel volumes compounded from the simulator's masks on one grid, surfaces
-//! at the mask's half level).
+//! at the mask's half level where the frames reached).
 
 use nalgebra::{Isometry3, Translation3};
 use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_TAU_MM};
@@ -40,7 +40,7 @@ fn label_volume(grid: &Grid, sf: &SessionFrames, threads: usize) -> (Volume, Mes
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
     let volume = paste(grid, &fr, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise();
     let values: Vec<f32> = volume.values.iter().map(|&v| v as f32).collect();
-    let mesh = isosurface(grid, &values, 127.5);
+    let mesh = isosurface(grid, &values, 127.5, Some(&volume.hit));
     (volume, mesh)
 }
 

@@ -68,8 +68,10 @@ impl Mesh {
 /// diagonal from corner 0 to corner 7.
 const TETRAHEDRA: [[usize; 4]; 6] = [[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [0, 6, 4, 7], [0, 4, 5, 7], [0, 5, 1, 7]];
 
-/// The surface where `values` cross `level` (`values` on `grid`, x fastest).
-pub fn isosurface(grid: &Grid, values: &[f32], level: f32) -> Mesh {
+/// The surface where `values` cross `level` (`values` on `grid`, x fastest), only in cubes whose
+/// eight corners are all `known` when given (a voxel no pixel reached is no evidence of a border:
+/// a gap inside a vessel must not become a bubble of surface).
+pub fn isosurface(grid: &Grid, values: &[f32], level: f32, known: Option<&[bool]>) -> Mesh {
     let [nx, ny, nz] = grid.dims;
     let at = |i: usize, j: usize, k: usize| values[(k * ny + j) * nx + i];
     let position = |i: usize, j: usize, k: usize| -> [f32; 3] {
@@ -94,6 +96,14 @@ pub fn isosurface(grid: &Grid, values: &[f32], level: f32) -> Mesh {
                 let above = v.iter().filter(|&&x| x > level).count();
                 if above == 0 || above == 8 {
                     continue;
+                }
+                if let Some(known) = known {
+                    if (0..8).any(|c| {
+                        let (a, b, d) = corner(c);
+                        !known[(d * ny + b) * nx + a]
+                    }) {
+                        continue;
+                    }
                 }
                 let p: [[f32; 3]; 8] = std::array::from_fn(|c| {
                     let (a, b, d) = corner(c);
@@ -235,13 +245,13 @@ mod tests {
     fn a_sphere_surface_lies_at_its_radius_and_a_shifted_one_is_measured() {
         let grid = Grid { origin: [0.0; 3], spacing: [0.25; 3], dims: [48, 48, 48] };
         let a = sphere(&grid, [6.0, 6.0, 6.0], 4.0);
-        let mesh = isosurface(&grid, &a, 127.5);
+        let mesh = isosurface(&grid, &a, 127.5, None);
         let radii: Vec<f64> =
             mesh.vertices().iter().map(|p| ((p[0] - 6.0).powi(2) + (p[1] - 6.0).powi(2) + (p[2] - 6.0).powi(2)).sqrt()).collect();
         let worst = radii.iter().map(|r| (r - 4.0).abs()).fold(0.0, f64::max);
         assert!(worst < 0.05, "vertices within 0.05 mm of the radius (worst {worst})");
         let b = sphere(&grid, [6.5, 6.0, 6.0], 4.0);
-        let mb = isosurface(&grid, &b, 127.5);
+        let mb = isosurface(&grid, &b, 127.5, None);
         let m = reconstruction_metrics(
             &mb,
             &mesh,
@@ -272,7 +282,7 @@ mod tests {
     #[test]
     fn stl_and_ply_have_their_declared_sizes() {
         let grid = Grid { origin: [0.0; 3], spacing: [0.5; 3], dims: [12, 12, 12] };
-        let mesh = isosurface(&grid, &sphere(&grid, [3.0, 3.0, 3.0], 2.0), 127.5);
+        let mesh = isosurface(&grid, &sphere(&grid, [3.0, 3.0, 3.0], 2.0), 127.5, None);
         let dir = std::env::temp_dir().join(format!("sonotrack-mesh-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         mesh.write_stl(&dir.join("s.stl")).unwrap();
