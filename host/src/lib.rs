@@ -5,11 +5,13 @@
 //! - [`compound`]: forward compounding into a grid, normalisation, hole filling (pure);
 //! - [`session`]: a sonotrack session's US frames with the edge's or the true poses;
 //! - [`surface`]: isosurfaces (STL, PLY) and the paper's reconstruction metrics;
+//! - [`live`]: a volume that grows as frames arrive (bricks made on demand);
 //! - [`evaluate`]: a tracked session against its ground truth, the paper's metrics;
 //! - [`reconstruct`]: a PLUS sequence and configuration through the compounding, as PLUS does it.
 
 pub mod compound;
 pub mod evaluate;
+pub mod live;
 pub mod metaimage;
 pub mod plus;
 pub mod reconstruct;

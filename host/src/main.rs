@@ -74,6 +74,22 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// Compound frames as they arrive from an OpenIGTLink server (the edge's `run` or
+    /// `igtl-replay`, or PLUS): every IMAGE is placed by its own matrix into a volume that grows
+    /// with the scan. SIGUSR1 writes a snapshot (DIR/snapshot-NNN.nrrd); the final volume
+    /// (DIR/volume.nrrd) is written when the server closes the stream or on SIGINT/SIGTERM.
+    Live {
+        /// host:port of the OpenIGTLink server.
+        #[arg(long, default_value = "127.0.0.1:18944")]
+        connect: String,
+        #[arg(long)]
+        out: PathBuf,
+        /// Voxel size, mm.
+        #[arg(long, default_value_t = 0.25)]
+        spacing: f64,
+        #[arg(long, value_enum, default_value = "linear")]
+        interpolation: InterpolationArg,
+    },
     /// Score a tracked simulated session (the output of `sonotrack-edge process`, or a
     /// recording of `sonotrack-edge run`) against its ground truth with the paper's metrics: the
     /// US image centre's trajectory (MAE, FDR, ADR, MD, AD, HD_traj) and the vessels reconstructed
@@ -93,6 +109,108 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+}
+
+fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: InterpolationArg) -> Result<(), String> {
+    use sonotrack_shared::igtl;
+    use std::io::Read;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    if !(spacing > 0.0) {
+        return Err(format!("--spacing {spacing}: a positive voxel size in mm"));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let (snap, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, snap.clone()).map_err(|e| e.to_string())?;
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone()).map_err(|e| e.to_string())?;
+    }
+    let mut stream = std::net::TcpStream::connect(connect).map_err(|e| format!("OpenIGTLink server {connect}: {e}"))?;
+    eprintln!("connected to {connect}");
+    // The socket is read on its own thread, so a signal is seen while the server is quiet.
+    let (tx, rx) = std::sync::mpsc::channel::<Result<(std::time::Instant, [u8; igtl::HEADER_SIZE], Vec<u8>), String>>();
+    std::thread::spawn(move || loop {
+        let mut header = [0u8; igtl::HEADER_SIZE];
+        if stream.read_exact(&mut header).is_err() {
+            break;
+        }
+        let mut body = vec![0u8; igtl::body_size(&header) as usize];
+        if let Err(e) = stream.read_exact(&mut body) {
+            let _ = tx.send(Err(format!("a message cut short: {e}")));
+            break;
+        }
+        if tx.send(Ok((std::time::Instant::now(), header, body))).is_err() {
+            break;
+        }
+    });
+    let interpolation = match interpolation {
+        InterpolationArg::Nn => sonotrack_host::plus::Interpolation::NearestNeighbor,
+        InterpolationArg::Linear => sonotrack_host::plus::Interpolation::Linear,
+    };
+    let mut volume = sonotrack_host::live::LiveVolume::new(spacing, interpolation);
+    let (mut lags_ms, mut skipped, mut snapshots) = (Vec::new(), 0usize, 0usize);
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap());
+    let write = |path: &std::path::Path, v: &sonotrack_host::live::LiveVolume| -> Result<bool, String> {
+        let Some((g, values)) = v.snapshot() else { return Ok(false) };
+        sonotrack_host::metaimage::write_nrrd(path, g.dims, g.spacing, g.origin, &values).map_err(|e| e.to_string())?;
+        Ok(true)
+    };
+    loop {
+        if snap.swap(false, Ordering::Relaxed) {
+            let p = out.join(format!("snapshot-{snapshots:03}.nrrd"));
+            if write(&p, &volume)? {
+                bar.println(format!("snapshot {} ({} frames)", p.display(), volume.frames));
+                snapshots += 1;
+            }
+        }
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let (arrived, header, body) = match rx.recv_timeout(std::time::Duration::from_millis(100)) {
+            Ok(m) => m?,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        let m = igtl::parse(&header, &body).map_err(|e| format!("{connect}: {e}"))?;
+        if m.kind != "IMAGE" {
+            continue;
+        }
+        let image = match igtl::parse_image(&header, &body) {
+            Ok(i) => i,
+            Err(e) => {
+                skipped += 1;
+                bar.println(format!("{connect}: IMAGE {}: {e}; skipped", m.device));
+                continue;
+            }
+        };
+        let t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
+        volume.add(&sonotrack_host::compound::Frame {
+            pixels: &image.pixels,
+            width: image.width,
+            height: image.height,
+            t_reference_pixel: t,
+        });
+        lags_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
+        bar.set_message(format!("{} frames, {:.0} MiB", volume.frames, volume.bytes() as f64 / 1048576.0));
+        bar.tick();
+    }
+    bar.finish_and_clear();
+    let final_path = out.join("volume.nrrd");
+    let wrote = write(&final_path, &volume)?;
+    lags_ms.sort_by(f64::total_cmp);
+    let q = |p: f64| lags_ms.get(((lags_ms.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN);
+    println!(
+        "{}: {} frames compounded ({} skipped), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        if wrote { final_path.display().to_string() } else { "no volume (no frame came)".into() },
+        volume.frames,
+        skipped,
+        snapshots,
+        q(0.5),
+        q(0.99),
+        lags_ms.last().copied().unwrap_or(f64::NAN)
+    );
+    Ok(())
 }
 
 fn eval(session: &std::path::Path, spacing: f64, out_dir: Option<&std::path::Path>, json: bool, threads: usize) -> Result<(), String> {
@@ -273,6 +391,7 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
+        Command::Live { connect, out, spacing, interpolation } => live(connect, out, *spacing, *interpolation),
         Command::Eval { session, spacing, out_dir, json, threads } => eval(session, *spacing, out_dir.as_deref(), *json, *threads),
         Command::Reconstruct { plus_config, sequence, session, poses, spacing, interpolation, fill_holes, out, threads } => {
             reconstruct(ReconstructArgs {

@@ -151,6 +151,61 @@ pub fn parse(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<Received, ParseE
     Ok(Received { kind: text(&header[2..14]), device: text(&header[14..34]), stamp, body_size: body.len() as u64, metadata })
 }
 
+/// An IMAGE message's 8-bit frame and where it lies, as a client reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReceivedImage {
+    pub width: usize,
+    pub height: usize,
+    pub pixels: Vec<u8>,
+    /// From pixel (column, row, 0, 1) to the reference frame, mm: the protocol's scaled axes and
+    /// its image centre, moved to the centre of pixel (0, 0).
+    pub t_reference_pixel: [[f64; 4]; 4],
+}
+
+/// Reads an IMAGE body (header version 2: after the extended header, before the metadata): one
+/// 8-bit component, one slice.
+pub fn parse_image(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<ReceivedImage, ParseError> {
+    let bad = |w: String| ParseError::Malformed(w);
+    let be16 = |b: &[u8], at: usize| {
+        b.get(at..at + 2).map(|x| u16::from_be_bytes([x[0], x[1]]) as usize).ok_or_else(|| bad("IMAGE cut short".into()))
+    };
+    let (mut start, mut end) = (0, body.len());
+    if u16::from_be_bytes([header[0], header[1]]) >= 2 {
+        let ext = be16(body, 0)?;
+        let meta_header = be16(body, 2)?;
+        let meta =
+            body.get(4..8).map(|x| u32::from_be_bytes([x[0], x[1], x[2], x[3]]) as usize).ok_or_else(|| bad("IMAGE cut short".into()))?;
+        start = ext;
+        end = body
+            .len()
+            .checked_sub(meta_header + meta)
+            .filter(|&e| e >= start)
+            .ok_or_else(|| bad("IMAGE metadata larger than the body".into()))?;
+    }
+    let c = &body[start..end];
+    if c.len() < 72 {
+        return Err(bad(format!("IMAGE content of {} bytes, the image header alone is 72", c.len())));
+    }
+    let (components, scalar) = (c[2], c[3]);
+    if components != 1 || scalar != 3 {
+        return Err(bad(format!("IMAGE with {components} components of scalar type {scalar}: only 8-bit grey (1, uint8) is read")));
+    }
+    let (w, h, d) = (be16(c, 6)?, be16(c, 8)?, be16(c, 10)?);
+    if d != 1 {
+        return Err(bad(format!("IMAGE of {d} slices: only single frames are read")));
+    }
+    let f = |k: usize| f32::from_be_bytes([c[12 + 4 * k], c[13 + 4 * k], c[14 + 4 * k], c[15 + 4 * k]]) as f64;
+    let pixels = c.get(72..72 + w * h).ok_or_else(|| bad(format!("IMAGE {w}x{h} with {} pixel bytes", c.len() - 72)))?.to_vec();
+    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    let mut m = [[0.0; 4]; 4];
+    for row in 0..3 {
+        let (ax, ay, az, centre) = (f(row), f(3 + row), f(6 + row), f(9 + row));
+        m[row] = [ax, ay, az, centre - cx * ax - cy * ay];
+    }
+    m[3] = [0.0, 0.0, 0.0, 1.0];
+    Ok(ReceivedImage { width: w, height: h, pixels, t_reference_pixel: m })
+}
+
 fn push_f32(out: &mut Vec<u8>, v: f64) {
     out.extend_from_slice(&(v as f32).to_be_bytes());
 }
@@ -271,6 +326,11 @@ mod tests {
         let mut damaged = m[HEADER_SIZE..].to_vec();
         damaged[20] ^= 1;
         assert!(parse(&header, &damaged).is_err());
+        let back = parse_image(&header, &m[HEADER_SIZE..]).unwrap();
+        assert_eq!((back.width, back.height, back.pixels.as_slice()), (2, 2, &[1u8, 2, 3, 4][..]));
+        // Identity pose, 0.1 mm pixels: pixel (1, 0) lies at x = 0.1 mm.
+        let m4 = back.t_reference_pixel;
+        assert!((m4[0][0] - 0.1).abs() < 1e-7 && m4[0][3].abs() < 1e-7 && (m4[1][1] - 0.1).abs() < 1e-7, "{m4:?}");
         let plain = status("Tracking", 0, 2, 1, "OK", "fine");
         let header: [u8; HEADER_SIZE] = plain[..HEADER_SIZE].try_into().unwrap();
         assert!(parse(&header, &plain[HEADER_SIZE..]).unwrap().metadata.is_empty());

@@ -1,0 +1,91 @@
+//! `sonotrack-host live` against an OpenIGTLink server in the test, streaming a simulated
+//! session's US frames with their true poses as the edge does (IMAGE placed by ImageToReference,
+//! TRANSFORMs and STATUS between them) at 30 frames/s: every frame is compounded, the lag stays
+//! under 100 ms, a snapshot is written on SIGUSR1 while the stream goes on, and the final volume
+//! is the one the library compounds from the same frames.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::simulate;
+use sonotrack_host::compound::Frame;
+use sonotrack_host::live::LiveVolume;
+use sonotrack_host::plus::Interpolation;
+use sonotrack_host::session::{session_frames, PoseSource};
+use sonotrack_shared::igtl;
+use sonotrack_shared::session::Session;
+
+#[test]
+fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("c.mcap");
+    simulate(&SimConfig::new(Pattern::C, 7, 3.0), &input, None).unwrap();
+    let session = Session::open(&input).unwrap();
+    let spacing = session.calibration().unwrap().ultrasound.pixel_spacing_mm;
+    let sf = session_frames(&session, PoseSource::GroundTruth).unwrap();
+    assert!(sf.pixels.len() > 80);
+
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let out = dir.join("live");
+    let mut client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &format!("127.0.0.1:{port}"), "--spacing", "0.3", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (mut socket, _) = listener.accept().unwrap();
+    let begun = Instant::now();
+    let mut id = 0;
+    for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
+        // The recorded pace: one frame every 33 ms.
+        let due = Duration::from_micros(33_333 * k as u64);
+        if let Some(wait) = due.checked_sub(begun.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        let t = k as i64 * 33_333_333;
+        let frame = igtl::ImageFrame { width: sf.width as u16, height: sf.height as u16, pixels, spacing_mm: spacing };
+        id += 3;
+        socket.write_all(&igtl::status("Tracking", t, id, 1, "OK", "tracking")).unwrap();
+        socket.write_all(&igtl::transform("ImageToReference", t, id + 1, pose)).unwrap();
+        socket.write_all(&igtl::image("Image_Reference", t, id + 2, &frame, pose)).unwrap();
+        if k == sf.pixels.len() / 2 {
+            // SAFETY: kill only signals the process this test started.
+            unsafe { libc::kill(client.id() as i32, libc::SIGUSR1) };
+        }
+    }
+    drop(socket);
+    let waited = Instant::now();
+    let status = client.wait().unwrap();
+    assert!(status.success());
+    assert!(waited.elapsed() < Duration::from_secs(3), "the final volume came {:?} after the stream ended", waited.elapsed());
+    let mut printed = String::new();
+    std::io::Read::read_to_string(client.stdout.as_mut().unwrap(), &mut printed).unwrap();
+    println!("{printed}");
+    assert!(printed.contains(&format!("{} frames compounded (0 skipped)", sf.pixels.len())), "{printed}");
+    let p99: f64 = printed.split("p99 ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(p99 < 100.0, "lag p99 {p99} ms");
+    assert!(out.join("snapshot-000.nrrd").exists(), "a snapshot on SIGUSR1");
+
+    // The same frames through the library, as the IMAGE messages carry them (f32 matrices).
+    let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
+    for (pixels, pose) in sf.pixels.iter().zip(&sf.t_board_image) {
+        let frame = igtl::ImageFrame { width: sf.width as u16, height: sf.height as u16, pixels, spacing_mm: spacing };
+        let m = igtl::image("x", 0, 0, &frame, pose);
+        let header: [u8; igtl::HEADER_SIZE] = m[..igtl::HEADER_SIZE].try_into().unwrap();
+        let back = igtl::parse_image(&header, &m[igtl::HEADER_SIZE..]).unwrap();
+        let t = nalgebra::Matrix4::from_fn(|r, c| back.t_reference_pixel[r][c]);
+        expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: t });
+    }
+    let (g, values) = expected.snapshot().unwrap();
+    let file = std::fs::read(out.join("volume.nrrd")).unwrap();
+    let header_end = file.windows(2).position(|w| w == b"\n\n").unwrap() + 2;
+    let header = String::from_utf8_lossy(&file[..header_end]);
+    assert!(header.contains(&format!("sizes: {} {} {}", g.dims[0], g.dims[1], g.dims[2])), "{header}");
+    assert!(file[header_end..] == values[..], "the live volume is the library's");
+    std::fs::remove_dir_all(&dir).ok();
+}
