@@ -22,6 +22,10 @@ pub struct Evaluation {
     pub frames_edge: usize,
     pub edge: (Volume, Mesh),
     pub truth: (Volume, Mesh),
+    /// Per paired frame: the image centre, true and the edge's (board frame, mm).
+    pub centres: Vec<([f64; 3], [f64; 3])>,
+    /// Each edge-surface vertex's distance to the true surface, mm.
+    pub surface_distances: Vec<f64>,
 }
 
 /// Room around the true frames for the edge's, which may stray a little.
@@ -67,6 +71,8 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
     let (reference, estimate): (Vec<_>, Vec<_>) =
         edge.sequences.iter().zip(&edge.t_board_image).filter_map(|(s, p)| by_seq.get(s).map(|t| (t * centre, p * centre))).unzip();
     let trajectory = trajectory_metrics(&reference, &estimate, DEFAULT_TAU_MM).map_err(|x| format!("{}: {x}", session.file))?;
+    let xyz = |p: &Isometry3<f64>| [p.translation.x, p.translation.y, p.translation.z];
+    let centres = reference.iter().zip(&estimate).map(|(r, e)| (xyz(r), xyz(e))).collect();
     // One grid for both: around the true frames, with room.
     let clip = Clip::from_rectangle([0, 0], [0, 0], truth.width, truth.height);
     let mut grid = grid_around(&frames(&truth), &clip, [spacing_mm; 3]).expect("frames");
@@ -79,5 +85,24 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
     let p = label_volume(&grid, &edge, threads);
     let inside = |v: &Volume| v.values.iter().map(|&x| x > 127).collect::<Vec<bool>>();
     let reconstruction = reconstruction_metrics(&p.1, &t.1, &inside(&p.0), &inside(&t.0));
-    Ok(Evaluation { trajectory, reconstruction, grid, frames_true: truth.pixels.len(), frames_edge: edge.pixels.len(), edge: p, truth: t })
+    let tree = crate::surface::KdTree::new(t.1.vertices());
+    let surface_distances = p.1.vertices().iter().map(|v| tree.nearest(v)).collect();
+    Ok(Evaluation {
+        trajectory,
+        reconstruction,
+        grid,
+        frames_true: truth.pixels.len(),
+        frames_edge: edge.pixels.len(),
+        edge: p,
+        truth: t,
+        centres,
+        surface_distances,
+    })
+}
+
+/// The B-mode volume with the edge's poses on the evaluation's grid (for the report's slices).
+pub fn bmode_volume(session: &Session, grid: &Grid, threads: usize) -> Result<Volume, String> {
+    let sf = frames_of(session, topics::US_IMAGE, PoseSource::Edge).map_err(|e| e.to_string())?;
+    let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
+    Ok(paste(grid, &frames(&sf), &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise())
 }

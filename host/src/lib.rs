@@ -7,6 +7,7 @@
 //! - [`surface`]: isosurfaces (STL, PLY) and the paper's reconstruction metrics;
 //! - [`live`]: a volume that grows as frames arrive (bricks made on demand);
 //! - [`evaluate`]: a tracked session against its ground truth, the paper's metrics;
+//! - [`report`]: `eval`'s HTML page and figures;
 //! - [`reconstruct`]: a PLUS sequence and configuration through the compounding, as PLUS does it.
 
 pub mod compound;
@@ -15,5 +16,6 @@ pub mod live;
 pub mod metaimage;
 pub mod plus;
 pub mod reconstruct;
+pub mod report;
 pub mod session;
 pub mod surface;

@@ -103,6 +103,9 @@ enum Command {
         /// Also write both vessel volumes (NRRD) and surfaces (STL, PLY) here.
         #[arg(long)]
         out_dir: Option<PathBuf>,
+        /// Also write an HTML report with figures here (index.html).
+        #[arg(long)]
+        report: Option<PathBuf>,
         /// One JSON object instead of text.
         #[arg(long)]
         json: bool,
@@ -213,7 +216,14 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
     Ok(())
 }
 
-fn eval(session: &std::path::Path, spacing: f64, out_dir: Option<&std::path::Path>, json: bool, threads: usize) -> Result<(), String> {
+fn eval(
+    session: &std::path::Path,
+    spacing: f64,
+    out_dir: Option<&std::path::Path>,
+    report: Option<&std::path::Path>,
+    json: bool,
+    threads: usize,
+) -> Result<(), String> {
     if !(spacing > 0.0) {
         return Err(format!("--spacing {spacing}: a positive voxel size in mm"));
     }
@@ -229,6 +239,15 @@ fn eval(session: &std::path::Path, spacing: f64, out_dir: Option<&std::path::Pat
             io(dir.join(format!("vessels_{name}.stl")), mesh.write_stl(&dir.join(format!("vessels_{name}.stl"))))?;
             io(dir.join(format!("vessels_{name}.ply")), mesh.write_ply(&dir.join(format!("vessels_{name}.ply"))))?;
         }
+    }
+    if let Some(dir) = report {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_message("compounding the B-mode volume and drawing the report");
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        let bmode = sonotrack_host::evaluate::bmode_volume(&s, &ev.grid, threads)?;
+        let page = sonotrack_host::report::write(dir, &session.display().to_string(), &ev, &bmode)?;
+        bar.finish_and_clear();
+        eprintln!("report: {}", page.display());
     }
     let t = &ev.trajectory;
     let r = &ev.reconstruction;
@@ -392,7 +411,9 @@ fn main() -> ExitCode {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
         Command::Live { connect, out, spacing, interpolation } => live(connect, out, *spacing, *interpolation),
-        Command::Eval { session, spacing, out_dir, json, threads } => eval(session, *spacing, out_dir.as_deref(), *json, *threads),
+        Command::Eval { session, spacing, out_dir, report, json, threads } => {
+            eval(session, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
+        }
         Command::Reconstruct { plus_config, sequence, session, poses, spacing, interpolation, fill_holes, out, threads } => {
             reconstruct(ReconstructArgs {
                 plus_config: plus_config.as_deref(),

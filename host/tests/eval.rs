@@ -64,6 +64,23 @@ fn eval_scores_known_pose_errors_as_they_are() {
     let hd = r["hd_surf_mm"].as_f64().unwrap();
     assert!((0.45..0.75).contains(&hd), "a 0.5 mm shift: HD_surf {hd}");
     assert!(r["dice"].as_f64().unwrap() < 0.95 && r["dice"].as_f64().unwrap() > 0.5, "{r}");
+    // The report: the page with the tables and every figure it shows, drawn as PNG.
+    let report = dir.join("report");
+    let o = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .arg("eval")
+        .arg(&shifted)
+        .args(["--spacing", "0.2", "--report"])
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(report.join("index.html")).unwrap();
+    assert!(page.contains(&format!("{:.4}", r["dice"].as_f64().unwrap())), "the page shows the Dice printed");
+    for img in page.split("<img src=\"").skip(1).map(|s| s.split('"').next().unwrap()) {
+        let png = std::fs::read(report.join(img)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{img}");
+    }
+    assert_eq!(page.matches("<img ").count(), 5);
     // The paper's trajectory metrics align both trajectories to their first frames: a constant
     // shift is no trajectory error at all, only the reconstruction shows it.
     assert!(s["trajectory"]["md_mm"].as_f64().unwrap() < 1e-9, "{s}");
