@@ -67,6 +67,14 @@ enum Command {
         /// With --session: fill holes with PLUS's STICK kernel (length limit 9 voxels).
         #[arg(long)]
         fill_holes: bool,
+        /// With --session: compound segmentation masks instead of the B-mode: `gt` (the
+        /// simulator's /gt/us_label) or a folder of NNNNNN.png (8-bit, 255 inside, named by the
+        /// US frame's sequence number).
+        #[arg(long)]
+        labels: Option<String>,
+        /// Also write the isosurface at half the mask level (127.5) as STL (.stl) or PLY (.ply).
+        #[arg(long)]
+        surface: Option<PathBuf>,
         /// .mha (MetaImage) or .nrrd.
         #[arg(long)]
         out: PathBuf,
@@ -299,6 +307,8 @@ struct ReconstructArgs<'a> {
     spacing: Option<f64>,
     interpolation: InterpolationArg,
     fill_holes: bool,
+    labels: Option<&'a str>,
+    surface: Option<&'a std::path::Path>,
     out: &'a std::path::Path,
     threads: usize,
 }
@@ -321,7 +331,18 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
                 Poses::Edge => PoseSource::Edge,
                 Poses::Gt => PoseSource::GroundTruth,
             };
-            let sf = session_frames(&s, source).map_err(|e| e.to_string())?;
+            let mut sf = match a.labels {
+                Some("gt") => sonotrack_host::session::frames_of(&s, sonotrack_shared::session::topics::GT_US_LABEL, source),
+                _ => session_frames(&s, source),
+            }
+            .map_err(|e| e.to_string())?;
+            if let Some(dir) = a.labels.filter(|l| *l != "gt") {
+                let missing = sonotrack_host::session::use_masks(&mut sf, std::path::Path::new(dir)).map_err(|e| e.to_string())?;
+                if sf.pixels.is_empty() {
+                    return Err(format!("{dir}: no mask for any US frame (expected NNNNNN.png by sequence number)"));
+                }
+                eprintln!("{dir}: masks for {} frames, {missing} frames without one left out", sf.pixels.len());
+            }
             let frames: Vec<sonotrack_host::compound::Frame> = sf
                 .pixels
                 .iter()
@@ -358,6 +379,18 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
         _ => sonotrack_host::metaimage::MetaImage::write_volume(out, g.dims, g.spacing, g.origin, &r.values),
     }
     .map_err(|e| e.to_string())?;
+    if let Some(path) = a.surface {
+        let values: Vec<f32> = r.values.iter().map(|&v| v as f32).collect();
+        // Only where frames reached (or holes were filled): a gap is not a border.
+        let known: Vec<bool> = r.reached.iter().zip(&r.values).map(|(h, v)| *h || *v > 0).collect();
+        let mesh = sonotrack_host::surface::isosurface(&g, &values, 127.5, Some(&known));
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("ply") => mesh.write_ply(path),
+            _ => mesh.write_stl(path),
+        }
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("{}: {} triangles", path.display(), mesh.triangles.len());
+    }
     println!(
         "{}: {} frames ({} left out: no valid pose), {}x{}x{} voxels at {:?} mm, origin {:.4?}; {} voxels reached, {} holes filled; read {:.2} s, compounded {:.3} s",
         out.display(),
@@ -414,19 +447,31 @@ fn main() -> ExitCode {
         Command::Eval { session, spacing, out_dir, report, json, threads } => {
             eval(session, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
         }
-        Command::Reconstruct { plus_config, sequence, session, poses, spacing, interpolation, fill_holes, out, threads } => {
-            reconstruct(ReconstructArgs {
-                plus_config: plus_config.as_deref(),
-                sequence: sequence.as_deref(),
-                session: session.as_deref(),
-                poses: *poses,
-                spacing: *spacing,
-                interpolation: *interpolation,
-                fill_holes: *fill_holes,
-                out,
-                threads: *threads,
-            })
-        }
+        Command::Reconstruct {
+            plus_config,
+            sequence,
+            session,
+            poses,
+            spacing,
+            interpolation,
+            fill_holes,
+            labels,
+            surface,
+            out,
+            threads,
+        } => reconstruct(ReconstructArgs {
+            plus_config: plus_config.as_deref(),
+            sequence: sequence.as_deref(),
+            session: session.as_deref(),
+            poses: *poses,
+            spacing: *spacing,
+            interpolation: *interpolation,
+            fill_holes: *fill_holes,
+            labels: labels.as_deref(),
+            surface: surface.as_deref(),
+            out,
+            threads: *threads,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

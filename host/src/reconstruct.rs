@@ -12,6 +12,8 @@ use crate::plus::{resolve, PlusConfig, PlusError, ReconstructionConfig, TrackedS
 pub struct Reconstruction {
     pub grid: Grid,
     pub values: Vec<u8>,
+    /// Voxels a pixel reached.
+    pub reached: Vec<bool>,
     pub frames_used: usize,
     /// Frames left out: no valid `ImageToReference` (a transform whose status is not OK).
     pub frames_skipped: usize,
@@ -70,7 +72,7 @@ pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> R
     let voxels_hit = volume.hit.iter().filter(|&&h| h).count();
     let values = if r.fill_holes.is_empty() { volume.values.clone() } else { fill_holes(&volume, &r.fill_holes) };
     let holes_filled = values.iter().zip(&volume.hit).filter(|(v, h)| !**h && **v > 0).count();
-    Ok(Reconstruction { grid, values, frames_used: frames.len(), frames_skipped: 0, voxels_hit, holes_filled })
+    Ok(Reconstruction { grid, values, reached: volume.hit, frames_used: frames.len(), frames_skipped: 0, voxels_hit, holes_filled })
 }
 
 /// Refuses a grid the machine cannot hold (sums and weights, 8 bytes a voxel, and the output).

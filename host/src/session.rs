@@ -102,3 +102,50 @@ pub fn frames_of(session: &Session, image_topic: &str, poses: PoseSource) -> Res
     }
     Ok(out)
 }
+
+/// Why user-supplied masks could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum MaskError {
+    #[error("{file}: {what}")]
+    Mask { file: String, what: String },
+}
+
+/// Puts each frame's mask in place of its pixels: `dir/NNNNNN.png` (the frame's sequence number,
+/// six digits), 8-bit grey, the frame's size, 255 inside. Frames without a mask are left out and
+/// counted; returns how many.
+pub fn use_masks(sf: &mut SessionFrames, dir: &std::path::Path) -> Result<usize, MaskError> {
+    let mut kept = 0;
+    let mut missing = 0;
+    for k in 0..sf.pixels.len() {
+        let path = dir.join(format!("{:06}.png", sf.sequences[k]));
+        let file = path.display().to_string();
+        let bad = |what: String| MaskError::Mask { file: file.clone(), what };
+        let Ok(f) = std::fs::File::open(&path) else {
+            missing += 1;
+            continue;
+        };
+        let mut decoder = png::Decoder::new(std::io::BufReader::new(f));
+        decoder.set_transformations(png::Transformations::EXPAND);
+        let mut reader = decoder.read_info().map_err(|e| bad(format!("PNG: {e}")))?;
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).map_err(|e| bad(format!("PNG: {e}")))?;
+        if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Eight {
+            return Err(bad(format!("{:?} {:?}: expected an 8-bit grey mask", info.color_type, info.bit_depth)));
+        }
+        if (info.width as usize, info.height as usize) != (sf.width, sf.height) {
+            return Err(bad(format!("{}x{}: the US frames are {}x{}", info.width, info.height, sf.width, sf.height)));
+        }
+        buf.truncate(sf.width * sf.height);
+        sf.pixels[kept] = buf;
+        sf.t_board_pixel[kept] = sf.t_board_pixel[k];
+        sf.sequences[kept] = sf.sequences[k];
+        sf.t_board_image[kept] = sf.t_board_image[k];
+        kept += 1;
+    }
+    sf.pixels.truncate(kept);
+    sf.t_board_pixel.truncate(kept);
+    sf.sequences.truncate(kept);
+    sf.t_board_image.truncate(kept);
+    sf.without_pose += missing;
+    Ok(missing)
+}

@@ -53,3 +53,60 @@ fn a_session_with_true_poses_becomes_a_volume_simpleitk_reads() {
     assert!(!o.status.success() && err.contains("/sonotrack/image_pose"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn user_masks_in_png_become_a_label_volume_and_a_surface() {
+    use sonotrack_shared::session::msgs::Image;
+    use sonotrack_shared::session::{topics, Session};
+    let dir = std::env::temp_dir().join(format!("sonotrack-masks-{}", std::process::id()));
+    let masks = dir.join("masks");
+    std::fs::create_dir_all(&masks).unwrap();
+    let input = dir.join("c.mcap");
+    simulate(&SimConfig::new(Pattern::C, 8, 2.0), &input, None).unwrap();
+    // The simulator's masks as a user would hand them over: one PNG per frame, every other frame.
+    let s = Session::open(&input).unwrap();
+    let labels = s.decode::<Image>(topics::GT_US_LABEL).unwrap();
+    for (m, img) in labels.iter().step_by(2) {
+        let f = std::fs::File::create(masks.join(format!("{:06}.png", m.sequence))).unwrap();
+        let mut e = png::Encoder::new(std::io::BufWriter::new(f), img.width, img.height);
+        e.set_color(png::ColorType::Grayscale);
+        e.set_depth(png::BitDepth::Eight);
+        e.write_header().unwrap().write_image_data(&img.data).unwrap();
+    }
+    let bin = env!("CARGO_BIN_EXE_sonotrack-host");
+    let run = |labels: &str, out: &str, surface: &str| {
+        Command::new(bin)
+            .args(["reconstruct", "--session"])
+            .arg(&input)
+            .args(["--poses", "gt", "--spacing", "0.3", "--labels", labels, "--surface"])
+            .arg(dir.join(surface))
+            .arg("--out")
+            .arg(dir.join(out))
+            .output()
+            .unwrap()
+    };
+    let o = run(masks.to_str().unwrap(), "user.nrrd", "user.ply");
+    let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{err}");
+    let n = labels.len();
+    assert!(err.contains(&format!("masks for {} frames, {} frames without one left out", n.div_ceil(2), n / 2)), "{err}");
+    let triangles = |text: &str| -> u64 {
+        text.lines().find(|l| l.contains("triangles")).unwrap().rsplit(": ").next().unwrap().split(' ').next().unwrap().parse().unwrap()
+    };
+    assert!(triangles(&out) > 1000, "{out}");
+    let ply = std::fs::read(dir.join("user.ply")).unwrap();
+    assert!(ply.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+    let o = run("gt", "gt.nrrd", "gt.stl");
+    assert!(o.status.success());
+    assert!(triangles(&String::from_utf8_lossy(&o.stdout)) > 1000);
+    // A mask of the wrong size is named.
+    let first = labels[0].0.sequence;
+    let f = std::fs::File::create(masks.join(format!("{first:06}.png"))).unwrap();
+    let mut e = png::Encoder::new(std::io::BufWriter::new(f), 4, 4);
+    e.set_color(png::ColorType::Grayscale);
+    e.write_header().unwrap().write_image_data(&[0; 16]).unwrap();
+    let o = run(masks.to_str().unwrap(), "bad.nrrd", "bad.stl");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains(&format!("{first:06}.png")) && err.contains("4x4"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
