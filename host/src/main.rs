@@ -235,7 +235,7 @@ fn eval(
     if !(spacing > 0.0) {
         return Err(format!("--spacing {spacing}: a positive voxel size in mm"));
     }
-    let s = Session::open(session).map_err(|e| e.to_string())?;
+    let s = open_session(session)?;
     let ev = sonotrack_host::evaluate::evaluate(&s, spacing, threads)?;
     if let Some(dir) = out_dir {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -326,7 +326,7 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
         (None, None, Some(session)) => {
             use sonotrack_host::session::{session_frames, PoseSource};
             let spacing = a.spacing.filter(|s| *s > 0.0).ok_or("--spacing: a positive voxel size in mm")?;
-            let s = sonotrack_shared::session::Session::open(session).map_err(|e| e.to_string())?;
+            let s = open_session(session)?;
             let source = match a.poses {
                 Poses::Edge => PoseSource::Edge,
                 Poses::Gt => PoseSource::GroundTruth,
