@@ -224,6 +224,16 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
     Ok(())
 }
 
+/// Reads a session with a spinner: a 30 s recording takes a second or two.
+fn open_session(path: &std::path::Path) -> Result<Session, String> {
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(format!("reading {}", path.display()));
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    let s = Session::open(path).map_err(|e| e.to_string());
+    bar.finish_and_clear();
+    s
+}
+
 fn eval(
     session: &std::path::Path,
     spacing: f64,
