@@ -189,7 +189,7 @@ impl Rows {
         } else if s < zl - margin || s >= zh + margin {
             return None;
         }
-        (xa <= xb).then(|| (xa as usize, xb as usize))
+        (xa <= xb).then_some((xa as usize, xb as usize))
     }
 }
 
