@@ -401,6 +401,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_gaussian_kernel_fills_a_hole_from_enough_known_neighbours() {
+        let grid = Grid { origin: [0.0; 3], spacing: [1.0; 3], dims: [5, 5, 5] };
+        let mut hit = vec![true; 125];
+        let values: Vec<u8> = (0..125).map(|i| if i % 2 == 0 { 100 } else { 110 }).collect();
+        hit[62] = false; // the centre
+        let volume = Volume { grid, values, hit };
+        let kernel = [HoleFilling::Gaussian { size: 3, stdev: 1.0, min_ratio: 0.5 }];
+        let filled = fill_holes(&volume, &kernel);
+        assert!((100..=110).contains(&filled[62]), "{}", filled[62]);
+        // Too few known voxels around: left a hole.
+        let sparse = Volume { grid, values: volume.values.clone(), hit: (0..125).map(|i| i % 5 == 0 && i != 62).collect() };
+        assert_eq!(fill_holes(&sparse, &kernel)[62], 0);
+    }
+
+    #[test]
     fn the_reciprocal_division_is_exact_for_every_running_mean_step() {
         for d in 1..=255u32 {
             for x in 0..=(255 + 255 * 254) {
@@ -452,6 +467,27 @@ pub fn fill_holes(volume: &Volume, kernels: &[HoleFilling]) -> Vec<u8> {
     let [nx, ny, nz] = volume.grid.dims;
     let at = |x: i64, y: i64, z: i64| (z as usize * ny + y as usize) * nx + x as usize;
     let inside = |x: i64, y: i64, z: i64| x >= 0 && y >= 0 && z >= 0 && x < nx as i64 && y < ny as i64 && z < nz as i64;
+    // Each Gaussian kernel's weights, as PLUS tabulates them (in single precision).
+    let weights: Vec<Vec<f32>> = kernels
+        .iter()
+        .map(|k| match *k {
+            HoleFilling::Gaussian { size, stdev, .. } => {
+                let range = (size - 1) as f32 / 2.0;
+                let divisor = stdev * stdev * 2.0;
+                let term = (2.0 * std::f32::consts::PI).powf(1.5) * stdev.powi(3);
+                let n = size as usize;
+                (0..n * n * n)
+                    .map(|i| {
+                        let (x, y, z) =
+                            ((i % n) as f64 - range as f64, ((i / n) % n) as f64 - range as f64, (i / (n * n)) as f64 - range as f64);
+                        let e = -(x * x / divisor as f64 + y * y / divisor as f64 + z * z / divisor as f64);
+                        (1.0f32 / term) * e.exp() as f32
+                    })
+                    .collect()
+            }
+            HoleFilling::Stick { .. } => Vec::new(),
+        })
+        .collect();
     let mut out = volume.values.clone();
     out.par_chunks_mut(nx * ny).enumerate().for_each(|(z, plane)| {
         for y in 0..ny {
@@ -461,9 +497,13 @@ pub fn fill_holes(volume: &Volume, kernels: &[HoleFilling]) -> Vec<u8> {
                     continue;
                 }
                 let mut filled = None;
-                for k in kernels {
-                    let HoleFilling::Stick { length_limit, sticks_to_use } = *k;
-                    filled = stick(volume, here, length_limit, sticks_to_use, &at, &inside);
+                for (k, kernel) in kernels.iter().enumerate() {
+                    filled = match *kernel {
+                        HoleFilling::Stick { length_limit, sticks_to_use } => {
+                            stick(volume, here, length_limit, sticks_to_use, &at, &inside)
+                        }
+                        HoleFilling::Gaussian { size, min_ratio, .. } => gaussian(volume, here, size, min_ratio, &weights[k], &at, &inside),
+                    };
                     if filled.is_some() {
                         break;
                     }
@@ -473,6 +513,34 @@ pub fn fill_holes(volume: &Volume, kernels: &[HoleFilling]) -> Vec<u8> {
         }
     });
     out
+}
+
+fn gaussian(
+    volume: &Volume,
+    (x, y, z): (i64, i64, i64),
+    size: i32,
+    min_ratio: f32,
+    kernel: &[f32],
+    at: &impl Fn(i64, i64, i64) -> usize,
+    inside: &impl Fn(i64, i64, i64) -> bool,
+) -> Option<u8> {
+    let r = ((size - 1) / 2) as i64;
+    let n = size as i64;
+    let (mut sum, mut weight, mut known) = (0.0f64, 0.0f64, 0usize);
+    for c in z - r..=z + r {
+        for b in y - r..=y + r {
+            for a in x - r..=x + r {
+                if !inside(a, b, c) || !volume.hit[at(a, b, c)] {
+                    continue;
+                }
+                let w = kernel[(n * n * (c - z + r) + n * (b - y + r) + (a - x + r)) as usize] as f64;
+                sum += volume.values[at(a, b, c)] as f64 * w;
+                weight += w;
+                known += 1;
+            }
+        }
+    }
+    (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| (sum / weight) as u8)
 }
 
 fn stick(

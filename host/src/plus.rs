@@ -114,6 +114,9 @@ pub enum HoleFilling {
     /// Up to 13 line directions through the hole; the best-scoring filled voxel pairs within
     /// `length_limit` are interpolated.
     Stick { length_limit: i32, sticks_to_use: usize },
+    /// The known voxels of a `size`^3 cube around the hole, weighted by a Gaussian of `stdev`
+    /// voxels; fills only when more than `min_ratio` of the cube is known.
+    Gaussian { size: i32, stdev: f32, min_ratio: f32 },
 }
 
 /// The `VolumeReconstruction` element.
@@ -257,7 +260,29 @@ impl PlusConfig {
                             sticks_to_use: int("NumberOfSticksToUse", Some(1))?.max(1) as usize,
                         });
                     }
-                    Some(t) => return Err(bad(format!("HoleFillingElement Type=\"{t}\" is not supported yet (STICK is)"))),
+                    Some("GAUSSIAN") => {
+                        for a in e.attributes() {
+                            if !["Type", "Size", "Stdev", "MinimumKnownVoxelsRatio"].contains(&a.name()) {
+                                return Err(bad(format!("HoleFillingElement Type=\"GAUSSIAN\": attribute {} is not supported", a.name())));
+                            }
+                        }
+                        let num = |name: &str| -> Result<f64, PlusError> {
+                            let v = e
+                                .attribute(name)
+                                .ok_or_else(|| bad(format!("HoleFillingElement Type=\"GAUSSIAN\": {name} is required")))?;
+                            v.parse().map_err(|_| bad(format!("HoleFillingElement {name}=\"{v}\": not a number")))
+                        };
+                        let size = num("Size")?;
+                        if size < 1.0 || size.fract() != 0.0 {
+                            return Err(bad(format!("HoleFillingElement Size=\"{size}\": a positive whole number of voxels")));
+                        }
+                        fill_holes.push(HoleFilling::Gaussian {
+                            size: size as i32,
+                            stdev: num("Stdev")? as f32,
+                            min_ratio: num("MinimumKnownVoxelsRatio")? as f32,
+                        });
+                    }
+                    Some(t) => return Err(bad(format!("HoleFillingElement Type=\"{t}\" is not supported yet (STICK and GAUSSIAN are)"))),
                     None => return Err(bad("HoleFillingElement without a Type".into())),
                 }
             }

@@ -59,7 +59,8 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
     let out = temp("never.mha");
     let cases = [
         (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" PixelRejectionThreshold=\"10\""), "PixelRejectionThreshold"),
-        (original.replace("Type=\"STICK\"", "Type=\"GAUSSIAN\""), "GAUSSIAN"),
+        (original.replace("Type=\"STICK\"", "Type=\"DISTANCE_WEIGHT_INVERSE\""), "DISTANCE_WEIGHT_INVERSE"),
+        (original.replace("Type=\"STICK\"", "Type=\"GAUSSIAN\""), "attribute StickLengthLimit is not supported"),
         (original.replace("Interpolation=\"NEAREST_NEIGHBOR\"", "Interpolation=\"CUBIC\""), "CUBIC"),
         (original.replace("OutputSpacing=\"0.5 0.5 0.5\"", "OutputSpacing=\"0.5 0.5\""), "OutputSpacing"),
         // No chain of transforms from Image to this frame.
