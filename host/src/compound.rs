@@ -129,6 +129,7 @@ pub fn paste(
             pool.install(|| {
                 voxels.par_chunks_mut(per * plane).enumerate().for_each(|(k, v)| {
                     let (z0, z1) = slab(k * per);
+                    first_touch(v);
                     for f in frames {
                         paste_nearest(grid, f, clip, compounding, positions, z0, z1, v);
                     }
@@ -141,6 +142,7 @@ pub fn paste(
             pool.install(|| {
                 voxels.par_chunks_mut(per * plane).enumerate().for_each(|(k, v)| {
                     let (z0, z1) = slab(k * per);
+                    first_touch(v);
                     for f in frames {
                         paste_linear(grid, f, clip, compounding, z0, z1, v);
                     }
@@ -149,6 +151,14 @@ pub fn paste(
             Accumulated::Linear { grid: *grid, voxels, compounding }
         }
     }
+}
+
+/// Writes a slab's zeros before any pixel is added. A freshly allocated buffer is the kernel's
+/// shared zero page until written; a first read-modify-write then faults twice, and the second
+/// fault flushes the TLB of every core (an interrupt to each): on this 2-core VM that was a tenth
+/// of the time of a trilinear paste. Written here, each page faults once, on the thread that owns it.
+fn first_touch<T: Copy + Default>(slab: &mut [T]) {
+    slab.fill(T::default());
 }
 
 /// The matrix from pixel (column, row, 0, 1) to continuous voxel index.
