@@ -153,10 +153,11 @@ pub fn paste(
     }
 }
 
-/// Writes a slab's zeros before any pixel is added. A freshly allocated buffer is the kernel's
-/// shared zero page until written; a first read-modify-write then faults twice, and the second
+/// Writes a slab's zeros before any pixel is added. A fresh allocation is mapped to the kernel's
+/// shared zero page on its first read; a first read-modify-write then faults twice, and the second
 /// fault flushes the TLB of every core (an interrupt to each): on this 2-core VM that was a tenth
-/// of the time of a trilinear paste. Written here, each page faults once, on the thread that owns it.
+/// of the time of a trilinear paste, and half of it on a 33 M-voxel grid. Written here, each page
+/// faults once, on the thread that owns it.
 fn first_touch<T: Copy + Default>(slab: &mut [T]) {
     slab.fill(T::default());
 }
