@@ -156,21 +156,29 @@ fn err(stream: Stream, e: impl std::fmt::Debug) -> BusError {
     BusError::Service { service: stream.service_name(), what: format!("{e:?}") }
 }
 
-/// The notifier of a service's companion event service.
+/// A service's companion event service (same name): publishers notify it after each send.
+fn open_event(node: &Node<ipc::Service>, service: &'static str, qos: &BusQos) -> Result<EventService, BusError> {
+    let name: ServiceName = service.try_into().map_err(|x| event_err(service, &x))?;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(2)
+        .max_listeners(qos.max_subscribers + 2)
+        .open_or_create()
+        .map_err(|x| event_err(service, &x))
+}
+
+type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+fn event_err(service: &'static str, x: &dyn std::fmt::Debug) -> BusError {
+    BusError::Service { service, what: format!("event: {x:?}") }
+}
+
 fn notifier(node: &Node<ipc::Service>, service: &'static str, qos: &BusQos) -> Result<Notifier<ipc::Service>, BusError> {
-    let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("event: {x:?}") };
-    let name: ServiceName = service.try_into().map_err(|x| e(&x))?;
-    let event =
-        node.service_builder(&name).event().max_notifiers(2).max_listeners(qos.max_subscribers + 2).open_or_create().map_err(|x| e(&x))?;
-    event.notifier_builder().create().map_err(|x| e(&x))
+    open_event(node, service, qos)?.notifier_builder().create().map_err(|x| event_err(service, &x))
 }
 
 fn listener(node: &Node<ipc::Service>, service: &'static str, qos: &BusQos) -> Result<Listener<ipc::Service>, BusError> {
-    let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("event: {x:?}") };
-    let name: ServiceName = service.try_into().map_err(|x| e(&x))?;
-    let event =
-        node.service_builder(&name).event().max_notifiers(2).max_listeners(qos.max_subscribers + 2).open_or_create().map_err(|x| e(&x))?;
-    event.listener_builder().create().map_err(|x| e(&x))
+    open_event(node, service, qos)?.listener_builder().create().map_err(|x| event_err(service, &x))
 }
 
 /// Wakes a node when any of its inputs has something new, or when the timeout passes.

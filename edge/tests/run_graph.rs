@@ -58,6 +58,23 @@ fn wait_for(rx: &std::sync::mpsc::Receiver<(Instant, String)>, seen: &mut Vec<(I
     panic!("no line with {what:?}; saw {seen:?}");
 }
 
+/// `run --replay INPUT --record REC` with the test's other arguments, its nodes' reports under
+/// DIR/nodes, stdout and stderr piped.
+fn start_run(input: &Path, rec: &Path, dir: &Path, args: &[&str]) -> Child {
+    Command::new(bin())
+        .args(["run", "--replay"])
+        .arg(input)
+        .arg("--record")
+        .arg(rec)
+        .args(args)
+        .arg("--run-dir")
+        .arg(dir.join("nodes"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 fn pid_of(line: &str) -> i32 {
     line.rsplit("pid ").next().unwrap().trim_end_matches(')').parse().unwrap()
 }
@@ -93,17 +110,7 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     let out = Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&tracked).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 
-    let mut run = Command::new(bin())
-        .args(["run", "--replay"])
-        .arg(&input)
-        .arg("--record")
-        .arg(&rec)
-        .args(["--igtl-port", "0", "--igtl-wait-clients", "1", "--speed", "1.0", "--run-dir"])
-        .arg(dir.join("nodes"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--igtl-wait-clients", "1", "--speed", "1.0"]);
     let rx = lines(run.stderr.take().unwrap());
     let mut seen = Vec::new();
     let (_, line) = wait_for(&rx, &mut seen, "OpenIGTLink on ");
@@ -187,17 +194,7 @@ fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops()
     let original = Session::open(&input).unwrap();
     let us_total = original.decode::<Image>(topics::US_IMAGE).unwrap().len() as u64;
 
-    let mut run = Command::new(bin())
-        .args(["run", "--replay"])
-        .arg(&input)
-        .arg("--record")
-        .arg(&rec)
-        .args(["--igtl-port", "0", "--speed", "1.0", "--run-dir"])
-        .arg(dir.join("nodes"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--speed", "1.0"]);
     let rx = lines(run.stderr.take().unwrap());
     let mut seen = Vec::new();
     let tracker = pid_of(&wait_for(&rx, &mut seen, "started tracker-left").1);
@@ -278,17 +275,7 @@ fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recor
     holder.set_timeout(Duration::from_millis(20)).unwrap();
     let port = slave.name().expect("the pty's path");
 
-    let mut run = Command::new(bin())
-        .args(["run", "--replay"])
-        .arg(&input)
-        .arg("--record")
-        .arg(&rec)
-        .args(["--igtl-port", "0", "--speed", "1.0", "--serial", &port, "--run-dir"])
-        .arg(dir.join("nodes"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--speed", "1.0", "--serial", &port]);
     let rx = lines(run.stderr.take().unwrap());
     // The holder: decodes every pose; presses the button after 30 poses (recording stops) and
     // after 60 (a new recording starts); a burst of line noise in between.
@@ -354,17 +341,7 @@ fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
     let dir = temp_dir("term");
     let (input, rec) = (dir.join("b.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::Backforth, 24, 3.0), &input, None).unwrap();
-    let mut run = Command::new(bin())
-        .args(["run", "--replay"])
-        .arg(&input)
-        .arg("--record")
-        .arg(&rec)
-        .args(["--igtl-port", "0", "--speed", "0.5", "--run-dir"])
-        .arg(dir.join("nodes"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--speed", "0.5"]);
     let rx = lines(run.stderr.take().unwrap());
     let mut seen = Vec::new();
     wait_for(&rx, &mut seen, "OpenIGTLink on ");

@@ -157,12 +157,7 @@ fn main() {
     };
     let session = sonotrack_shared::session::Session::open(&session_path).unwrap();
     let sf = sonotrack_host::session::session_frames(&session, sonotrack_host::session::PoseSource::GroundTruth).unwrap();
-    let frames: Vec<Frame> = sf
-        .pixels
-        .iter()
-        .zip(&sf.t_board_pixel)
-        .map(|(p, m)| Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m })
-        .collect();
+    let frames = sf.frames();
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
     let grid = grid_around(&frames, &clip, [0.25; 3]).unwrap();
     bench(&format!("simulated session {}", session_path.display()), &grid, &frames, &clip, args.runs);

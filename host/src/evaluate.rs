@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Translation3};
 use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_TAU_MM};
 use sonotrack_shared::session::{topics, Session};
 
-use crate::compound::{grid_around, paste, Clip, Frame, Grid, Positions, Volume};
+use crate::compound::{grid_around, paste, Clip, Grid, Positions, Volume};
 use crate::plus::{Compounding, Interpolation};
 use crate::session::{frames_of, PoseSource, SessionFrames};
 use crate::surface::{isosurface, reconstruction_metrics, Mesh, ReconstructionMetrics};
@@ -31,16 +31,8 @@ pub struct Evaluation {
 /// Room around the true frames for the edge's, which may stray a little.
 const PAD_MM: f64 = 2.0;
 
-fn frames(sf: &SessionFrames) -> Vec<Frame<'_>> {
-    sf.pixels
-        .iter()
-        .zip(&sf.t_board_pixel)
-        .map(|(p, m)| Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m })
-        .collect()
-}
-
 fn label_volume(grid: &Grid, sf: &SessionFrames, threads: usize) -> (Volume, Mesh) {
-    let fr = frames(sf);
+    let fr = sf.frames();
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
     let volume = paste(grid, &fr, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise();
     let values: Vec<f32> = volume.values.iter().map(|&v| v as f32).collect();
@@ -75,7 +67,7 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
     let centres = reference.iter().zip(&estimate).map(|(r, e)| (xyz(r), xyz(e))).collect();
     // One grid for both: around the true frames, with room.
     let clip = Clip::from_rectangle([0, 0], [0, 0], truth.width, truth.height);
-    let mut grid = grid_around(&frames(&truth), &clip, [spacing_mm; 3]).expect("frames");
+    let mut grid = grid_around(&truth.frames(), &clip, [spacing_mm; 3]).expect("frames");
     let pad = (PAD_MM / spacing_mm).ceil() as usize;
     for a in 0..3 {
         grid.origin[a] -= pad as f64 * spacing_mm;
@@ -104,5 +96,5 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
 pub fn bmode_volume(session: &Session, grid: &Grid, threads: usize) -> Result<Volume, String> {
     let sf = frames_of(session, topics::US_IMAGE, PoseSource::Edge).map_err(|e| e.to_string())?;
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
-    Ok(paste(grid, &frames(&sf), &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise())
+    Ok(paste(grid, &sf.frames(), &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise())
 }

@@ -353,12 +353,7 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
                 }
                 eprintln!("{dir}: masks for {} frames, {missing} frames without one left out", sf.pixels.len());
             }
-            let frames: Vec<sonotrack_host::compound::Frame> = sf
-                .pixels
-                .iter()
-                .zip(&sf.t_board_pixel)
-                .map(|(p, m)| sonotrack_host::compound::Frame { pixels: p, width: sf.width, height: sf.height, t_reference_pixel: *m })
-                .collect();
+            let frames = sf.frames();
             let settings = ReconstructionConfig {
                 spacing_mm: [spacing; 3],
                 clip_origin: [0, 0],

@@ -178,6 +178,9 @@ mod tests {
         std::fs::write(&p, b"NDims = 3\nDimSize = 2 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n").unwrap();
         let e = MetaImage::read(&p).unwrap_err().to_string();
         assert!(e.contains("DimSize") && e.contains("3 numbers"), "{e}");
+        std::fs::write(&p, [0xffu8, 0x00, 0x17, 0x80, 0x0a, 0x41]).unwrap();
+        let e = MetaImage::read(&p).unwrap_err().to_string();
+        assert!(e.contains("v.mha") && e.contains("key = value"), "garbage is named: {e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -38,6 +38,17 @@ pub struct SessionFrames {
     pub without_pose: usize,
 }
 
+impl SessionFrames {
+    /// The frames as the compounding takes them.
+    pub fn frames(&self) -> Vec<crate::compound::Frame<'_>> {
+        self.pixels
+            .iter()
+            .zip(&self.t_board_pixel)
+            .map(|(p, m)| crate::compound::Frame { pixels: p, width: self.width, height: self.height, t_reference_pixel: *m })
+            .collect()
+    }
+}
+
 pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFrames, SessionError> {
     frames_of(session, topics::US_IMAGE, poses)
 }

@@ -331,6 +331,12 @@ mod tests {
         // Identity pose, 0.1 mm pixels: pixel (1, 0) lies at x = 0.1 mm.
         let m4 = back.t_reference_pixel;
         assert!((m4[0][0] - 0.1).abs() < 1e-7 && m4[0][3].abs() < 1e-7 && (m4[1][1] - 0.1).abs() < 1e-7, "{m4:?}");
+        // An IMAGE cut short, or not an image at all, is an error, not garbage pixels.
+        let body = &m[HEADER_SIZE..];
+        assert!(parse_image(&header, &body[..40]).is_err());
+        let t = transform("ImageToReference", 0, 3, &Isometry3::identity());
+        let th: [u8; HEADER_SIZE] = t[..HEADER_SIZE].try_into().unwrap();
+        assert!(parse_image(&th, &t[HEADER_SIZE..]).is_err());
         let plain = status("Tracking", 0, 2, 1, "OK", "fine");
         let header: [u8; HEADER_SIZE] = plain[..HEADER_SIZE].try_into().unwrap();
         assert!(parse(&header, &plain[HEADER_SIZE..]).unwrap().metadata.is_empty());
