@@ -28,13 +28,15 @@ impl Grid {
     }
 }
 
-/// The pixels taken from every frame: columns `x0..=x1`, rows `y0..=y1`.
+/// The pixels taken from every frame: columns `x0..=x1`, rows `y0..=y1`, and of those only the
+/// ones at least `min_value` bright (PLUS's `PixelRejectionThreshold`; 0 takes all).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Clip {
     pub x0: usize,
     pub x1: usize,
     pub y0: usize,
     pub y1: usize,
+    pub min_value: u16,
 }
 
 impl Clip {
@@ -43,12 +45,17 @@ impl Clip {
     /// or before origin + size.
     pub fn from_rectangle(origin: [i64; 2], size: [i64; 2], width: usize, height: usize) -> Clip {
         if size[0] <= 0 || size[1] <= 0 {
-            return Clip { x0: 0, x1: width - 1, y0: 0, y1: height - 1 };
+            return Clip { x0: 0, x1: width - 1, y0: 0, y1: height - 1, min_value: 0 };
         }
         let span = |o: i64, s: i64, n: usize| ((o.max(0) as usize).min(n - 1), ((o + s).max(0) as usize).min(n - 1));
         let (x0, x1) = span(origin[0], size[0], width);
         let (y0, y1) = span(origin[1], size[1], height);
-        Clip { x0, x1, y0, y1 }
+        Clip { x0, x1, y0, y1, min_value: 0 }
+    }
+
+    /// PLUS's `PixelRejectionThreshold`: a pixel darker than it (strictly) is not pasted.
+    pub fn rejecting_below(self, threshold: f64) -> Clip {
+        Clip { min_value: threshold.ceil().clamp(0.0, 256.0) as u16, ..self }
     }
 }
 
@@ -267,7 +274,7 @@ fn paste_nearest(
         let s = rows.start(y);
         let fs = [fo[0] + y as i64 * fdy[0], fo[1] + y as i64 * fdy[1], fo[2] + y as i64 * fdy[2]];
         let mut put = |x: usize, i: i64, j: i64, k: i64| {
-            if i < 0 || j < 0 || i >= nx64 || j >= ny64 || k < z0i || k >= z1i {
+            if i < 0 || j < 0 || i >= nx64 || j >= ny64 || k < z0i || k >= z1i || (row[x] as u16) < clip.min_value {
                 return;
             }
             let at = ((k - z0i) as usize * ny + j as usize) * nx + i as usize;
@@ -334,6 +341,9 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
                 (1.0 - fx) * fy * fz,
                 fx * fy * fz,
             ];
+            if (row[x] as u16) < clip.min_value {
+                continue;
+            }
             let v = row[x] as f32;
             if b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx64 && b[1] + 1 < ny64 && b[2] >= z0i && b[2] + 1 < z1i {
                 // All eight inside this slab: no checks.
@@ -410,6 +420,23 @@ impl Accumulated {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pixels_darker_than_the_rejection_threshold_are_not_pasted() {
+        // Left half 5, right half 200; 1 mm pixels on a 1 mm grid.
+        let pixels: Vec<u8> = (0..8 * 4).map(|i| if i % 8 < 4 { 5 } else { 200 }).collect();
+        let frame = Frame { pixels: &pixels, width: 8, height: 4, t_reference_pixel: Matrix4::identity() };
+        let clip = Clip::from_rectangle([0, 0], [0, 0], 8, 4);
+        let grid = grid_around(&[frame], &clip, [1.0; 3]).unwrap();
+        for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
+            let all = paste(&grid, &[frame], &clip, interpolation, Compounding::Mean, Positions::Double, 1).normalise();
+            let bright =
+                paste(&grid, &[frame], &clip.rejecting_below(10.0), interpolation, Compounding::Mean, Positions::Double, 1).normalise();
+            assert_eq!(all.hit.iter().filter(|&&h| h).count(), 32, "{interpolation:?}");
+            assert_eq!(bright.hit.iter().filter(|&&h| h).count(), 16, "{interpolation:?}: only the bright half");
+            assert!(bright.values.iter().zip(&bright.hit).all(|(v, h)| !h || *v == 200));
+        }
+    }
 
     #[test]
     fn a_gaussian_kernel_fills_a_hole_from_enough_known_neighbours() {

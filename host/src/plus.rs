@@ -131,6 +131,8 @@ pub struct ReconstructionConfig {
     pub fill_holes: Vec<HoleFilling>,
     /// `Optimization="FULL"` (PLUS's default): fixed-point pixel positions, as PLUS computes them.
     pub fixed_point: bool,
+    /// Pixels darker than this are not pasted.
+    pub pixel_rejection_threshold: Option<f64>,
     pub image_frame: String,
     pub reference_frame: String,
 }
@@ -155,6 +157,7 @@ const ACCEPTED: &[&str] = &[
     "NumberOfThreads",
     "ImageCoordinateFrame",
     "ReferenceCoordinateFrame",
+    "PixelRejectionThreshold",
 ];
 
 impl PlusConfig {
@@ -295,6 +298,12 @@ impl PlusConfig {
             compounding,
             fill_holes,
             fixed_point,
+            pixel_rejection_threshold: match attr("PixelRejectionThreshold") {
+                None => None,
+                Some(v) => {
+                    Some(v.parse::<f64>().map_err(|_| bad(format!("VolumeReconstruction PixelRejectionThreshold=\"{v}\": not a number")))?)
+                }
+            },
             image_frame: attr("ImageCoordinateFrame").unwrap_or("Image").to_string(),
             reference_frame: attr("ReferenceCoordinateFrame").unwrap_or("Reference").to_string(),
         };

@@ -66,6 +66,10 @@ pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> R
     let Some(first) = frames.first() else { return Err("no frames to compound".into()) };
     let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, first.width, first.height);
     let grid = grid_around(frames, &clip, r.spacing_mm).expect("frames");
+    let clip = match r.pixel_rejection_threshold {
+        Some(t) => clip.rejecting_below(t),
+        None => clip,
+    };
     check_memory(&grid)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
     let volume = paste(&grid, frames, &clip, r.interpolation, r.compounding, positions, threads).normalise();
