@@ -179,11 +179,23 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
             break;
         }
         let (arrived, header, body) = match rx.recv_timeout(std::time::Duration::from_millis(100)) {
-            Ok(m) => m?,
+            Ok(Ok(m)) => m,
+            // The volume so far is still written: nothing compounded is lost with the stream.
+            Ok(Err(e)) => {
+                bar.println(format!("{connect}: {e}; the stream ended there"));
+                break;
+            }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
         };
-        let m = igtl::parse(&header, &body).map_err(|e| format!("{connect}: {e}"))?;
+        let m = match igtl::parse(&header, &body) {
+            Ok(m) => m,
+            Err(e) => {
+                skipped += 1;
+                bar.println(format!("{connect}: {e}; message skipped"));
+                continue;
+            }
+        };
         if m.kind != "IMAGE" {
             continue;
         }

@@ -1,8 +1,9 @@
 //! `sonotrack-host live` against an OpenIGTLink server in the test, streaming a simulated
 //! session's US frames with their true poses as the edge does (IMAGE placed by ImageToReference,
 //! TRANSFORMs and STATUS between them) at 30 frames/s: every frame is compounded, the lag stays
-//! under 100 ms, a snapshot is written on SIGUSR1 while the stream goes on, and the final volume
-//! is the one the library compounds from the same frames.
+//! under 100 ms, a snapshot is written on SIGUSR1 while the stream goes on, a damaged message is
+//! skipped and counted, a message cut off ends the stream without losing the volume, and the
+//! final volume is the one the library compounds from the same frames.
 
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -58,6 +59,13 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
             unsafe { libc::kill(client.id() as i32, libc::SIGUSR1) };
         }
     }
+    // A damaged message (its CRC fails) is skipped and counted; a message cut off by the end of
+    // the stream ends it; the volume so far is still written.
+    let frame = igtl::ImageFrame { width: sf.width as u16, height: sf.height as u16, pixels: &sf.pixels[0], spacing_mm: spacing };
+    let mut damaged = igtl::image("Image_Reference", 0, id + 3, &frame, &sf.t_board_image[0]);
+    damaged[igtl::HEADER_SIZE + 100] ^= 0x55;
+    socket.write_all(&damaged).unwrap();
+    socket.write_all(&damaged[..igtl::HEADER_SIZE + 10]).unwrap();
     drop(socket);
     let waited = Instant::now();
     let status = client.wait().unwrap();
@@ -66,7 +74,7 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
     let mut printed = String::new();
     std::io::Read::read_to_string(client.stdout.as_mut().unwrap(), &mut printed).unwrap();
     println!("{printed}");
-    assert!(printed.contains(&format!("{} frames compounded (0 skipped)", sf.pixels.len())), "{printed}");
+    assert!(printed.contains(&format!("{} frames compounded (1 skipped)", sf.pixels.len())), "{printed}");
     let p99: f64 = printed.split("p99 ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     assert!(p99 < 100.0, "lag p99 {p99} ms");
     assert!(out.join("snapshot-000.nrrd").exists(), "a snapshot on SIGUSR1");
