@@ -104,7 +104,10 @@ enum Command {
     /// from the simulator's masks with the edge's poses against the same with the true poses
     /// (HD_surf, Chamfer, Dice, Jaccard).
     Eval {
-        session: PathBuf,
+        /// One or more tracked sessions; with several, a summary over all of them at the end
+        /// (and per-session folders under --out-dir and --report).
+        #[arg(required = true)]
+        sessions: Vec<PathBuf>,
         /// Voxel size, mm.
         #[arg(long, default_value_t = 0.25)]
         spacing: f64,
@@ -253,7 +256,7 @@ fn eval(
     report: Option<&std::path::Path>,
     json: bool,
     threads: usize,
-) -> Result<(), String> {
+) -> Result<sonotrack_host::surface::ReconstructionMetrics, String> {
     if !(spacing > 0.0) {
         return Err(format!("--spacing {spacing}: a positive voxel size in mm"));
     }
@@ -289,7 +292,7 @@ fn eval(
             "reconstruction": r,
         });
         println!("{v}");
-        return Ok(());
+        return Ok(*r);
     }
     println!(
         "{}: {} frames with true poses, {} with the edge's; grid {}x{}x{} at {spacing} mm",
@@ -306,6 +309,48 @@ fn eval(
         "vessels: HD_surf {:.3} mm, Chamfer {:.3} mm, Dice {:.4}, Jaccard {:.4} ({} voxels with the edge's poses, {} with the true ones)",
         r.hd_surf_mm, r.chamfer_mm, r.dice, r.jaccard, r.voxels_predicted, r.voxels_reference
     );
+    Ok(*r)
+}
+
+/// `eval` over several sessions: each as alone, then the medians and ranges, and the issue's
+/// goals (Dice at least 0.90, HD_surf at most 1.0 mm) counted.
+fn eval_all(
+    sessions: &[PathBuf],
+    spacing: f64,
+    out_dir: Option<&std::path::Path>,
+    report: Option<&std::path::Path>,
+    json: bool,
+    threads: usize,
+) -> Result<(), String> {
+    let sub = |dir: Option<&std::path::Path>, s: &std::path::Path| -> Option<PathBuf> {
+        dir.map(|d| if sessions.len() > 1 { d.join(s.file_stem().unwrap_or_default()) } else { d.to_path_buf() })
+    };
+    let mut all = Vec::new();
+    for s in sessions {
+        all.push(eval(s, spacing, sub(out_dir, s).as_deref(), sub(report, s).as_deref(), json, threads)?);
+    }
+    if all.len() > 1 && !json {
+        let stat = |f: &dyn Fn(&sonotrack_host::surface::ReconstructionMetrics) -> f64| {
+            let mut v: Vec<f64> = all.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            (v[v.len() / 2], v[0], v[v.len() - 1])
+        };
+        println!("\nover {} sessions (median, min, max):", all.len());
+        for (name, (m, lo, hi)) in [
+            ("Dice", stat(&|r| r.dice)),
+            ("Jaccard", stat(&|r| r.jaccard)),
+            ("HD_surf mm", stat(&|r| r.hd_surf_mm)),
+            ("Chamfer mm", stat(&|r| r.chamfer_mm)),
+        ] {
+            println!("  {name:<11} {m:.4}  {lo:.4}  {hi:.4}");
+        }
+        let n = all.len();
+        println!(
+            "  Dice >= 0.90 in {} of {n}; HD_surf <= 1.0 mm in {} of {n}",
+            all.iter().filter(|r| r.dice >= 0.90).count(),
+            all.iter().filter(|r| r.hd_surf_mm <= 1.0).count()
+        );
+    }
     Ok(())
 }
 
@@ -462,8 +507,8 @@ fn main() -> ExitCode {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
         Command::Live { connect, out, spacing, interpolation } => live(connect, out, *spacing, *interpolation),
-        Command::Eval { session, spacing, out_dir, report, json, threads } => {
-            eval(session, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
+        Command::Eval { sessions, spacing, out_dir, report, json, threads } => {
+            eval_all(sessions, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
         }
         Command::Reconstruct {
             plus_config,
