@@ -64,6 +64,16 @@ fn eval_scores_known_pose_errors_as_they_are() {
     let hd = r["hd_surf_mm"].as_f64().unwrap();
     assert!((0.45..0.75).contains(&hd), "a 0.5 mm shift: HD_surf {hd}");
     assert!(r["dice"].as_f64().unwrap() < 0.95 && r["dice"].as_f64().unwrap() > 0.5, "{r}");
+    // Both at once: each, then the summary with the goals counted.
+    let o = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .arg("eval")
+        .arg(&exact)
+        .arg(&shifted)
+        .args(["--spacing", "0.2"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && text.contains("over 2 sessions") && text.contains("Dice >= 0.90 in 1 of 2"), "{text}");
     // The report: the page with the tables and every figure it shows, drawn as PNG.
     let report = dir.join("report");
     let o = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
