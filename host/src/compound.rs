@@ -30,13 +30,26 @@ impl Grid {
 
 /// The pixels taken from every frame: columns `x0..=x1`, rows `y0..=y1`, and of those only the
 /// ones at least `min_value` bright (PLUS's `PixelRejectionThreshold`; 0 takes all).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clip {
     pub x0: usize,
     pub x1: usize,
     pub y0: usize,
     pub y1: usize,
     pub min_value: u16,
+    /// A curvilinear probe's sector, within the rectangle.
+    pub fan: Option<Fan>,
+}
+
+/// PLUS's fan mask, in pixels: the sector between two angles from the vertical (degrees, either
+/// order) around `origin`, between two radii. As PLUS does, a pixel on the sector's edges is left
+/// out (one pixel in from each line and arc), and a fan of two zero angles is no fan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fan {
+    pub angles_deg: [f64; 2],
+    pub origin: [f64; 2],
+    pub radius_start: f64,
+    pub radius_stop: f64,
 }
 
 impl Clip {
@@ -45,12 +58,56 @@ impl Clip {
     /// or before origin + size.
     pub fn from_rectangle(origin: [i64; 2], size: [i64; 2], width: usize, height: usize) -> Clip {
         if size[0] <= 0 || size[1] <= 0 {
-            return Clip { x0: 0, x1: width - 1, y0: 0, y1: height - 1, min_value: 0 };
+            return Clip { x0: 0, x1: width - 1, y0: 0, y1: height - 1, min_value: 0, fan: None };
         }
         let span = |o: i64, s: i64, n: usize| ((o.max(0) as usize).min(n - 1), ((o + s).max(0) as usize).min(n - 1));
         let (x0, x1) = span(origin[0], size[0], width);
         let (y0, y1) = span(origin[1], size[1], height);
-        Clip { x0, x1, y0, y1, min_value: 0 }
+        Clip { x0, x1, y0, y1, min_value: 0, fan: None }
+    }
+
+    /// Within the rectangle, only the fan's sector.
+    pub fn with_fan(self, fan: Fan) -> Clip {
+        Clip { fan: (fan.angles_deg != [0.0, 0.0]).then_some(fan), ..self }
+    }
+
+    /// The runs of columns of row `y` that are pasted (at most two: a start radius can cut the
+    /// middle out of a row), as PLUS's row loop chooses them.
+    pub fn runs(&self, y: usize) -> [Option<(usize, usize)>; 2] {
+        if y < self.y0 || y > self.y1 {
+            return [None, None];
+        }
+        let (mut start, mut end) = (self.x0 as i64, self.x1 as i64);
+        let Some(f) = self.fan else { return [Some((self.x0, self.x1)), None] };
+        let (mut left, mut right) = (f.angles_deg[0].to_radians().tan(), f.angles_deg[1].to_radians().tan());
+        if left > right {
+            std::mem::swap(&mut left, &mut right);
+        }
+        let yy = y as f64 - f.origin[1];
+        let ox = f.origin[0];
+        start = start.max((left * yy + ox + 1.0).ceil() as i64);
+        end = end.min((right * yy + ox - 1.0).floor() as i64);
+        let stop = f.radius_stop * f.radius_stop - yy * yy;
+        if stop < 0.0 {
+            return [None, None];
+        }
+        let stop = stop.sqrt();
+        start = start.max((ox - stop + 1.0).ceil() as i64);
+        end = end.min((ox + stop - 1.0).floor() as i64);
+        let run = |a: i64, b: i64| (a <= b && b >= 0).then(|| (a.max(0) as usize, b as usize));
+        let inner = f.radius_start * f.radius_start - yy * yy;
+        if inner <= 0.0 {
+            return [run(start, end), None];
+        }
+        let inner = inner.sqrt();
+        let (skip_a, skip_b) = ((ox - inner + 1.0).ceil() as i64, (ox + inner - 1.0).floor() as i64);
+        if skip_a < start {
+            [run(start.max(skip_b + 1), end), None]
+        } else if skip_b > end {
+            [run(start, end.min(skip_a - 1)), None]
+        } else {
+            [run(start, skip_a - 1), run(skip_b + 1, end)]
+        }
     }
 
     /// PLUS's `PixelRejectionThreshold`: a pixel darker than it (strictly) is not pasted.
@@ -211,6 +268,18 @@ impl Rows {
     }
 }
 
+/// Every run of columns (row, first, last) that the clip takes and that may reach `[zl, zh)`.
+fn runs_in<'a>(clip: &'a Clip, rows: &'a Rows, zl: f64, zh: f64, margin: f64) -> impl Iterator<Item = (usize, usize, usize)> + 'a {
+    (clip.y0..=clip.y1).flat_map(move |y| {
+        let slab = rows.columns_in(y, clip, zl, zh, margin);
+        clip.runs(y).into_iter().flatten().filter_map(move |(a, b)| {
+            let (ca, cb) = slab?;
+            let (a, b) = (a.max(ca), b.min(cb));
+            (a <= b).then_some((y, a, b))
+        })
+    })
+}
+
 /// `floor(x / d)` for `x < 2^16`, `1 <= d <= 255`, without a division: `(x * M) >> 32` with
 /// `M = floor(2^32 / d) + 1` (checked over every case in a test).
 const RECIPROCALS: [u64; 256] = {
@@ -268,8 +337,7 @@ fn paste_nearest(
     };
     let [nx, ny, _] = grid.dims;
     let (nx64, ny64, z0i, z1i) = (nx as i64, ny as i64, z0 as i64, z1 as i64);
-    for y in clip.y0..=clip.y1 {
-        let Some((xa, xb)) = rows.columns_in(y, clip, z0 as f64 - 0.5, z1 as f64 - 0.5, margin) else { continue };
+    for (y, xa, xb) in runs_in(clip, &rows, z0 as f64 - 0.5, z1 as f64 - 0.5, margin) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
         let fs = [fo[0] + y as i64 * fdy[0], fo[1] + y as i64 * fdy[1], fo[2] + y as i64 * fdy[2]];
@@ -318,9 +386,8 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
     let plane = nx * ny;
     let (nx64, ny64, z0i, z1i) = (nx as i64, ny as i64, z0 as i64, z1 as i64);
     let offsets = [0, 1, nx, nx + 1, plane, plane + 1, plane + nx, plane + nx + 1];
-    for y in clip.y0..=clip.y1 {
-        // A pixel reaches the voxels below and above it in z.
-        let Some((xa, xb)) = rows.columns_in(y, clip, z0 as f64 - 1.0, z1 as f64, 1e-9) else { continue };
+    // A pixel reaches the voxels below and above it in z.
+    for (y, xa, xb) in runs_in(clip, &rows, z0 as f64 - 1.0, z1 as f64, 1e-9) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
         for x in xa..=xb {
@@ -436,6 +503,32 @@ mod tests {
             assert_eq!(bright.hit.iter().filter(|&&h| h).count(), 16, "{interpolation:?}: only the bright half");
             assert!(bright.values.iter().zip(&bright.hit).all(|(v, h)| !h || *v == 200));
         }
+    }
+
+    #[test]
+    fn a_fan_takes_its_sector_eroded_by_a_pixel_and_a_start_radius_cuts_rows() {
+        let clip = Clip::from_rectangle([0, 0], [0, 0], 200, 200).with_fan(Fan {
+            angles_deg: [30.0, -30.0],
+            origin: [100.0, 0.0],
+            radius_start: 40.0,
+            radius_stop: 150.0,
+        });
+        let taken = |x: usize, y: usize| clip.runs(y).iter().flatten().any(|&(a, b)| a <= x && x <= b);
+        assert!(taken(100, 100), "the middle of the sector");
+        assert!(!taken(100, 20), "inside the start radius");
+        assert!(taken(82, 36) && !taken(100, 36) && taken(118, 36), "a row the start radius cuts in two");
+        assert!(!taken(40, 60), "outside the 30-degree line");
+        assert!(!taken(100, 151) && taken(100, 148), "the stop radius, less its edge pixel");
+        // On the sector's edge line (x = 100 + tan 30 * y) the last pixel in is left out.
+        let y = 90;
+        let edge = 100.0 + (30f64).to_radians().tan() * y as f64;
+        assert!(!taken(edge.floor() as usize, y) && taken(edge.floor() as usize - 1, y));
+        assert_eq!(
+            Clip::from_rectangle([0, 0], [0, 0], 10, 10)
+                .with_fan(Fan { angles_deg: [0.0, 0.0], origin: [0.0; 2], radius_start: 0.0, radius_stop: 1.0 })
+                .fan,
+            None
+        );
     }
 
     #[test]

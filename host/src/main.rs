@@ -423,6 +423,7 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
                 fill_holes: if a.fill_holes { vec![HoleFilling::Stick { length_limit: 9, sticks_to_use: 1 }] } else { Vec::new() },
                 fixed_point: false,
                 pixel_rejection_threshold: None,
+                fan: None,
                 image_frame: "us_image".into(),
                 reference_frame: "board".into(),
             };

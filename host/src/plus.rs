@@ -133,6 +133,8 @@ pub struct ReconstructionConfig {
     pub fixed_point: bool,
     /// Pixels darker than this are not pasted.
     pub pixel_rejection_threshold: Option<f64>,
+    /// A curvilinear probe's sector (pixels).
+    pub fan: Option<crate::compound::Fan>,
     pub image_frame: String,
     pub reference_frame: String,
 }
@@ -158,6 +160,14 @@ const ACCEPTED: &[&str] = &[
     "ImageCoordinateFrame",
     "ReferenceCoordinateFrame",
     "PixelRejectionThreshold",
+    "FanAnglesDeg",
+    "FanAngles",
+    "FanOriginPixel",
+    "FanOrigin",
+    "FanRadiusStartPixel",
+    "FanRadiusStopPixel",
+    "FanDepth",
+    "EnableFanAnglesAutoDetect",
 ];
 
 impl PlusConfig {
@@ -298,6 +308,32 @@ impl PlusConfig {
             compounding,
             fill_holes,
             fixed_point,
+            fan: {
+                // The older names PLUS still reads, under the newer ones.
+                let angles = numbers("FanAnglesDeg", 2)?.or(numbers("FanAngles", 2)?);
+                let origin = numbers("FanOriginPixel", 2)?.or(numbers("FanOrigin", 2)?).unwrap_or(vec![0.0, 0.0]);
+                let radius = |names: &[&str], default: f64| -> Result<f64, PlusError> {
+                    for n in names {
+                        if let Some(v) = numbers(n, 1)? {
+                            return Ok(v[0]);
+                        }
+                    }
+                    Ok(default)
+                };
+                if attr("EnableFanAnglesAutoDetect").is_some_and(|v| !["FALSE", "OFF", "false", "0"].contains(&v)) {
+                    return Err(bad("VolumeReconstruction EnableFanAnglesAutoDetect: detecting the fan angles from the images is not supported; give FanAnglesDeg".into()));
+                }
+                angles
+                    .map(|a| -> Result<crate::compound::Fan, PlusError> {
+                        Ok(crate::compound::Fan {
+                            angles_deg: [a[0], a[1]],
+                            origin: [origin[0], origin[1]],
+                            radius_start: radius(&["FanRadiusStartPixel"], 0.0)?,
+                            radius_stop: radius(&["FanRadiusStopPixel", "FanDepth"], 500.0)?,
+                        })
+                    })
+                    .transpose()?
+            },
             pixel_rejection_threshold: match attr("PixelRejectionThreshold") {
                 None => None,
                 Some(v) => {

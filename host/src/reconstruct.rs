@@ -70,6 +70,10 @@ pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> R
         Some(t) => clip.rejecting_below(t),
         None => clip,
     };
+    let clip = match r.fan {
+        Some(f) => clip.with_fan(f),
+        None => clip,
+    };
     check_memory(&grid)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
     let volume = paste(&grid, frames, &clip, r.interpolation, r.compounding, positions, threads).normalise();

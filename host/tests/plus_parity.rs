@@ -58,7 +58,8 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
     let original = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
     let out = temp("never.mha");
     let cases = [
-        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" FanAnglesDeg=\"-30 30\""), "FanAnglesDeg"),
+        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" FanAnglesDeg=\"-30\""), "FanAnglesDeg"),
+        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" EnableFanAnglesAutoDetect=\"TRUE\""), "EnableFanAnglesAutoDetect"),
         (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" PixelRejectionThreshold=\"dark\""), "PixelRejectionThreshold"),
         (original.replace("Type=\"STICK\"", "Type=\"DISTANCE_WEIGHT_INVERSE\""), "DISTANCE_WEIGHT_INVERSE"),
         (original.replace("Type=\"STICK\"", "Type=\"GAUSSIAN\""), "attribute StickLengthLimit is not supported"),
