@@ -65,6 +65,8 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
         (original.replace("Type=\"STICK\"", "Type=\"GAUSSIAN\""), "attribute StickLengthLimit is not supported"),
         (original.replace("Interpolation=\"NEAREST_NEIGHBOR\"", "Interpolation=\"CUBIC\""), "CUBIC"),
         (original.replace("OutputSpacing=\"0.5 0.5 0.5\"", "OutputSpacing=\"0.5 0.5\""), "OutputSpacing"),
+        // A grid that needs more memory than the machine has: refused before any work, saying how much.
+        (original.replace("OutputSpacing=\"0.5 0.5 0.5\"", "OutputSpacing=\"0.002 0.002 0.002\""), "GiB are available"),
         // No chain of transforms from Image to this frame.
         (original.replace("<VolumeReconstruction ", "<VolumeReconstruction ReferenceCoordinateFrame=\"Nowhere\" "), "ImageToNowhere"),
     ];
