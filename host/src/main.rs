@@ -97,6 +97,10 @@ enum Command {
         spacing: f64,
         #[arg(long, value_enum, default_value = "linear")]
         interpolation: InterpolationArg,
+        /// Where a frame lies: the IMAGE's own matrix, or the ImageToReference TRANSFORM sent
+        /// with it (same timestamp; the IMAGE then gives only the pixel spacing).
+        #[arg(long, value_enum, default_value = "image")]
+        placement: Placement,
     },
     /// Score a tracked simulated session (the output of `sonotrack-edge process`, or a
     /// recording of `sonotrack-edge run`) against its ground truth with the paper's metrics: the
@@ -125,7 +129,7 @@ enum Command {
     },
 }
 
-fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: InterpolationArg) -> Result<(), String> {
+fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: InterpolationArg, placement: Placement) -> Result<(), String> {
     use sonotrack_shared::igtl;
     use std::io::Read;
     use std::sync::atomic::{AtomicBool, Ordering};
@@ -163,6 +167,7 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
     };
     let mut volume = sonotrack_host::live::LiveVolume::new(spacing, interpolation);
     let (mut lags_ms, mut skipped, mut snapshots) = (Vec::new(), 0usize, 0usize);
+    let mut image_to_reference: Option<(i64, [[f64; 4]; 4])> = None;
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap());
     let write = |path: &std::path::Path, v: &sonotrack_host::live::LiveVolume| -> Result<bool, String> {
@@ -199,6 +204,12 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
                 continue;
             }
         };
+        if m.kind == "TRANSFORM" && m.device == "ImageToReference" {
+            if let Ok(t) = igtl::parse_transform(&header, &body) {
+                image_to_reference = Some((m.stamp, t));
+            }
+            continue;
+        }
         if m.kind != "IMAGE" {
             continue;
         }
@@ -210,7 +221,17 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
                 continue;
             }
         };
-        let t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
+        let mut t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
+        if placement == Placement::Transform {
+            // The pose from the TRANSFORM of the same instant; the spacing from the IMAGE's axes.
+            let Some((_, pose)) = image_to_reference.filter(|(stamp, _)| *stamp == m.stamp) else {
+                skipped += 1;
+                continue;
+            };
+            let (sx, sy) = (t.fixed_view::<3, 1>(0, 0).norm(), t.fixed_view::<3, 1>(0, 1).norm());
+            t = nalgebra::Matrix4::from_fn(|r, c| pose[r][c])
+                * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0));
+        }
         volume.add(&sonotrack_host::compound::Frame {
             pixels: &image.pixels,
             width: image.width,
@@ -352,6 +373,12 @@ fn eval_all(
         );
     }
     Ok(())
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Placement {
+    Image,
+    Transform,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -507,7 +534,7 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
-        Command::Live { connect, out, spacing, interpolation } => live(connect, out, *spacing, *interpolation),
+        Command::Live { connect, out, spacing, interpolation, placement } => live(connect, out, *spacing, *interpolation, *placement),
         Command::Eval { sessions, spacing, out_dir, report, json, threads } => {
             eval_all(sessions, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
         }

@@ -97,3 +97,55 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
     assert!(file[header_end..] == values[..], "the live volume is the library's");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn live_can_place_frames_by_their_image_to_reference_transform() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-tf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("l.mcap");
+    simulate(&SimConfig::new(Pattern::Linear, 9, 2.0), &input, None).unwrap();
+    let session = Session::open(&input).unwrap();
+    let spacing = session.calibration().unwrap().ultrasound.pixel_spacing_mm;
+    let sf = session_frames(&session, PoseSource::GroundTruth).unwrap();
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let out = dir.join("live");
+    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &format!("127.0.0.1:{port}"), "--spacing", "0.3", "--placement", "transform", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (mut socket, _) = listener.accept().unwrap();
+    let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
+    for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
+        let t = k as i64 * 33_333_333;
+        let frame = igtl::ImageFrame { width: sf.width as u16, height: sf.height as u16, pixels, spacing_mm: spacing };
+        // Every other frame's IMAGE has no TRANSFORM of its own instant: it cannot be placed.
+        if k % 2 == 0 {
+            socket.write_all(&igtl::transform("ImageToReference", t, 3 * k as u32, pose)).unwrap();
+            let m = igtl::image("x", 0, 0, &frame, pose);
+            let header: [u8; igtl::HEADER_SIZE] = m[..igtl::HEADER_SIZE].try_into().unwrap();
+            let back = igtl::parse_image(&header, &m[igtl::HEADER_SIZE..]).unwrap();
+            let placed = nalgebra::Matrix4::from_fn(|r, c| back.t_reference_pixel[r][c]);
+            expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: placed });
+        }
+        socket.write_all(&igtl::image("Image_Reference", t, 3 * k as u32 + 1, &frame, pose)).unwrap();
+    }
+    drop(socket);
+    let o = client.wait_with_output().unwrap();
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    let n = sf.pixels.len();
+    assert!(printed.contains(&format!("{} frames compounded ({} skipped)", n.div_ceil(2), n / 2)), "{printed}");
+    // Placed by the TRANSFORM, the frames land where their IMAGE matrices put them (to the f32
+    // rounding of the two messages).
+    let (g, values) = expected.snapshot().unwrap();
+    let file = std::fs::read(out.join("volume.nrrd")).unwrap();
+    let header_end = file.windows(2).position(|w| w == b"\n\n").unwrap() + 2;
+    assert!(String::from_utf8_lossy(&file[..header_end]).contains(&format!("sizes: {} {} {}", g.dims[0], g.dims[1], g.dims[2])));
+    let got = &file[header_end..];
+    let close = got.iter().zip(&values).filter(|(a, b)| (**a as i32 - **b as i32).abs() <= 1).count();
+    assert!(close as f64 >= 0.999 * values.len() as f64, "{close} of {} voxels within a grey level", values.len());
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -169,19 +169,7 @@ pub fn parse_image(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<ReceivedIm
     let be16 = |b: &[u8], at: usize| {
         b.get(at..at + 2).map(|x| u16::from_be_bytes([x[0], x[1]]) as usize).ok_or_else(|| bad("IMAGE cut short".into()))
     };
-    let (mut start, mut end) = (0, body.len());
-    if u16::from_be_bytes([header[0], header[1]]) >= 2 {
-        let ext = be16(body, 0)?;
-        let meta_header = be16(body, 2)?;
-        let meta =
-            body.get(4..8).map(|x| u32::from_be_bytes([x[0], x[1], x[2], x[3]]) as usize).ok_or_else(|| bad("IMAGE cut short".into()))?;
-        start = ext;
-        end = body
-            .len()
-            .checked_sub(meta_header + meta)
-            .filter(|&e| e >= start)
-            .ok_or_else(|| bad("IMAGE metadata larger than the body".into()))?;
-    }
+    let (start, end) = content_range(header, body)?;
     let c = &body[start..end];
     if c.len() < 72 {
         return Err(bad(format!("IMAGE content of {} bytes, the image header alone is 72", c.len())));
@@ -204,6 +192,37 @@ pub fn parse_image(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<ReceivedIm
     }
     m[3] = [0.0, 0.0, 0.0, 1.0];
     Ok(ReceivedImage { width: w, height: h, pixels, t_reference_pixel: m })
+}
+
+/// Reads a TRANSFORM body (after the extended header, before the metadata): the 4x4 matrix.
+pub fn parse_transform(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<[[f64; 4]; 4], ParseError> {
+    let (start, end) = content_range(header, body)?;
+    let c = &body[start..end];
+    if c.len() < 48 {
+        return Err(ParseError::Malformed(format!("TRANSFORM content of {} bytes, expected 48", c.len())));
+    }
+    let f = |k: usize| f32::from_be_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]) as f64;
+    let mut m = [[0.0; 4]; 4];
+    for row in 0..3 {
+        m[row] = [f(row), f(3 + row), f(6 + row), f(9 + row)];
+    }
+    m[3] = [0.0, 0.0, 0.0, 1.0];
+    Ok(m)
+}
+
+/// Where a version 2 body's content lies: after the extended header, before the metadata.
+fn content_range(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<(usize, usize), ParseError> {
+    let bad = |w: &str| ParseError::Malformed(w.to_string());
+    if u16::from_be_bytes([header[0], header[1]]) < 2 {
+        return Ok((0, body.len()));
+    }
+    if body.len() < 12 {
+        return Err(bad("body shorter than its extended header"));
+    }
+    let ext = u16::from_be_bytes([body[0], body[1]]) as usize;
+    let meta = u16::from_be_bytes([body[2], body[3]]) as usize + u32::from_be_bytes([body[4], body[5], body[6], body[7]]) as usize;
+    let end = body.len().checked_sub(meta).filter(|&e| e >= ext).ok_or_else(|| bad("metadata larger than the body"))?;
+    Ok((ext, end))
 }
 
 fn push_f32(out: &mut Vec<u8>, v: f64) {
@@ -337,6 +356,14 @@ mod tests {
         let t = transform("ImageToReference", 0, 3, &Isometry3::identity());
         let th: [u8; HEADER_SIZE] = t[..HEADER_SIZE].try_into().unwrap();
         assert!(parse_image(&th, &t[HEADER_SIZE..]).is_err());
+        let pose =
+            Isometry3::from_parts(nalgebra::Translation3::new(1.0, -2.0, 3.5), nalgebra::UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3));
+        let t = transform("ImageToReference", 0, 4, &pose);
+        let th: [u8; HEADER_SIZE] = t[..HEADER_SIZE].try_into().unwrap();
+        let m = parse_transform(&th, &t[HEADER_SIZE..]).unwrap();
+        let h = pose.to_homogeneous();
+        assert!((0..3).all(|r| (0..4).all(|c| (m[r][c] - h[(r, c)]).abs() < 1e-6)), "{m:?}");
+        assert!(parse_transform(&th, &t[HEADER_SIZE..HEADER_SIZE + 20]).is_err());
         let plain = status("Tracking", 0, 2, 1, "OK", "fine");
         let header: [u8; HEADER_SIZE] = plain[..HEADER_SIZE].try_into().unwrap();
         assert!(parse(&header, &plain[HEADER_SIZE..]).unwrap().metadata.is_empty());
