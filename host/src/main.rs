@@ -41,47 +41,12 @@ enum Command {
         #[arg(long = "max-gap-ms", default_value_t = 50.0)]
         max_gap_ms: f64,
     },
-    /// Compound a PLUS tracked sequence (.igs.mha) into a volume with the VolumeReconstruction
-    /// settings of a PLUS device-set configuration (forward compounding, nearest neighbour or
-    /// trilinear, MEAN / MAXIMUM / LATEST, clip rectangle, STICK hole filling), on PLUS's grid.
-    /// Writes MetaImage (.mha) or NRRD (.nrrd).
-    Reconstruct {
-        /// The PLUS device-set XML (CoordinateDefinitions and VolumeReconstruction).
-        #[arg(long, requires = "sequence", conflicts_with = "session")]
-        plus_config: Option<PathBuf>,
-        /// The PLUS tracked sequence (.igs.mha).
-        #[arg(long, requires = "plus_config")]
-        sequence: Option<PathBuf>,
-        /// Or a sonotrack session (.mcap): its US frames with the edge's or the true poses.
-        #[arg(long, requires = "spacing")]
-        session: Option<PathBuf>,
-        /// With --session: the edge's poses (/sonotrack/image_pose) or the simulator's truth.
-        #[arg(long, value_enum, default_value = "edge")]
-        poses: Poses,
-        /// With --session: the voxel size, mm (never changed behind your back).
-        #[arg(long)]
-        spacing: Option<f64>,
-        /// With --session: nearest neighbour or trilinear.
-        #[arg(long, value_enum, default_value = "linear")]
-        interpolation: InterpolationArg,
-        /// With --session: fill holes with PLUS's STICK kernel (length limit 9 voxels).
-        #[arg(long)]
-        fill_holes: bool,
-        /// With --session: compound segmentation masks instead of the B-mode: `gt` (the
-        /// simulator's /gt/us_label) or a folder of NNNNNN.png (8-bit, 255 inside, named by the
-        /// US frame's sequence number).
-        #[arg(long)]
-        labels: Option<String>,
-        /// Also write the isosurface at half the mask level (127.5) as STL (.stl) or PLY (.ply).
-        #[arg(long)]
-        surface: Option<PathBuf>,
-        /// .mha (MetaImage) or .nrrd.
-        #[arg(long)]
-        out: PathBuf,
-        /// Threads (the volume is the same for any number).
-        #[arg(long, default_value_t = 2)]
-        threads: usize,
-    },
+    /// Compound tracked frames into a volume by forward compounding (nearest neighbour or
+    /// trilinear; MEAN / MAXIMUM / LATEST; clip rectangle and fan; STICK and GAUSSIAN hole
+    /// filling): a PLUS tracked sequence (.igs.mha) with the VolumeReconstruction settings of a
+    /// PLUS device set, on PLUS's grid; or a sonotrack session with the edge's or the true poses,
+    /// its B-mode or its segmentation masks (with an isosurface). Writes MetaImage (.mha) or NRRD.
+    Reconstruct(ReconstructArgs),
     /// Compound frames as they arrive from an OpenIGTLink server (the edge's `run` or
     /// `igtl-replay`, or PLUS): every IMAGE is placed by its own matrix into a volume that grows
     /// with the scan. SIGUSR1 writes a snapshot (DIR/snapshot-NNN.nrrd); the final volume
@@ -393,24 +358,49 @@ enum InterpolationArg {
     Linear,
 }
 
-struct ReconstructArgs<'a> {
-    plus_config: Option<&'a std::path::Path>,
-    sequence: Option<&'a std::path::Path>,
-    session: Option<&'a std::path::Path>,
+#[derive(clap::Args)]
+struct ReconstructArgs {
+    /// The PLUS device-set XML (CoordinateDefinitions and VolumeReconstruction).
+    #[arg(long, requires = "sequence", conflicts_with = "session")]
+    plus_config: Option<PathBuf>,
+    /// The PLUS tracked sequence (.igs.mha).
+    #[arg(long, requires = "plus_config")]
+    sequence: Option<PathBuf>,
+    /// Or a sonotrack session (.mcap): its US frames with the edge's or the true poses.
+    #[arg(long, requires = "spacing")]
+    session: Option<PathBuf>,
+    /// With --session: the edge's poses (/sonotrack/image_pose) or the simulator's truth.
+    #[arg(long, value_enum, default_value = "edge")]
     poses: Poses,
+    /// With --session: the voxel size, mm (never changed behind your back).
+    #[arg(long)]
     spacing: Option<f64>,
+    /// With --session: nearest neighbour or trilinear.
+    #[arg(long, value_enum, default_value = "linear")]
     interpolation: InterpolationArg,
+    /// With --session: fill holes with PLUS's STICK kernel (length limit 9 voxels).
+    #[arg(long)]
     fill_holes: bool,
-    labels: Option<&'a str>,
-    surface: Option<&'a std::path::Path>,
-    out: &'a std::path::Path,
+    /// With --session: compound segmentation masks instead of the B-mode: `gt` (the
+    /// simulator's /gt/us_label) or a folder of NNNNNN.png (8-bit, 255 inside, named by the
+    /// US frame's sequence number).
+    #[arg(long)]
+    labels: Option<String>,
+    /// Also write the isosurface at half the mask level (127.5) as STL (.stl) or PLY (.ply).
+    #[arg(long)]
+    surface: Option<PathBuf>,
+    /// .mha (MetaImage) or .nrrd.
+    #[arg(long)]
+    out: PathBuf,
+    /// Threads (the volume is the same for any number).
+    #[arg(long, default_value_t = 2)]
     threads: usize,
 }
 
-fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
+fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     use sonotrack_host::plus::{Compounding, HoleFilling, Interpolation, PlusConfig, ReconstructionConfig, TrackedSequence};
     let begun = std::time::Instant::now();
-    let (r, read_s) = match (a.plus_config, a.sequence, a.session) {
+    let (r, read_s) = match (a.plus_config.as_deref(), a.sequence.as_deref(), a.session.as_deref()) {
         (Some(config), Some(sequence), None) => {
             let config = PlusConfig::read(config).map_err(|e| e.to_string())?;
             let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
@@ -425,12 +415,12 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
                 Poses::Edge => PoseSource::Edge,
                 Poses::Gt => PoseSource::GroundTruth,
             };
-            let mut sf = match a.labels {
+            let mut sf = match a.labels.as_deref() {
                 Some("gt") => sonotrack_host::session::frames_of(&s, sonotrack_shared::session::topics::GT_US_LABEL, source),
                 _ => session_frames(&s, source),
             }
             .map_err(|e| e.to_string())?;
-            if let Some(dir) = a.labels.filter(|l| *l != "gt") {
+            if let Some(dir) = a.labels.as_deref().filter(|l| *l != "gt") {
                 let missing = sonotrack_host::session::use_masks(&mut sf, std::path::Path::new(dir)).map_err(|e| e.to_string())?;
                 if sf.pixels.is_empty() {
                     return Err(format!("{dir}: no mask for any US frame (expected NNNNNN.png by sequence number)"));
@@ -462,7 +452,7 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
         }
         _ => return Err("reconstruct: give --plus-config and --sequence, or --session and --spacing".into()),
     };
-    let out = a.out;
+    let out = a.out.as_path();
     let s = begun.elapsed().as_secs_f64() - read_s;
     let g = r.grid;
     match out.extension().and_then(|e| e.to_str()) {
@@ -470,7 +460,7 @@ fn reconstruct(a: ReconstructArgs) -> Result<(), String> {
         _ => sonotrack_host::metaimage::MetaImage::write_volume(out, g.dims, g.spacing, g.origin, &r.values),
     }
     .map_err(|e| e.to_string())?;
-    if let Some(path) = a.surface {
+    if let Some(path) = a.surface.as_deref() {
         let values: Vec<f32> = r.values.iter().map(|&v| v as f32).collect();
         // Only where frames reached (or holes were filled): a gap is not a border.
         let known: Vec<bool> = r.reached.iter().zip(&r.values).map(|(h, v)| *h || *v > 0).collect();
@@ -538,31 +528,7 @@ fn main() -> ExitCode {
         Command::Eval { sessions, spacing, out_dir, report, json, threads } => {
             eval_all(sessions, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
         }
-        Command::Reconstruct {
-            plus_config,
-            sequence,
-            session,
-            poses,
-            spacing,
-            interpolation,
-            fill_holes,
-            labels,
-            surface,
-            out,
-            threads,
-        } => reconstruct(ReconstructArgs {
-            plus_config: plus_config.as_deref(),
-            sequence: sequence.as_deref(),
-            session: session.as_deref(),
-            poses: *poses,
-            spacing: *spacing,
-            interpolation: *interpolation,
-            fill_holes: *fill_holes,
-            labels: labels.as_deref(),
-            surface: surface.as_deref(),
-            out,
-            threads: *threads,
-        }),
+        Command::Reconstruct(args) => reconstruct(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
