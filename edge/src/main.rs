@@ -584,9 +584,10 @@ fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize, report_to: Opt
 }
 
 fn bus_monitor(timeout_s: f64, json: bool) -> Result<bool, String> {
-    use sonotrack_edge::bus::{node, BusQos, FrameSubscriber, Stream};
+    use sonotrack_edge::bus::{node, BusQos, FrameSubscriber, Stream, Wakeup};
     let node = node("sonotrack-bus-monitor").map_err(|e| e.to_string())?;
     let qos = BusQos::default();
+    let wake = Wakeup::new(&node, &Stream::ALL.map(|s| s.service_name()), &qos).map_err(|e| e.to_string())?;
     let mut subs: Vec<FrameSubscriber> =
         Stream::ALL.iter().map(|s| FrameSubscriber::create(&node, *s, &qos)).collect::<Result<_, _>>().map_err(|e| e.to_string())?;
     eprintln!("listening on {}", Stream::ALL.map(|s| s.service_name()).join(", "));
@@ -608,7 +609,7 @@ fn bus_monitor(timeout_s: f64, json: bool) -> Result<bool, String> {
             }
         }
         if idle {
-            std::thread::sleep(std::time::Duration::from_micros(500));
+            wake.wait(sonotrack_edge::nodes::IDLE_WAKE).map_err(|e| e.to_string())?;
         }
     }
     let report: Vec<serde_json::Value> = subs
