@@ -108,5 +108,20 @@ fn user_masks_in_png_become_a_label_volume_and_a_surface() {
     let o = run(masks.to_str().unwrap(), "bad.nrrd", "bad.stl");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains(&format!("{first:06}.png")) && err.contains("4x4"), "{err}");
+    // Garbage, a PNG cut short and a colour PNG are named too, never read as masks.
+    let good = std::fs::read(masks.join(format!("{:06}.png", labels[2].0.sequence))).unwrap();
+    let (w, h) = (labels[0].1.width, labels[0].1.height);
+    let mut rgb = Vec::new();
+    {
+        let mut e = png::Encoder::new(&mut rgb, w, h);
+        e.set_color(png::ColorType::Rgb);
+        e.write_header().unwrap().write_image_data(&vec![0; (3 * w * h) as usize]).unwrap();
+    }
+    for (bytes, expected) in [(b"not a png at all".to_vec(), "PNG"), (good[..good.len() / 2].to_vec(), "PNG"), (rgb, "8-bit grey")] {
+        std::fs::write(masks.join(format!("{first:06}.png")), &bytes).unwrap();
+        let o = run(masks.to_str().unwrap(), "bad.nrrd", "bad.stl");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(&format!("{first:06}.png")) && err.contains(expected), "{err}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
