@@ -10,6 +10,7 @@
 //! - [`phantom`], [`ultrasound`]: a forearm phantom imaged as B-mode with 3-D-consistent speckle;
 //! - [`schedule`]: when every device captures, stamps, drops and delivers its frames;
 //! - [`session`]: all of it rendered in parallel and written as one MCAP session;
+//! - [`sweeps`]: the calibration sweeps (board views, a bead scan) and a holder built to tolerance;
 //! - [`checks`]: measurements of the renders that do not reuse the renderer's own code;
 //! - [`bench`]: benchmark-set files (`hil_tests/bench/v1.toml`).
 
@@ -23,6 +24,7 @@ pub mod rig;
 pub mod rng;
 pub mod schedule;
 pub mod session;
+pub mod sweeps;
 pub mod tags;
 pub mod ultrasound;
 

@@ -19,6 +19,15 @@ pub enum Pattern {
     S,
     Zigzag,
     Backforth,
+    /// Calibration: the probe held still in many poses above the board, moved between them
+    /// (intrinsics, hand-eye, camera to camera).
+    #[value(name = "board-sweep")]
+    #[serde(rename = "board-sweep")]
+    BoardSweep,
+    /// Calibration: a bead in water imaged from many poses, held still in each (image to probe).
+    #[value(name = "target-scan")]
+    #[serde(rename = "target-scan")]
+    TargetScan,
 }
 
 impl Pattern {
@@ -30,7 +39,14 @@ impl Pattern {
             Pattern::S => "s",
             Pattern::Zigzag => "zigzag",
             Pattern::Backforth => "backforth",
+            Pattern::BoardSweep => "board-sweep",
+            Pattern::TargetScan => "target-scan",
         }
+    }
+
+    /// The calibration sweeps, whose motion is a list of still poses.
+    pub fn is_calibration(self) -> bool {
+        matches!(self, Pattern::BoardSweep | Pattern::TargetScan)
     }
 }
 
@@ -66,9 +82,56 @@ pub struct Trajectory {
     tremor_t: [[Wave; 3]; 3],
     tremor_r: [[Wave; 2]; 3],
     phantom: Phantom,
+    /// Calibration sweeps: still poses instead of a scan.
+    keys: Option<Keyframes>,
+}
+
+/// Still poses, each held for `hold_s` and left for the next over `move_s` (smooth in position
+/// and orientation, at rest at both ends of every move).
+#[derive(Clone, Debug)]
+pub struct Keyframes {
+    pub poses: Vec<Isometry3<f64>>,
+    pub hold_s: f64,
+    pub move_s: f64,
+}
+
+impl Keyframes {
+    pub fn pose_at(&self, t: f64) -> Isometry3<f64> {
+        let period = self.hold_s + self.move_s;
+        let k = (t.max(0.0) / period).floor() as usize;
+        let last = self.poses.len() - 1;
+        if k >= last {
+            return self.poses[last];
+        }
+        let into = t - k as f64 * period - self.hold_s;
+        if into <= 0.0 {
+            return self.poses[k];
+        }
+        let s = (into / self.move_s).min(1.0);
+        let w = s * s * (3.0 - 2.0 * s);
+        let (a, b) = (&self.poses[k], &self.poses[k + 1]);
+        let p = a.translation.vector.lerp(&b.translation.vector, w);
+        Isometry3::from_parts(Translation3::from(p), a.rotation.slerp(&b.rotation, w))
+    }
+
+    /// Start and end (s) of every hold.
+    pub fn holds(&self) -> Vec<(f64, f64)> {
+        let period = self.hold_s + self.move_s;
+        (0..self.poses.len()).map(|k| (k as f64 * period, k as f64 * period + self.hold_s)).collect()
+    }
 }
 
 impl Trajectory {
+    /// A calibration sweep through `keys`.
+    pub fn keyframed(pattern: Pattern, seed: u64, phantom: &Phantom, keys: Keyframes) -> Self {
+        let mut t = Trajectory::new(Pattern::Linear, seed, phantom);
+        t.pattern = pattern;
+        t.path_mm = keys.poses.windows(2).map(|w| (w[1].translation.vector - w[0].translation.vector).norm()).sum();
+        t.speed_mm_s = t.path_mm / (keys.poses.len() as f64 * (keys.hold_s + keys.move_s));
+        t.keys = Some(keys);
+        t
+    }
+
     pub fn new(pattern: Pattern, seed: u64, phantom: &Phantom) -> Self {
         let mut r = Rng::new(seed, 0x4d4f_5449_4f4e);
         let path_mm = r.range(80.0, 200.0);
@@ -105,6 +168,7 @@ impl Trajectory {
             tremor_t,
             tremor_r,
             phantom: phantom.clone(),
+            keys: None,
         }
     }
 
@@ -132,7 +196,7 @@ impl Trajectory {
     fn path_point(&self, s: f64) -> [f64; 2] {
         let a = self.lateral_amp;
         let dy = match self.pattern {
-            Pattern::Linear | Pattern::Backforth => 0.0,
+            Pattern::Linear | Pattern::Backforth | Pattern::BoardSweep | Pattern::TargetScan => 0.0,
             Pattern::C => a * (1.0 - (2.0 * s - 1.0).powi(2)),
             Pattern::S => a * (TAU * s).sin(),
             Pattern::Zigzag => a * 2.0 / PI * (0.985 * (TAU * 3.0 * s).sin()).asin(),
@@ -142,6 +206,9 @@ impl Trajectory {
 
     /// `T_board_probe` at `t` seconds after the session start.
     pub fn pose_at(&self, t: f64) -> Isometry3<f64> {
+        if let Some(keys) = &self.keys {
+            return keys.pose_at(t);
+        }
         let s = self.progress(t);
         let [x, y] = self.path_point(s);
         let [x2, y2] = self.path_point(s + 1e-4);

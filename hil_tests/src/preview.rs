@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use crate::camera::SensorOptions;
 use crate::schedule::Schedule;
 use crate::session::{World, SESSION_T0_NS};
-use crate::ultrasound::{render_us, Content};
+use crate::ultrasound::render_us;
 use crate::NS;
 
 #[derive(Debug, thiserror::Error)]
@@ -59,7 +59,7 @@ pub fn write_preview(world: &World, sched: &Schedule, dir: &Path) -> Result<Vec<
         written.push(path);
     }
     if let Some(e) = sched.us.iter().skip(sched.us.len() / 2).find(|e| !e.dropped) {
-        let f = render_us(&world.us, &world.image_at(e.capture), &world.phantom, Content::Anatomy, 0);
+        let f = render_us(&world.us, &world.image_at(e.capture), &world.phantom, world.us_content(), 0);
         let (w, h) = (world.us.width as i32, world.us.height as i32);
         let grey = Mat::new_rows_cols_with_data(h, w, &f.pixels)?;
         let mask = Mat::new_rows_cols_with_data(h, w, &f.mask)?;

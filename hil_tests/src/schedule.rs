@@ -29,6 +29,21 @@ pub struct SimConfig {
     pub jpeg_quality: i32,
     /// 1-sigma position noise of the optical tracker, mm.
     pub tracker_noise_mm: f64,
+    /// A holder built to tolerance (`sweeps::perturbed_holder` of this seed): rendered with its
+    /// true calibration and recorded with the design's attached, as an uncalibrated holder is.
+    #[serde(default)]
+    pub holder_seed: Option<u64>,
+    /// How wrong the attached latency offsets are, ms (left, right, ultrasound, tracker): each
+    /// stream's recorded stamps are this much later than its samples.
+    #[serde(default)]
+    pub latency_error_ms: [f64; 4],
+    /// The board sweep's largest tilt each way, degrees.
+    #[serde(default = "default_sweep_tilt")]
+    pub sweep_tilt_deg: f64,
+}
+
+fn default_sweep_tilt() -> f64 {
+    30.0
 }
 
 impl SimConfig {
@@ -46,6 +61,9 @@ impl SimConfig {
             hand: true,
             jpeg_quality: 85,
             tracker_noise_mm: 0.15,
+            holder_seed: None,
+            latency_error_ms: [0.0; 4],
+            sweep_tilt_deg: default_sweep_tilt(),
         }
     }
 }

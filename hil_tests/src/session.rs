@@ -17,15 +17,20 @@ use sonotrack_shared::session::msgs::*;
 use sonotrack_shared::session::{topics, SessionError, SessionWriter, CALIBRATION_ATTACHMENT};
 
 use crate::camera::{project_tags, render_frame, Exposure, Hand, ProjectedTag, RayMap, Scene, SensorOptions};
-use crate::motion::Trajectory;
+use crate::motion::{Pattern, Trajectory};
 use crate::phantom::Phantom;
 use crate::rig::{true_calibration, DeviceTiming};
 use crate::rng::{hash, normal_from};
 use crate::schedule::{plan, CameraEvent, Schedule, SimConfig, TrackerEvent, UsEvent};
+use crate::sweeps;
 use crate::tags::{TagBitmaps, TagError};
 use crate::ultrasound::{render_us, Content, UsModel};
 use crate::NS;
 use sonotrack_shared::camera::PinholeCamera;
+
+/// The holder's true calibration, attached to every simulated session beside the one the
+/// recording believes (`calibration.toml`); they differ for an uncalibrated holder.
+pub const TRUE_CALIBRATION_ATTACHMENT: &str = "true_calibration.toml";
 
 /// Monotonic time of every session's start: 1000 s after the edge booted.
 pub const SESSION_T0_NS: i64 = 1_000 * NS;
@@ -46,7 +51,13 @@ pub enum SimError {
 pub struct World {
     pub config: SimConfig,
     pub timing: DeviceTiming,
+    /// The holder's true calibration: what the scene is rendered with.
     pub calibration: Calibration,
+    /// The calibration attached to the session and used for its stamps (the truth unless the
+    /// config asks for an uncalibrated holder or wrong latency offsets).
+    pub attached: Calibration,
+    /// The target scan's bead (board frame, mm).
+    pub target: Option<[f64; 3]>,
     pub phantom: Phantom,
     pub trajectory: Trajectory,
     pub tags: TagBitmaps,
@@ -71,9 +82,29 @@ impl World {
             return Err(SimError::Config("rates must be positive and the drop rate in [0, 1)".into()));
         }
         let timing = DeviceTiming::default();
-        let calibration = true_calibration(&timing);
+        let design = true_calibration(&timing);
+        let calibration = config.holder_seed.map_or_else(|| design.clone(), |s| sweeps::perturbed_holder(&design, s));
+        let mut attached = design;
+        let late = config.latency_error_ms.map(|ms| (ms * 1e6).round() as i64);
+        let l = &mut attached.latency_ns;
+        (l.cam_left, l.cam_right, l.us, l.tracker) = (l.cam_left - late[0], l.cam_right - late[1], l.us - late[2], l.tracker - late[3]);
         let phantom = Phantom::new(config.seed);
-        let trajectory = Trajectory::new(config.pattern, config.seed, &phantom);
+        let target = (config.pattern == Pattern::TargetScan).then(|| sweeps::target_position(&phantom));
+        let trajectory = match config.pattern {
+            Pattern::BoardSweep => Trajectory::keyframed(
+                config.pattern,
+                config.seed,
+                &phantom,
+                sweeps::board_sweep(config.seed, config.duration_s, &calibration, config.sweep_tilt_deg),
+            ),
+            Pattern::TargetScan => Trajectory::keyframed(
+                config.pattern,
+                config.seed,
+                &phantom,
+                sweeps::target_scan(config.seed, config.duration_s, &calibration, target.expect("set for target scans")),
+            ),
+            _ => Trajectory::new(config.pattern, config.seed, &phantom),
+        };
         let tags = TagBitmaps::for_board(&calibration.board())?;
         let cam = |n: &str| calibration.cameras[n].pinhole();
         let cameras = [cam("left"), cam("right")];
@@ -86,6 +117,8 @@ impl World {
             t_probe_image: calibration.ultrasound.t_probe_image.to_pose(),
             timing,
             calibration,
+            attached,
+            target,
             phantom,
             trajectory,
             tags,
@@ -125,6 +158,14 @@ impl World {
         let frame = render_frame(&self.cameras[i], &self.rays[i], &self.t_probe_cam[i], &probe, &scene, &exposure, sensor, seed);
         let tags = project_tags(&self.cameras[i], &self.t_probe_cam[i], &probe, &scene, &exposure);
         (frame, tags)
+    }
+
+    /// What the probe images: the arm in a scan, the water bath (and bead) in a calibration sweep.
+    pub fn us_content(&self) -> Content {
+        match self.config.pattern {
+            Pattern::BoardSweep | Pattern::TargetScan => Content::Water { bead: self.target },
+            _ => Content::Anatomy,
+        }
     }
 
     /// Image pose `T_board_image` at monotonic time `t`.
@@ -211,6 +252,8 @@ struct GroundTruthDoc<'a> {
     session_t0_ns: i64,
     dropped: [usize; 4],
     phantom: &'a Phantom,
+    /// The target scan's bead, board frame (mm).
+    target_board_mm: Option<[f64; 3]>,
 }
 
 fn camera_info(cal: &Calibration, cam: usize, stamp: i64) -> CameraInfo {
@@ -227,7 +270,8 @@ const CAM_TOPICS: [[&str; 4]; 2] = [
 ];
 
 fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>, SimError> {
-    let cal = &w.calibration;
+    // Stamps are corrected, and camera info published, with what the holder believes.
+    let cal = &w.attached;
     Ok(match job {
         Job::Cam(e) => {
             let (frame, tags) = w.render_camera(e, sensor);
@@ -262,7 +306,7 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
         Job::Us(e) => {
             let t_board_image = w.image_at(e.capture);
             let seed = hash(&[w.config.seed, 0x05, e.sequence as u64]);
-            let f = render_us(&w.us, &t_board_image, &w.phantom, Content::Anatomy, seed);
+            let f = render_us(&w.us, &t_board_image, &w.phantom, w.us_content(), seed);
             let stamp = e.stamp - cal.latency_ns.us;
             let (width, height) = (w.us.width as u32, w.us.height as u32);
             let at = |out| Timed { log_time: e.log_time, publish_time: e.stamp, sequence: Some(e.sequence), out };
@@ -354,8 +398,10 @@ pub fn simulate(config: &SimConfig, out: &Path, progress: Option<&ProgressBar>) 
     }
 
     let mut wr = SessionWriter::create(out)?;
-    let cal_text = world.calibration.to_toml_string().map_err(|e| SimError::Config(e.to_string()))?;
+    let cal_text = world.attached.to_toml_string().map_err(|e| SimError::Config(e.to_string()))?;
     wr.attach(CALIBRATION_ATTACHMENT, "application/toml", cal_text.as_bytes(), SESSION_T0_NS)?;
+    let true_text = world.calibration.to_toml_string().map_err(|e| SimError::Config(e.to_string()))?;
+    wr.attach(TRUE_CALIBRATION_ATTACHMENT, "application/toml", true_text.as_bytes(), SESSION_T0_NS)?;
     let gt = GroundTruthDoc {
         config,
         timing: &world.timing,
@@ -365,13 +411,19 @@ pub fn simulate(config: &SimConfig, out: &Path, progress: Option<&ProgressBar>) 
         session_t0_ns: SESSION_T0_NS,
         dropped,
         phantom: &world.phantom,
+        target_board_mm: world.target,
     };
     let gt_text = toml::to_string(&gt).map_err(|e| SimError::Config(e.to_string()))?;
     wr.attach("ground_truth.toml", "application/toml", gt_text.as_bytes(), SESSION_T0_NS)?;
+    let a = &world.attached;
     let tf = TfMessage {
-        transforms: [("cam_left", world.t_probe_cam[0]), ("cam_right", world.t_probe_cam[1]), ("us_image", world.t_probe_image)]
-            .map(|(child, t)| TransformStamped { header: Header::new(SESSION_T0_NS, "probe"), child_frame_id: child.into(), transform: t })
-            .to_vec(),
+        transforms: [
+            ("cam_left", a.cameras["left"].t_probe_cam.to_pose()),
+            ("cam_right", a.cameras["right"].t_probe_cam.to_pose()),
+            ("us_image", a.ultrasound.t_probe_image.to_pose()),
+        ]
+        .map(|(child, t)| TransformStamped { header: Header::new(SESSION_T0_NS, "probe"), child_frame_id: child.into(), transform: t })
+        .to_vec(),
     };
     wr.write(topics::TF_STATIC, &tf, SESSION_T0_NS, SESSION_T0_NS, None)?;
     let phantom_doc = TextDocument { header: Header::new(SESSION_T0_NS, "board"), format: "toml".into(), text: world.phantom.to_toml() };

@@ -74,12 +74,45 @@ pub struct UsFrame {
 }
 
 /// What to image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Content {
     /// The phantom's anatomy.
     Anatomy,
     /// Uniform scattering, no attenuation or noise: the bare speckle (for measuring it).
     SpeckleOnly,
+    /// A water bath (no echoes but the electronic noise), with a small bead in it when
+    /// `bead` is set (board frame, mm): the target of an image-to-probe calibration.
+    Water { bead: Option<[f64; 3]> },
+}
+
+/// A 1 mm bead's echo: a blob the size of the bead blurred by the in-plane PSF, fading within a
+/// millimetre out of the plane (the elevational beam), bright as a steel ball in water.
+fn render_water(m: &UsModel, t_board_image: &Isometry3<f64>, bead: Option<[f64; 3]>, noise_seed: u64) -> UsFrame {
+    let (w, h) = (m.width, m.height);
+    let [sa, sl, se] = m.sigma_mm();
+    let radius = 0.5;
+    let s_lat = (sl * sl + radius * radius / 4.0).sqrt();
+    let s_ax = (sa * sa + radius * radius / 4.0).sqrt();
+    let s_el = (se * se + radius * radius / 4.0).sqrt();
+    let q = bead.map(|b| t_board_image.inverse() * Point3::from(b));
+    let [sx, sy] = m.spacing;
+    let mut envelope = vec![0f32; w * h];
+    let mut pixels = vec![0u8; w * h];
+    for r in 0..h {
+        for c in 0..w {
+            let i = r * w + c;
+            let n_re = m.noise * approx_normal(hash(&[noise_seed, i as u64, 1]));
+            let n_im = m.noise * approx_normal(hash(&[noise_seed, i as u64, 2]));
+            let echo = q.map_or(0.0, |q| {
+                let (dx, dy) = (c as f64 * sx - q.x, r as f64 * sy - q.y);
+                8.0 * (-(dx * dx) / (2.0 * s_lat * s_lat) - dy * dy / (2.0 * s_ax * s_ax) - q.z * q.z / (2.0 * s_el * s_el)).exp()
+            });
+            let env = ((echo + n_re).powi(2) + n_im * n_im).sqrt();
+            envelope[i] = env as f32;
+            pixels[i] = log_compress(env);
+        }
+    }
+    UsFrame { pixels, mask: vec![0; w * h], envelope }
 }
 
 fn gaussian_kernel(sigma_px: f64) -> Vec<f32> {
@@ -205,6 +238,9 @@ fn speckle_field(m: &UsModel, t_board_image: &Isometry3<f64>) -> (Vec<f32>, Vec<
 
 /// Images the plane `t_board_image` (origin at pixel (0,0), x along columns, y along rows).
 pub fn render_us(m: &UsModel, t_board_image: &Isometry3<f64>, phantom: &Phantom, content: Content, noise_seed: u64) -> UsFrame {
+    if let Content::Water { bead } = content {
+        return render_water(m, t_board_image, bead, noise_seed);
+    }
     let (re, im) = speckle_field(m, t_board_image);
     let (w, h) = (m.width, m.height);
     let mut envelope = vec![0f32; w * h];

@@ -33,7 +33,7 @@ struct Cli {
 
 #[derive(Args)]
 struct SessionArgs {
-    /// Scan pattern.
+    /// Scan pattern, or a calibration sweep (board-sweep, target-scan).
     #[arg(long, value_enum, default_value = "linear")]
     pattern: Pattern,
     /// Seed: the same seed gives the same file.
@@ -63,6 +63,21 @@ struct SessionArgs {
     /// Leave the scanning hand out of the cameras' view.
     #[arg(long = "no-hand")]
     no_hand: bool,
+    /// Camera frame rate.
+    #[arg(long = "cam-fps", default_value_t = 30.0)]
+    cam_fps: f64,
+    /// Simulate a holder built to tolerance (intrinsics, mounts and image plane off the design,
+    /// from this seed), recorded with the design calibration attached: what `sonotrack-calib`
+    /// must calibrate. The truth is attached as true_calibration.toml.
+    #[arg(long = "holder-seed")]
+    holder_seed: Option<u64>,
+    /// Make the attached latency offsets wrong by these ms (left,right,us,tracker): each stream's
+    /// stamps come out that much late, for `sonotrack-calib temporal` to find.
+    #[arg(long = "latency-error-ms", value_delimiter = ',', allow_hyphen_values = true)]
+    latency_error_ms: Option<Vec<f64>>,
+    /// The board sweep's largest tilt each way, degrees.
+    #[arg(long = "sweep-tilt-deg", default_value_t = 30.0)]
+    sweep_tilt_deg: f64,
 }
 
 #[derive(Subcommand)]
@@ -133,6 +148,15 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
     cfg.samples = a.samples;
     cfg.sensor_noise = !a.no_noise;
     cfg.hand = !a.no_hand;
+    cfg.cam_fps = a.cam_fps;
+    cfg.holder_seed = a.holder_seed;
+    if let Some(v) = &a.latency_error_ms {
+        cfg.latency_error_ms = v
+            .as_slice()
+            .try_into()
+            .map_err(|_| format!("--latency-error-ms: expected 4 values (left,right,us,tracker), found {}", v.len()))?;
+    }
+    cfg.sweep_tilt_deg = a.sweep_tilt_deg;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
