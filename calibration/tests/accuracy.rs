@@ -82,3 +82,20 @@ fn recordings_that_cannot_calibrate_are_refused_with_what_to_record() {
     assert!(e.contains("bead"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_folder_of_images_with_garbage_or_mixed_sizes_is_an_error_naming_the_file() {
+    let dir = temp("images");
+    std::fs::write(dir.join("a_garbage.png"), b"not a PNG at all").unwrap();
+    let d = dir.to_string_lossy().into_owned();
+    let e = refused(&["intrinsics", "--images", &d]);
+    assert!(e.contains("a_garbage.png") && e.contains("not a readable image"), "{e}");
+    std::fs::remove_file(dir.join("a_garbage.png")).unwrap();
+    for (name, w, h) in [("b_first.png", 64, 48), ("c_second.png", 32, 32)] {
+        let m = opencv::core::Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, opencv::core::Scalar::all(200.0)).unwrap();
+        opencv::imgcodecs::imwrite_def(dir.join(name).to_str().unwrap(), &m).unwrap();
+    }
+    let e = refused(&["intrinsics", "--images", &d]);
+    assert!(e.contains("c_second.png") && e.contains("32x32") && e.contains("one camera mode"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
