@@ -52,6 +52,20 @@ pub fn tracker_between(tracker: &[(Nanos, Isometry3<f64>)], start: Nanos, end: N
     (inside.len() >= 4).then(|| (mean_pose(&inside), inside.len()))
 }
 
+/// Whether consecutive poses only ever turned about one axis (within about 17 degrees), which
+/// leaves the translation along that axis unobservable in hand-eye and plane calibrations.
+pub fn turned_about_one_axis<'a>(poses: impl Iterator<Item = &'a Isometry3<f64>>) -> bool {
+    let poses: Vec<&Isometry3<f64>> = poses.collect();
+    let axes: Vec<Vector3<f64>> = poses
+        .windows(2)
+        .map(|w| (w[0].inverse() * w[1]).rotation.scaled_axis())
+        .filter(|a| a.norm() > 0.05)
+        .map(|a| a.normalize())
+        .collect();
+    let spread = axes.iter().flat_map(|a| axes.iter().map(move |b| a.cross(b).norm())).fold(0.0, f64::max);
+    spread < 0.3
+}
+
 /// Pixel residuals of one camera: RMS, median, 95th percentile and largest, px.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct ResidualStats {
@@ -170,12 +184,7 @@ fn prune(cam: &PinholeCamera, pairs: &mut [(Isometry3<f64>, StillPose)], x: &Iso
         let keep: Vec<usize> =
             (0..v.tag_ids.len()).filter(|&t| (0..4).all(|c| r[8 * t + 2 * c].hypot(r[8 * t + 2 * c + 1]) <= limit)).collect();
         dropped += v.tag_ids.len() - keep.len();
-        s.view = BoardView {
-            tag_ids: keep.iter().map(|&t| v.tag_ids[t]).collect(),
-            board_points: keep.iter().flat_map(|&t| v.board_points[4 * t..4 * t + 4].iter().copied()).collect(),
-            image_points: keep.iter().flat_map(|&t| v.image_points[4 * t..4 * t + 4].iter().copied()).collect(),
-            ..v.clone()
-        };
+        s.view = v.keep_tags(&keep);
     }
     dropped
 }
@@ -200,15 +209,7 @@ pub fn solve_hand_eye(
         if pairs[c].len() < min_poses {
             return Err(CalibError::TooFewViews { camera: names[c].into(), found: pairs[c].len(), needed: min_poses });
         }
-        // Rotation about one axis only leaves the translation along it unobservable.
-        let axes: Vec<Vector3<f64>> = pairs[c]
-            .windows(2)
-            .map(|w| (w[0].0.inverse() * w[1].0).rotation.scaled_axis())
-            .filter(|a| a.norm() > 0.05)
-            .map(|a| a.normalize())
-            .collect();
-        let spread = axes.iter().flat_map(|a| axes.iter().map(move |b| a.cross(b).norm())).fold(0.0, f64::max);
-        if spread < 0.3 {
+        if turned_about_one_axis(pairs[c].iter().map(|p| &p.0)) {
             return Err(CalibError::ViewsAlike {
                 camera: names[c].into(),
                 what: "the probe turned about a single axis between the still poses".into(),

@@ -139,14 +139,7 @@ pub fn solve_image_plane(obs: &[TargetPose], min_poses: usize) -> Result<ImagePl
             ),
         });
     }
-    let axes: Vec<Vector3<f64>> = obs
-        .windows(2)
-        .map(|w| (w[0].0.inverse() * w[1].0).rotation.scaled_axis())
-        .filter(|a| a.norm() > 0.05)
-        .map(|a| a.normalize())
-        .collect();
-    let spread = axes.iter().flat_map(|a| axes.iter().map(move |b| a.cross(b).norm())).fold(0.0, f64::max);
-    if spread < 0.3 {
+    if crate::handeye::turned_about_one_axis(obs.iter().map(|o| &o.0)) {
         return Err(CalibError::NoTarget {
             what: "the probe turned about one axis only between the bead's still poses: the plane's position along that axis cannot be found; tilt and turn the probe about different axes".into(),
         });

@@ -390,12 +390,7 @@ pub fn calibrate(
             let v = &pruned[i];
             let keep: Vec<usize> = (0..v.tag_ids.len()).filter(|&t| (0..4).all(|c| residual(v, pose, 4 * t + c) <= limit)).collect();
             dropped += v.tag_ids.len() - keep.len();
-            pruned[i] = BoardView {
-                tag_ids: keep.iter().map(|&t| v.tag_ids[t]).collect(),
-                board_points: keep.iter().flat_map(|&t| v.board_points[4 * t..4 * t + 4].iter().copied()).collect(),
-                image_points: keep.iter().flat_map(|&t| v.image_points[4 * t..4 * t + 4].iter().copied()).collect(),
-                ..v.clone()
-            };
+            pruned[i] = v.keep_tags(&keep);
         }
         tracing::info!(camera, dropped, limit_px = limit, "tags with a corner off the fit dropped");
         chosen.retain(|&i| pruned[i].tag_ids.len() >= opts.min_tags);

@@ -28,6 +28,16 @@ impl BoardView {
     pub fn corner_count(&self) -> usize {
         self.image_points.len()
     }
+
+    /// The view with only the tags at these positions (of `tag_ids`).
+    pub fn keep_tags(&self, keep: &[usize]) -> BoardView {
+        BoardView {
+            tag_ids: keep.iter().map(|&t| self.tag_ids[t]).collect(),
+            board_points: keep.iter().flat_map(|&t| self.board_points[4 * t..4 * t + 4].iter().copied()).collect(),
+            image_points: keep.iter().flat_map(|&t| self.image_points[4 * t..4 * t + 4].iter().copied()).collect(),
+            ..self.clone()
+        }
+    }
 }
 
 /// A camera's readout: a frame's stamp is the start of row 0's exposure; row `r` starts
