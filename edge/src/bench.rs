@@ -1,6 +1,7 @@
 //! Tracking accuracy on recordings with ground truth (simulated sessions): the paper's Table 2
 //! rows for one camera alone and for both, on the pose of the ultrasound image centre, plus the
-//! fused pose's achieved error against its Cramer-Rao bound and the time per frame.
+//! fused pose's achieved error against its Cramer-Rao bound and the time per frame; and the
+//! learned refinement's rows (Dual-Cam global and local, US only, US + Dual-Cam).
 
 use std::time::Instant;
 
@@ -145,4 +146,130 @@ pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorCho
         recall: corners.1,
         corner_rms_px: corners.0 * std::f64::consts::SQRT_2,
     })
+}
+
+/// The learned refinement's rows of Table 2, per precision.
+pub const REFINE_METHODS: [&str; 4] = ["Dual-Cam (global)", "Dual-Cam (local)", "US only", "US + Dual-Cam"];
+
+/// One session's refinement scores for one precision.
+#[derive(Clone, Debug)]
+pub struct RefineScore {
+    /// In [`REFINE_METHODS`] order, on every US frame with a Dual-Cam pose and a truth.
+    pub metrics: [TrajectoryMetrics; 4],
+    /// The same from the first refined frame on: the frames before it (the start of the stream,
+    /// within the lag) are the Dual-Cam poses passed through, and the trajectory metrics align
+    /// everything to the first frame, so its error weighs on every later one.
+    pub metrics_from_refined: [TrajectoryMetrics; 4],
+    /// Per-frame error of the image-centre pose against the truth, not aligned: mean translation
+    /// (mm) and rotation (deg) of the Dual-Cam and the refined poses, over the frames refined.
+    pub per_frame_mm: [f64; 2],
+    pub per_frame_deg: [f64; 2],
+    /// Median per-frame cost with tract, one thread: the per-frame graphs, the window model (ms).
+    pub frame_ms: f64,
+    pub window_ms: f64,
+    /// US frames refined, passed through, and frame-to-frame motions no window gave (filled
+    /// with the Dual-Cam motion in the local rows).
+    pub refined: usize,
+    pub passed_through: usize,
+    pub motions_filled: usize,
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Tracks a recording once and scores the refinement with each model on it: the Dual-Cam poses,
+/// each branch's own motion composed into a trajectory from the first frame (the paper's local
+/// setting), and the refined poses, all on the image centre against the truth.
+pub fn score_refinement(
+    session: &Session,
+    cal: &Calibration,
+    detector: DetectorChoice,
+    models: &mut [&mut crate::refine::model::RefineModel],
+) -> Result<Vec<RefineScore>, RecordingError> {
+    let cfg = TrackingConfig::from_calibration(cal, 30.0);
+    let DetectedFrames { frames, .. } = detect_session(session, cal, detector, None)?;
+    let us = us_captures(session)?;
+    let tracked = track(&cfg, &frames, &us);
+    let gt: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> = session
+        .decode::<PoseStamped>(topics::GT_IMAGE_POSE)?
+        .into_iter()
+        .map(|(m, p)| (m.sequence, p.pose * cfg.centre_offset()))
+        .collect();
+    let mut out = Vec::new();
+    for model in models.iter_mut() {
+        let mut result = tracked.clone();
+        let run = crate::recording::refine_tracked(session, &cfg, &mut result, &us, model, 30.0)?;
+        // Frames scored: those with a Dual-Cam pose and a truth, in capture order.
+        let samples: Vec<&crate::refine::stage::RefinedSample> = run.samples.iter().collect();
+        let dual: Vec<Option<nalgebra::Isometry3<f64>>> = {
+            let by_seq: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> =
+                run.camera_images.iter().filter_map(|i| i.t_board_image.map(|p| (i.sequence, p * cfg.centre_offset()))).collect();
+            samples.iter().map(|s| by_seq.get(&s.sequence).copied()).collect()
+        };
+        let mut filled = 0;
+        let local = |pick: fn(&crate::refine::stage::RefinedSample) -> Option<[f64; 6]>, filled: &mut usize| {
+            let mut poses: Vec<Option<nalgebra::Isometry3<f64>>> = Vec::with_capacity(samples.len());
+            let mut prev: Option<nalgebra::Isometry3<f64>> = None;
+            for (i, s) in samples.iter().enumerate() {
+                let next = match (prev, pick(s)) {
+                    (Some(p), Some(m)) => Some(p * crate::refine::inputs::from_net_vector(&m)),
+                    (Some(p), None) => {
+                        *filled += 1;
+                        match (dual[i - 1], dual[i]) {
+                            (Some(a), Some(b)) => Some(p * (a.inverse() * b)),
+                            _ => None,
+                        }
+                    }
+                    (None, _) => dual[i],
+                };
+                poses.push(next);
+                prev = next.or(dual[i]);
+            }
+            poses
+        };
+        let cam_local = local(|s| s.cam_motion, &mut filled);
+        let us_local = local(|s| s.us_motion, &mut 0);
+        let refined: Vec<Option<nalgebra::Isometry3<f64>>> = samples.iter().map(|s| s.t_board_centre).collect();
+        let first_refined = samples.iter().position(|s| s.refined).unwrap_or(0);
+        let mut metrics = Vec::new();
+        let mut metrics_from_refined = Vec::new();
+        for (from, out) in [(0, &mut metrics), (first_refined, &mut metrics_from_refined)] {
+            for est in [&dual, &cam_local, &us_local, &refined] {
+                let (r, e): (Vec<_>, Vec<_>) = samples[from..]
+                    .iter()
+                    .zip(est[from..].iter().zip(&dual[from..]))
+                    .filter_map(|(s, (e, d))| Some((*gt.get(&s.sequence)?, (*e)?)).filter(|_| d.is_some()))
+                    .unzip();
+                out.push(
+                    trajectory_metrics(&r, &e, DEFAULT_TAU_MM)
+                        .map_err(|e| RecordingError::Content { file: session.file.clone(), what: e.to_string() })?,
+                );
+            }
+        }
+        let (mut sum, mut n) = ([0.0; 4], 0usize);
+        for (s, d) in samples.iter().zip(&dual) {
+            let (Some(g), Some(d), Some(r), true) = (gt.get(&s.sequence), d, s.t_board_centre, s.refined) else { continue };
+            sum[0] += (d.translation.vector - g.translation.vector).norm();
+            sum[1] += (r.translation.vector - g.translation.vector).norm();
+            sum[2] += sonotrack_shared::se3::rotation_angle(&d.rotation, &g.rotation).to_degrees();
+            sum[3] += sonotrack_shared::se3::rotation_angle(&r.rotation, &g.rotation).to_degrees();
+            n += 1;
+        }
+        let mean = |k: usize| sum[k] / n.max(1) as f64;
+        out.push(RefineScore {
+            per_frame_mm: [mean(0), mean(1)],
+            per_frame_deg: [mean(2), mean(3)],
+            metrics: metrics.try_into().expect("four estimators"),
+            metrics_from_refined: metrics_from_refined.try_into().expect("four estimators"),
+            frame_ms: median(&run.frame_ms),
+            window_ms: median(&run.window_ms),
+            refined: run.samples.iter().filter(|s| s.refined).count(),
+            passed_through: run.samples.iter().filter(|s| !s.refined && s.t_board_centre.is_some()).count(),
+            motions_filled: filled,
+        });
+    }
+    Ok(out)
 }

@@ -579,6 +579,14 @@ pub fn pose_from_parts(t: &[f64; 3], q: &[f64; 4]) -> nalgebra::Isometry3<f64> {
 pub fn view_pose_service_name(camera: usize) -> &'static str {
     ["sonotrack/view_pose/left", "sonotrack/view_pose/right"][camera]
 }
+/// Each view's own pose of every US frame (the fuser's, for the refinement's camera branch).
+pub fn view_image_pose_service_name(camera: usize) -> &'static str {
+    ["sonotrack/image_pose/left", "sonotrack/image_pose/right"][camera]
+}
+/// Every US frame's refined pose (the refine node's); `FLAG_CAMERA_ONLY` marks a frame the
+/// refinement passed through with its Dual-Cam pose.
+pub const REFINED_IMAGE_POSE_SERVICE: &str = "sonotrack/refined_image_pose";
+pub const FLAG_CAMERA_ONLY: u32 = 4;
 pub const PROBE_POSE_SERVICE: &str = "sonotrack/probe_pose";
 pub const IMAGE_POSE_SERVICE: &str = "sonotrack/image_pose";
 pub const HOLDER_EVENT_SERVICE: &str = "sonotrack/holder_event";

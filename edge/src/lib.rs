@@ -10,6 +10,7 @@
 //! - [`fuse`]: both views in one least-squares problem over a constant-twist piece of trajectory;
 //! - [`track`]: a whole recording: view poses, fused poses, every ultrasound frame's pose;
 //! - [`recording`]: the adapter between session files and tracking (decode, detect, write back);
+//! - [`refine`]: the learned refinement of the Dual-Cam poses from the B-mode sequence (tract);
 //! - [`replay`]: a recording published into the bus in place of the devices;
 //! - [`jpeg`]: MJPEG to luma, decoded straight into a shared-memory sample;
 //! - [`nodes`]: the processes of the live graph (tracker, fuser, links, recorder, capture) and their supervisor;
@@ -26,6 +27,7 @@ pub mod links;
 pub mod nodes;
 pub mod pose;
 pub mod recording;
+pub mod refine;
 pub mod replay;
 pub mod supervisor;
 pub mod track;

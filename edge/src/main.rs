@@ -17,7 +17,10 @@ use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::quad::QuadDetector;
 use sonotrack_edge::detect::{TagDetection, TagDetector};
-use sonotrack_edge::recording::{detect_session, us_captures, write_tracked, DetectedFrames, DetectorChoice};
+use sonotrack_edge::recording::{detect_session, refine_tracked, us_captures, write_tracked_refined, DetectedFrames, DetectorChoice};
+use sonotrack_edge::refine::dataset::{read_npy_f32, write_dataset, TruthSource};
+use sonotrack_edge::refine::inputs::refine_frames;
+use sonotrack_edge::refine::model::{Precision, RefineModel};
 use sonotrack_edge::track::{track, TrackingConfig};
 use sonotrack_shared::bench::BenchSet;
 use sonotrack_shared::image::GrayView;
@@ -55,8 +58,33 @@ enum Command {
     /// view's pose and the joint dual-camera pose, give every ultrasound frame its pose, and
     /// write the input plus /sonotrack/view_pose/{left,right}, /sonotrack/probe_pose,
     /// /sonotrack/image_pose, /sonotrack/image_centre_pose and /sonotrack/tracking_quality.
+    ///
+    /// With `--refine DIR` the learned refinement (models in DIR, e.g. models/) runs after
+    /// tracking, as the refine node would live: /sonotrack/image_pose and image_centre_pose are
+    /// then the refined poses, the Dual-Cam ones are kept on /sonotrack/camera_image_pose, and a
+    /// `refine` tracking-quality record per US frame says refined or passed through (and why),
+    /// with the declared lag.
     Process {
         session: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value = "ours")]
+        detector: DetectorKind,
+        /// Folder of the refinement models (us_encoder.<precision>.onnx, refine_window.<precision>.onnx).
+        #[arg(long)]
+        refine: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "f32")]
+        precision: Precision,
+        /// The scanner's nominal US frame rate: the refinement's lag is as many frames as fit in 300 ms.
+        #[arg(long, default_value_t = 30.0)]
+        us_fps: f64,
+    },
+    /// Write the training data of the learned refinement (training/): track each session and
+    /// write its 16-frame windows (stride 1) as NumPy arrays into OUT/<session name>/. Ground
+    /// truth is /gt/image_pose (simulated) or the optical tracker's /tracker/probe_pose.
+    RefineDataset {
+        #[arg(required = true)]
+        sessions: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
         #[arg(long, value_enum, default_value = "ours")]
@@ -134,6 +162,27 @@ enum Command {
         #[command(flatten)]
         report: ReportArg,
     },
+    /// The refine node: the US frames, the fuser's Dual-Cam and per-view poses of each in; every
+    /// US frame's refined pose out on sonotrack/refined_image_pose, a fixed lag later (frames it
+    /// cannot refine pass through with the camera pose, flagged); ends with the streams.
+    Refine {
+        /// calibration.toml, or a session whose attached calibration to use.
+        #[arg(long)]
+        calibration: PathBuf,
+        /// Folder of the refinement models.
+        #[arg(long, default_value = "models")]
+        models: PathBuf,
+        #[arg(long, value_enum, default_value = "f32")]
+        precision: Precision,
+        /// The scanner's nominal US frame rate (sets the lag).
+        #[arg(long, default_value_t = 30.0)]
+        us_fps: f64,
+        /// Also print every refined pose as a JSON line.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        report: ReportArg,
+    },
     /// The fuser node: both trackers' detections and the US frames in; the joint dual-camera
     /// probe pose (sonotrack/probe_pose) and every US frame's pose (sonotrack/image_pose) out.
     Fuser {
@@ -199,6 +248,29 @@ enum Command {
     /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
     /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
     /// the time per frame.
+    /// The learned refinement on a benchmark set: the paper's Table 2 rows Dual-Cam (global),
+    /// Dual-Cam (local: the camera branch alone), US only and US + Dual-Cam, for the f32 and the
+    /// int8 models, with model sizes and the per-frame cost with tract (one thread: the per-frame
+    /// graphs plus one window) beside
+    /// onnxruntime's on the same models and stored inputs (models/testdata), measured in the same run.
+    BenchRefine {
+        #[arg(long)]
+        set: PathBuf,
+        /// Folder of the set's sessions (default: the set's out_dir).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+        /// The models folder.
+        #[arg(long, default_value = "models")]
+        models: PathBuf,
+        /// Only the first N sessions.
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Timing repetitions on the stored inputs (medians are printed).
+        #[arg(long, default_value_t = 200)]
+        repeat: usize,
+        #[arg(long, value_enum, default_value = "ours")]
+        detector: DetectorKind,
+    },
     BenchTracking {
         #[arg(long)]
         set: PathBuf,
@@ -414,6 +486,32 @@ fn fuser_node(calibration: &Path, report: &ReportArg) -> Result<bool, String> {
     let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
     let r = fuser::run(&cal, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    finish_node(report, &r)
+}
+
+fn refine_node(
+    calibration: &Path,
+    models: &Path,
+    precision: Precision,
+    us_fps: f64,
+    json: bool,
+    report: &ReportArg,
+) -> Result<bool, String> {
+    use sonotrack_edge::nodes::{load_calibration, refine, Stop};
+    let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let stop = Stop::on_signals().map_err(|e| e.to_string())?;
+    let centre_back = TrackingConfig::from_calibration(&cal, 30.0).centre_offset().inverse();
+    let r = refine::run(&cal, models, precision, us_fps, &sonotrack_edge::bus::BusQos::default(), &stop, |s| {
+        if json {
+            let pose = s.t_board_centre.map(|p| {
+                let p = p * centre_back;
+                let q = p.rotation.coords;
+                [p.translation.x, p.translation.y, p.translation.z, q.x, q.y, q.z, q.w]
+            });
+            println!("{}", serde_json::json!({"sequence": s.sequence, "capture_ns": s.capture, "refined": s.refined, "t_board_image": pose, "reason": s.reason}));
+        }
+    })
+    .map_err(|e| e.to_string())?;
     finish_node(report, &r)
 }
 
@@ -723,7 +821,36 @@ fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bo
     Ok(true)
 }
 
-fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String> {
+fn refine_dataset(sessions: &[PathBuf], out: &Path, kind: DetectorKind) -> Result<bool, String> {
+    for input in sessions {
+        let session = Session::open(input).map_err(|e| e.to_string())?;
+        let cal = session.calibration().map_err(|e| e.to_string())?;
+        let cfg = TrackingConfig::from_calibration(&cal, 30.0);
+        let pb = bar("detecting");
+        let DetectedFrames { frames, .. } = detect_session(&session, &cal, kind.choice(), Some(&pb)).map_err(|e| e.to_string())?;
+        pb.finish_and_clear();
+        let us = us_captures(&session).map_err(|e| e.to_string())?;
+        let result = track(&cfg, &frames, &us);
+        let stem = input.file_stem().map_or_else(|| "session".into(), |s| s.to_string_lossy().to_string());
+        let dir = out.join(stem);
+        let summary = write_dataset(&session, &cfg, &refine_frames(&cfg, &result, &us), &dir).map_err(|e| e.to_string())?;
+        println!(
+            "{}: {} frames, {} windows ({} skipped: gaps or no truth), truth from the {}; Dual-Cam image-centre error {:.3} mm RMS",
+            dir.display(),
+            summary.frames,
+            summary.windows,
+            summary.skipped_windows,
+            match summary.truth {
+                TruthSource::Simulator => "simulator",
+                TruthSource::Tracker => "optical tracker",
+            },
+            summary.camera_error_rms_mm
+        );
+    }
+    Ok(true)
+}
+
+fn process(input: &Path, out: &Path, kind: DetectorKind, refine: Option<&Path>, precision: Precision, us_fps: f64) -> Result<bool, String> {
     let session = Session::open(input).map_err(|e| e.to_string())?;
     let cal = session.calibration().map_err(|e| e.to_string())?;
     let cfg = TrackingConfig::from_calibration(&cal, 30.0);
@@ -731,8 +858,15 @@ fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String>
     let DetectedFrames { frames, timing, tracked } = detect_session(&session, &cal, kind.choice(), Some(&pb)).map_err(|e| e.to_string())?;
     pb.finish_and_clear();
     let us = us_captures(&session).map_err(|e| e.to_string())?;
-    let result = track(&cfg, &frames, &us);
-    write_tracked(&session, &cfg, &result, out).map_err(|e| e.to_string())?;
+    let mut result = track(&cfg, &frames, &us);
+    let refined = match refine {
+        Some(dir) => {
+            let mut model = RefineModel::load(dir, precision).map_err(|e| e.to_string())?;
+            Some(refine_tracked(&session, &cfg, &mut result, &us, &mut model, us_fps).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
+    write_tracked_refined(&session, &cfg, &result, refined.as_ref(), out).map_err(|e| e.to_string())?;
     let bad_frames: usize = frames.iter().flatten().filter(|f| f.error.is_some()).count();
     let views: Vec<String> = result
         .views
@@ -773,6 +907,220 @@ fn process(input: &Path, out: &Path, kind: DetectorKind) -> Result<bool, String>
     for (r, n) in reasons {
         println!("  invalid ({n}): {r}");
     }
+    if let Some(r) = &refined {
+        let passed: Vec<&str> = r.samples.iter().filter(|s| !s.refined && s.t_board_centre.is_some()).map(|s| s.reason.as_str()).collect();
+        println!(
+            "refined ({}): {} of {} US frames, {} passed through with the camera pose; lag {} frames ({:.0} ms); per frame {:.2} ms frame graphs + {:.2} ms window (medians, tract, one thread)",
+            precision.name(),
+            r.samples.iter().filter(|s| s.refined).count(),
+            r.samples.len(),
+            passed.len(),
+            r.lag_frames,
+            r.lag_ns as f64 / 1e6,
+            median(&r.frame_ms),
+            median(&r.window_ms)
+        );
+    }
+    Ok(true)
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// Median time (ms) of tract on the stored input vectors of one precision: the per-frame graphs
+/// (encoder and frame context), the window model.
+fn tract_timing(model: &mut RefineModel, vectors: &Path, repeat: usize) -> Result<(f64, f64), String> {
+    let load = |n: &str| read_npy_f32(&vectors.join(format!("{n}.npy"))).map(|(_, v)| v);
+    let us = load("us_encoder.us")?;
+    let tokens3 = load("us_frame.tokens")?;
+    let features = load("refine_window.us_features")?;
+    let cam = |n: &str| -> Result<[f32; 96], String> {
+        load(&format!("refine_window.{n}"))?.try_into().map_err(|_| format!("{n}: not [1, 16, 6]"))
+    };
+    let inputs = sonotrack_edge::refine::inputs::WindowInputs {
+        cam_left: cam("cam_left")?,
+        cam_right: cam("cam_right")?,
+        cam_global: cam("cam_global")?,
+    };
+    let time = |f: &mut dyn FnMut() -> Result<(), String>| -> Result<f64, String> {
+        for _ in 0..20 {
+            f()?;
+        }
+        let mut t = Vec::with_capacity(repeat);
+        for _ in 0..repeat {
+            let begun = std::time::Instant::now();
+            f()?;
+            t.push(begun.elapsed().as_secs_f64() * 1e3);
+        }
+        Ok(median(&t))
+    };
+    let enc = time(&mut || model.encode(&us).map(|_| ()).map_err(|e| e.to_string()))?;
+    let frame = time(&mut || model.frame_features(&tokens3).map(|_| ()).map_err(|e| e.to_string()))?;
+    let win = time(&mut || model.window(&features, &inputs).map(|_| ()).map_err(|e| e.to_string()))?;
+    Ok((enc + frame, win))
+}
+
+/// onnxruntime's median time (ms) on the same files and inputs, through its Python API.
+fn ort_timing(models: &Path, precision: Precision, repeat: usize) -> Result<(f64, f64), String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/onnxruntime_run.py");
+    let vectors = models.join("testdata");
+    let [enc, frame, win] = sonotrack_edge::refine::model::model_files(models, precision);
+    let run = |model: &Path, inputs: &[&str], prefix: &str| -> Result<f64, String> {
+        let mut cmd = std::process::Command::new("python3");
+        cmd.arg(&script).arg("time").arg(model).arg(repeat.to_string());
+        for i in inputs {
+            cmd.arg(format!("{i}={}", vectors.join(format!("{prefix}.{i}.npy")).display()));
+        }
+        let out = cmd.output().map_err(|e| format!("python3: {e}"))?;
+        if !out.status.success() {
+            return Err(format!("onnxruntime on {}: {}", model.display(), String::from_utf8_lossy(&out.stderr).trim()));
+        }
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| format!("onnxruntime timing output: {e}"))?;
+        v["median_ms"].as_f64().ok_or_else(|| "onnxruntime timing output without median_ms".to_string())
+    };
+    Ok((
+        run(&enc, &["us"], "us_encoder")? + run(&frame, &["tokens"], "us_frame")?,
+        run(&win, &["us_features", "cam_left", "cam_right", "cam_global"], "refine_window")?,
+    ))
+}
+
+fn bench_refine(
+    set_path: &Path,
+    dir: Option<&Path>,
+    models: &Path,
+    limit: Option<usize>,
+    repeat: usize,
+    kind: DetectorKind,
+) -> Result<bool, String> {
+    use sonotrack_edge::bench::{score_refinement, RefineScore, REFINE_METHODS};
+    let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
+    let dir = dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
+    let precisions = [Precision::F32, Precision::Int8];
+    let mut loaded = Vec::new();
+    for p in precisions {
+        loaded.push(RefineModel::load(models, p).map_err(|e| e.to_string())?);
+    }
+    let sessions: Vec<_> = set.sessions.iter().zip(set.paths(&dir)).take(limit.unwrap_or(usize::MAX)).collect();
+    let pb = ProgressBar::new(sessions.len() as u64);
+    pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} sessions ({eta} left)").unwrap().progress_chars("=> "));
+    let mut scores: Vec<Vec<RefineScore>> = Vec::new();
+    for (s, path) in sessions {
+        pb.set_message(format!("{} {}", s.pattern, s.seed));
+        if !path.exists() {
+            return Err(format!(
+                "{}: missing; generate the set first: sonotrack-sim generate-set --set {}",
+                path.display(),
+                set_path.display()
+            ));
+        }
+        let session = Session::open(&path).map_err(|e| e.to_string())?;
+        let cal = session.calibration().map_err(|e| e.to_string())?;
+        let mut refs: Vec<&mut RefineModel> = loaded.iter_mut().collect();
+        scores.push(score_refinement(&session, &cal, kind.choice(), &mut refs).map_err(|e| e.to_string())?);
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let n = scores.len() as f64;
+    println!(
+        "benchmark set {} ({} sessions, {} s each), models {}, image-centre pose against ground truth (means over sessions; every US frame with a Dual-Cam pose)",
+        set.name,
+        scores.len(),
+        set.duration_s,
+        models.display()
+    );
+    println!(
+        "{:<26} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} {:>6}",
+        "method", "x mm", "y mm", "z mm", "roll", "pitch", "yaw", "FDR%", "ADR%", "MD", "AD", "HD"
+    );
+    let mut ad = vec![[0.0; 4]; precisions.len()];
+    for (pi, p) in precisions.iter().enumerate() {
+        for (k, method) in REFINE_METHODS.iter().enumerate() {
+            if k == 0 && pi > 0 {
+                continue;
+            }
+            let mean = |f: &dyn Fn(&sonotrack_shared::metrics::TrajectoryMetrics) -> f64| {
+                scores.iter().map(|s| f(&s[pi].metrics[k])).sum::<f64>() / n
+            };
+            ad[pi][k] = mean(&|m| m.ad_mm);
+            let label = if k == 0 { method.to_string() } else { format!("{method} {}", p.name()) };
+            println!(
+                "{:<26} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3}",
+                label,
+                mean(&|m| m.mae[0]),
+                mean(&|m| m.mae[1]),
+                mean(&|m| m.mae[2]),
+                mean(&|m| m.mae[3]),
+                mean(&|m| m.mae[4]),
+                mean(&|m| m.mae[5]),
+                mean(&|m| m.fdr_percent),
+                mean(&|m| m.adr_percent),
+                mean(&|m| m.md_mm),
+                ad[pi][k],
+                mean(&|m| m.hd_traj_mm)
+            );
+        }
+    }
+    ad[1][0] = ad[0][0];
+    let ad_from = |pi: usize, k: usize| scores.iter().map(|s| s[pi].metrics_from_refined[k].ad_mm).sum::<f64>() / n;
+    println!(
+        "from each session's first refined frame on (the frames before it pass the Dual-Cam pose through): AD Dual-Cam (global) {:.3}, US + Dual-Cam f32 {:.3} ({:.3}x), int8 {:.3} ({:.3}x)",
+        ad_from(0, 0),
+        ad_from(0, 3),
+        ad_from(0, 3) / ad_from(0, 0),
+        ad_from(1, 3),
+        ad_from(1, 3) / ad_from(0, 0)
+    );
+    for (pi, p) in precisions.iter().enumerate() {
+        let mean = |f: &dyn Fn(&RefineScore) -> f64| scores.iter().map(|s| f(&s[pi])).sum::<f64>() / n;
+        let (dt, rt) = (mean(&|s| s.per_frame_mm[0]), mean(&|s| s.per_frame_mm[1]));
+        let (dr, rr) = (mean(&|s| s.per_frame_deg[0]), mean(&|s| s.per_frame_deg[1]));
+        println!(
+            "{:<5} per-frame image-centre error on the refined frames, not aligned: Dual-Cam {dt:.4} mm {dr:.4} deg, US + Dual-Cam {rt:.4} mm ({:.3}x) {rr:.4} deg ({:.3}x)",
+            p.name(),
+            rt / dt,
+            rr / dr
+        );
+    }
+    let refined: usize = scores.iter().map(|s| s[0].refined).sum();
+    let passed: usize = scores.iter().map(|s| s[0].passed_through).sum();
+    let filled: usize = scores.iter().map(|s| s[0].motions_filled).sum();
+    println!("US frames refined {refined}, passed through with the camera pose {passed}; frame-to-frame motions no window gave (Dual-Cam motion in the local rows) {filled}");
+    let vectors = models.join("testdata");
+    let mut per_frame = Vec::new();
+    for (pi, p) in precisions.iter().enumerate() {
+        let m = &mut loaded[pi];
+        let (te, tw) = tract_timing(m, &vectors, repeat)?;
+        let run_enc = median(&scores.iter().map(|s| s[pi].frame_ms).collect::<Vec<_>>());
+        let run_win = median(&scores.iter().map(|s| s[pi].window_ms).collect::<Vec<_>>());
+        let ort = ort_timing(models, *p, repeat);
+        let size_mb = m.size_bytes as f64 / 1e6;
+        match ort {
+            Ok((oe, ow)) => println!(
+                "{:<5} model {size_mb:.2} MB; per frame, tract one thread: frame graphs {te:.3} + window {tw:.3} = {:.3} ms (in the set's runs {:.3} ms); onnxruntime one thread {oe:.3} + {ow:.3} = {:.3} ms; tract/onnxruntime {:.2}x",
+                p.name(),
+                te + tw,
+                run_enc + run_win,
+                oe + ow,
+                (te + tw) / (oe + ow)
+            ),
+            Err(e) => println!("{:<5} model {size_mb:.2} MB; per frame, tract one thread: frame graphs {te:.3} + window {tw:.3} = {:.3} ms; onnxruntime: {e}", p.name(), te + tw),
+        }
+        per_frame.push(te + tw);
+    }
+    let goal = |ok: bool| if ok { "met" } else { "NOT met" };
+    let r32 = ad[0][3] / ad[0][0];
+    let r8 = ad[1][3] / ad[0][0];
+    let d8 = ad[1][3] / ad[0][3] - 1.0;
+    println!(
+        "goal US + Dual-Cam AD <= 0.85x Dual-Cam (global): f32 {r32:.3}x ({}), int8 {r8:.3}x ({})",
+        goal(r32 <= 0.85),
+        goal(r8 <= 0.85)
+    );
+    println!("goal int8 AD within 5 % of f32: {:+.1} % ({})", d8 * 100.0, goal(d8.abs() <= 0.05));
+    println!("goal default (f32) model <= 3 ms per frame with tract on one core: {:.3} ms ({})", per_frame[0], goal(per_frame[0] <= 3.0));
     Ok(true)
 }
 
@@ -869,7 +1217,13 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Inspect { session } => inspect(session),
         Command::Detect { images, detector, json } => detect(images, *detector, *json),
-        Command::Process { session, out, detector } => process(session, out, *detector),
+        Command::Process { session, out, detector, refine, precision, us_fps } => {
+            process(session, out, *detector, refine.as_deref(), *precision, *us_fps)
+        }
+        Command::RefineDataset { sessions, out, detector } => refine_dataset(sessions, out, *detector),
+        Command::BenchRefine { set, dir, models, limit, repeat, detector } => {
+            bench_refine(set, dir.as_deref(), models, *limit, *repeat, *detector)
+        }
         Command::BenchTracking { set, dir, limit, detector } => bench_tracking(set, dir.as_deref(), *limit, *detector),
         Command::SerialReplay { session, port, baud, speed } => serial_replay(session, port, *baud, speed),
         Command::Replay { session, speed, wait_subscribers, report } => bus_replay(session, speed, *wait_subscribers, report.as_deref()),
@@ -877,6 +1231,9 @@ fn main() -> ExitCode {
         Command::Devices => devices(),
         Command::Tracker { camera, calibration, json, report } => tracker_node(camera, calibration, *json, report),
         Command::Fuser { calibration, report } => fuser_node(calibration, report),
+        Command::Refine { calibration, models, precision, us_fps, json, report } => {
+            refine_node(calibration, models, *precision, *us_fps, *json, report)
+        }
         Command::Links { calibration, igtl_port, igtl_bind, no_igtl, igtl_wait_clients, serial, baud, report } => links_node(
             calibration,
             (!*no_igtl).then(|| std::net::SocketAddr::new(*igtl_bind, *igtl_port)),

@@ -22,7 +22,11 @@ use crate::detect::opencv_aruco::OpenCvArucoDetector;
 use crate::detect::tracking::{PosePredictor, SearchMode, TrackingDetector};
 use crate::detect::{DetectError, TagDetection, TagDetector};
 use crate::pose::{solve_view, ViewPoseOptions};
-use crate::track::{CameraFrame, TrackResult, TrackingConfig};
+use crate::refine::inputs::{refine_frames, us_input, US_SIDE};
+use crate::refine::merge::lag_frames;
+use crate::refine::model::RefineModel;
+use crate::refine::stage::{RefineStage, RefinedSample};
+use crate::track::{CameraFrame, ImageSample, TrackResult, TrackingConfig};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
@@ -301,6 +305,84 @@ pub fn us_captures(session: &Session) -> Result<Vec<(u32, Nanos)>, RecordingErro
     Ok(v)
 }
 
+/// Every readable US frame's refinement input ([`us_input`]), by sequence. A frame that is not
+/// mono8 or is smaller than the input is left out (its windows pass the camera pose through).
+pub fn us_inputs(session: &Session) -> Result<std::collections::HashMap<u32, Vec<f32>>, RecordingError> {
+    let images = session.decode::<Image>(topics::US_IMAGE)?;
+    Ok(images
+        .into_par_iter()
+        .filter(|(_, i)| i.encoding == "mono8" && i.width as usize >= US_SIDE && i.height as usize >= US_SIDE)
+        .filter(|(_, i)| i.data.len() >= (i.height as usize - 1) * i.step as usize + i.width as usize)
+        .map(|(m, i)| {
+            let (w, h, step) = (i.width as usize, i.height as usize, i.step as usize);
+            let rows: Vec<u8> = (0..h).flat_map(|y| &i.data[y * step..y * step + w]).copied().collect();
+            (m.sequence, us_input(&rows, w, h))
+        })
+        .collect())
+}
+
+/// What refining a tracked recording gave, beside the refined poses that replace its image poses.
+pub struct RefineRun {
+    pub samples: Vec<RefinedSample>,
+    /// The Dual-Cam image poses before refinement.
+    pub camera_images: Vec<ImageSample>,
+    pub lag_frames: usize,
+    pub lag_ns: Nanos,
+    /// Per frame: the per-frame graphs (encoder and frame context), and the window model (one
+    /// window per frame), ms each.
+    pub frame_ms: Vec<f64>,
+    pub window_ms: Vec<f64>,
+    pub refined_windows: usize,
+    pub skipped_windows: usize,
+}
+
+/// Refines a tracked recording with `model`, as the refine node would have live: the stage fed
+/// in capture order, the lag from the nominal US frame rate. `result.images` become the refined poses.
+pub fn refine_tracked(
+    session: &Session,
+    cfg: &TrackingConfig,
+    result: &mut TrackResult,
+    us: &[(u32, Nanos)],
+    model: &mut RefineModel,
+    us_fps: f64,
+) -> Result<RefineRun, RecordingError> {
+    let frames = refine_frames(cfg, result, us);
+    let inputs = us_inputs(session)?;
+    let period = (1e9 / us_fps) as Nanos;
+    let lag = lag_frames(period);
+    let err = |e: crate::refine::model::RefineError| RecordingError::Content { file: session.file.clone(), what: e.to_string() };
+    let mut stage = RefineStage::new(model, lag);
+    let mut samples = Vec::with_capacity(frames.len());
+    for f in frames {
+        let input = inputs.get(&f.sequence).map(|v| v.as_slice());
+        samples.extend(stage.push(f, input).map_err(err)?);
+    }
+    samples.extend(stage.finish());
+    let (refined_windows, skipped_windows) = (stage.refined_windows, stage.skipped_windows);
+    let (frame_ms, window_ms) = stage.timing();
+    let camera_images = std::mem::take(&mut result.images);
+    let back = cfg.centre_offset().inverse();
+    result.images = samples
+        .iter()
+        .map(|s| ImageSample {
+            sequence: s.sequence,
+            capture: s.capture,
+            t_board_image: s.t_board_centre.map(|p| p * back),
+            reason: if s.t_board_centre.is_some() { String::new() } else { s.reason.clone() },
+        })
+        .collect();
+    Ok(RefineRun {
+        samples,
+        camera_images,
+        lag_frames: lag,
+        lag_ns: lag as Nanos * period,
+        frame_ms,
+        window_ms,
+        refined_windows,
+        skipped_windows,
+    })
+}
+
 fn covariance36(c: &nalgebra::Matrix6<f64>) -> [f64; 36] {
     let mut out = [0.0; 36];
     for r in 0..6 {
@@ -313,6 +395,19 @@ fn covariance36(c: &nalgebra::Matrix6<f64>) -> [f64; 36] {
 
 /// Writes the input session with the tracking results added.
 pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult, out: &Path) -> Result<(), RecordingError> {
+    write_tracked_refined(input, cfg, result, None, out)
+}
+
+/// [`write_tracked`] for a refined result: `/sonotrack/image_pose` holds the refined poses, the
+/// Dual-Cam ones move to `/sonotrack/camera_image_pose`, and a `refine` tracking-quality record
+/// per US frame says whether it was refined (with the lag) or passed through, and why.
+pub fn write_tracked_refined(
+    input: &Session,
+    cfg: &TrackingConfig,
+    result: &TrackResult,
+    refine: Option<&RefineRun>,
+    out: &Path,
+) -> Result<(), RecordingError> {
     let mut w = SessionWriter::create(out)?;
     for a in &input.attachments {
         w.attach(&a.name, &a.media_type, &a.data, input.messages.first().map_or(0, |m| m.log_time))?;
@@ -322,6 +417,7 @@ pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult
         View(usize, PoseWithCovarianceStamped),
         Probe(PoseWithCovarianceStamped),
         Image(PoseStamped, PoseStamped),
+        CameraImage(PoseStamped),
         Quality(TrackingQuality),
     }
     let mut added: Vec<(Nanos, New)> = Vec::new();
@@ -407,6 +503,18 @@ pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult
             }
         }
     }
+    if let Some(r) = refine {
+        for i in &r.camera_images {
+            if let Some(p) = i.t_board_image {
+                added.push((i.capture, New::CameraImage(PoseStamped { header: Header::new(i.capture, "board"), pose: p })));
+            }
+        }
+        let lag = format!("lag {} frames ({:.0} ms)", r.lag_frames, r.lag_ns as f64 / 1e6);
+        for s in &r.samples {
+            let reason = if s.refined { format!("refined, {lag}") } else { format!("{}, {lag}", s.reason) };
+            added.push((s.capture, New::Quality(quality(s.capture, "refine", s.refined, &reason, [0, 0], f64::NAN, f64::NAN, f64::NAN))));
+        }
+    }
     added.sort_by_key(|a| a.0);
     let mut k = 0;
     let write_new = |w: &mut SessionWriter<_>, (t, n): &(Nanos, New)| -> Result<(), SessionError> {
@@ -417,6 +525,7 @@ pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult
                 w.write(topics::IMAGE_POSE, o, *t, *t, None)?;
                 w.write(topics::IMAGE_CENTRE_POSE, c, *t, *t, None)
             }
+            New::CameraImage(m) => w.write(topics::CAMERA_IMAGE_POSE, m, *t, *t, None),
             New::Quality(q) => w.write(topics::TRACKING_QUALITY, q, *t, *t, None),
         }
     };

@@ -314,11 +314,21 @@ impl ImagePoseStage {
 
     /// Takes a fused sample (in time order); returns the frames it decided.
     pub fn push_fused(&mut self, f: &FusedSample) -> Vec<ImageSample> {
-        self.progress = Some(self.progress.map_or(f.t, |p| p.max(f.t)));
-        if let Some(e) = &f.estimate {
-            self.window.push_back((e.t_ref, e.t_board_probe));
+        self.push_pose(f.t, f.estimate.as_ref().map(|e| (e.t_ref, e.t_board_probe)))
+    }
+
+    /// Takes one view's sample (in time order): the stage then gives that view's own image poses.
+    pub fn push_view(&mut self, v: &ViewSample) -> Vec<ImageSample> {
+        self.push_pose(v.t, v.t_board_probe.map(|p| (v.t, p)))
+    }
+
+    /// A trajectory sample at `t`: its pose at its own instant, or `None` when it gave none.
+    fn push_pose(&mut self, t: Nanos, pose: Option<(Nanos, Isometry3<f64>)>) -> Vec<ImageSample> {
+        self.progress = Some(self.progress.map_or(t, |p| p.max(t)));
+        if let Some((t_ref, p)) = pose {
+            self.window.push_back((t_ref, p));
             // A second of samples before the oldest frame waiting brackets any frame still to come.
-            let keep_from = self.pending.front().map_or(e.t_ref, |p| p.1.min(e.t_ref)) - 1_000_000_000;
+            let keep_from = self.pending.front().map_or(t_ref, |p| p.1.min(t_ref)) - 1_000_000_000;
             while self.window.len() > 2 && self.window[1].0 < keep_from {
                 self.window.pop_front();
             }

@@ -2,7 +2,8 @@
 //! every group of camera frames and every US frame's pose out. It runs the streaming stages of
 //! [`crate::track`], the ones `process` runs over a recording, so the poses are the same. When a
 //! tracker stops (it died and is being restarted), the other view carries the pose alone and
-//! the samples say so; when both stop, the US frames' poses turn invalid with the reason.
+//! the samples say so; when both stop, the US frames' poses turn invalid with the reason. Each
+//! view's own pose of every US frame goes out too, for the refine node's camera branch.
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -13,8 +14,9 @@ use sonotrack_shared::Nanos;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
-    monotonic_ns, node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, ImagePoseSample, ProbePoseSample, SamplePublisher,
-    SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE,
+    monotonic_ns, node, pose_parts, view_image_pose_service_name, view_pose_service_name, BusQos, FrameSubscriber, ImagePoseSample,
+    ProbePoseSample, SamplePublisher, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE,
+    PROBE_POSE_SERVICE,
 };
 use crate::detect::TagDetection;
 use crate::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
@@ -59,6 +61,10 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
     let node = node("sonotrack-fuser")?;
     let probe_out = SamplePublisher::<ProbePoseSample>::create(&node, PROBE_POSE_SERVICE, qos)?;
     let image_out = SamplePublisher::<ImagePoseSample>::create(&node, IMAGE_POSE_SERVICE, qos)?;
+    let view_images_out = [
+        SamplePublisher::<ImagePoseSample>::create(&node, view_image_pose_service_name(0), qos)?,
+        SamplePublisher::<ImagePoseSample>::create(&node, view_image_pose_service_name(1), qos)?,
+    ];
     let views = [0, 1].map(|k| SampleSubscriber::<ViewPoseSample>::create(&node, view_pose_service_name(k), qos));
     let [views_l, views_r] = views;
     let views = [views_l?, views_r?];
@@ -67,6 +73,7 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
     tracing::info!("fuser listening");
     let mut fusion = FusionStage::new(&cfg);
     let mut images = ImagePoseStage::new(&cfg);
+    let mut view_images = [ImagePoseStage::new(&cfg), ImagePoseStage::new(&cfg)];
     let mut report = FuserReport::default();
     let mut last_view: [Option<u64>; 2] = [None, None];
     let mut views_ended = [false, false];
@@ -121,6 +128,21 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
         Ok(())
     };
 
+    let publish_view_images = |k: usize, decided: Vec<ImageSample>| -> Result<(), NodeError> {
+        for i in decided {
+            let mut s = ImagePoseSample { device_sequence: i.sequence as u64, capture_ns: i.capture, ..Default::default() };
+            match i.t_board_image {
+                Some(p) => {
+                    s.valid = 1;
+                    (s.translation_mm, s.rotation_xyzw) = pose_parts(&p);
+                }
+                None => s.set_reason(&i.reason),
+            }
+            view_images_out[k].publish(&s)?;
+        }
+        Ok(())
+    };
+
     while !stop.requested() {
         let mut idle = true;
         for k in 0..2 {
@@ -140,6 +162,9 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
                 for g in fusion.push(camera_frame(k, &s)) {
                     publish_fused(&g.fused, &mut report)?;
                     publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
+                    for v in &g.views {
+                        publish_view_images(v.camera, view_images[v.camera].push_view(v))?;
+                    }
                 }
             }
         }
@@ -151,6 +176,9 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
                 report.us_frames += 1;
                 waiting.insert(capture, (device_sequence, written));
                 publish_images(images.push_us(device_sequence as u32, capture), &mut waiting, &mut report, &mut latencies)?;
+                for (k, stage) in view_images.iter_mut().enumerate() {
+                    publish_view_images(k, stage.push_us(device_sequence as u32, capture))?;
+                }
             }
         }
         if us.stats.ended {
@@ -166,8 +194,15 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
     for g in fusion.finish() {
         publish_fused(&g.fused, &mut report)?;
         publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
+        for v in &g.views {
+            publish_view_images(v.camera, view_images[v.camera].push_view(v))?;
+        }
     }
     publish_images(images.finish(), &mut waiting, &mut report, &mut latencies)?;
+    for (k, stage) in view_images.iter_mut().enumerate() {
+        publish_view_images(k, stage.finish())?;
+        view_images_out[k].publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
+    }
     probe_out.publish(&ProbePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     image_out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     report.us_missed = us.stats.missed;

@@ -5,6 +5,7 @@
 //!
 //! - [`tracker`]: one camera's frames in, its view pose and detections out;
 //! - [`fuser`]: both views and the US frames in, probe and US image poses out;
+//! - [`refine`]: US frames and their camera poses in, the learned refinement's poses out;
 //! - [`links`]: US frames and their poses out of the edge (OpenIGTLink, serial);
 //! - [`recorder`]: everything into a session file, crash-safe;
 //! - [`capture`]: a V4L2 device into its frame streams.
@@ -13,6 +14,7 @@ pub mod capture;
 pub mod fuser;
 pub mod links;
 pub mod recorder;
+pub mod refine;
 pub mod tracker;
 
 use std::path::Path;

@@ -36,6 +36,8 @@ pub mod topics {
     pub const VIEW_POSE_LEFT: &str = "/sonotrack/view_pose/left";
     pub const VIEW_POSE_RIGHT: &str = "/sonotrack/view_pose/right";
     pub const IMAGE_POSE: &str = "/sonotrack/image_pose";
+    /// The Dual-Cam image poses of a refined recording (`/sonotrack/image_pose` is refined there).
+    pub const CAMERA_IMAGE_POSE: &str = "/sonotrack/camera_image_pose";
     pub const GT_IMAGE_POSE: &str = "/gt/image_pose";
     pub const GT_PROBE_POSE: &str = "/gt/probe_pose";
     /// The true probe pose every millisecond: errors of an estimate at any instant, without

@@ -1,0 +1,208 @@
+//! The streaming refinement stage: US frames with their camera poses in, refined image-centre
+//! poses out, each `lag` frames after it arrived. The `refine` node and `process --refine` run
+//! this same stage, so a recording refines offline exactly as it would live.
+//!
+//! A frame no window could refine (the first frames of a stream, a dropped US frame or a lost
+//! board nearby) passes through with its Dual-Cam pose, flagged `refined: false` with the reason.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::Instant;
+
+use nalgebra::Isometry3;
+use sonotrack_shared::Nanos;
+
+use super::inputs::{from_net_vector, window_inputs, RefineFrame, WINDOW};
+use super::merge::{merge_at, WindowOutputs};
+use super::model::{RefineError, RefineModel};
+
+/// One refined US frame.
+#[derive(Clone, Debug)]
+pub struct RefinedSample {
+    pub sequence: u32,
+    pub capture: Nanos,
+    /// The image-centre pose: refined, the Dual-Cam pose passed through, or none at all.
+    pub t_board_centre: Option<Isometry3<f64>>,
+    pub refined: bool,
+    /// Why the pose was passed through or is missing.
+    pub reason: String,
+    /// Each branch's own merged motion from the previous frame (the Table 2 rows of the branches).
+    pub cam_motion: Option<[f64; 6]>,
+    pub us_motion: Option<[f64; 6]>,
+}
+
+struct Slot {
+    frame: RefineFrame,
+    tokens: Option<Vec<f32>>,
+    /// The frame's features (from its tokens and its predecessors').
+    features: Option<Vec<f32>>,
+}
+
+/// See the module docs. `push` in capture order, `finish` at the end of the stream.
+pub struct RefineStage<'m> {
+    model: &'m mut RefineModel,
+    lag: usize,
+    /// Frames from index `base` on.
+    slots: VecDeque<Slot>,
+    base: usize,
+    next_emit: usize,
+    windows: BTreeMap<usize, WindowOutputs>,
+    /// Why each recent window could not be refined.
+    gaps: BTreeMap<usize, String>,
+    /// Windows refined, windows skipped.
+    pub refined_windows: usize,
+    pub skipped_windows: usize,
+    window_features: Vec<f32>,
+    frame_ms: Vec<f64>,
+    window_ms: Vec<f64>,
+}
+
+impl<'m> RefineStage<'m> {
+    pub fn new(model: &'m mut RefineModel, lag: usize) -> Self {
+        assert!(lag < WINDOW);
+        RefineStage {
+            model,
+            lag,
+            slots: VecDeque::new(),
+            base: 0,
+            next_emit: 0,
+            windows: BTreeMap::new(),
+            gaps: BTreeMap::new(),
+            refined_windows: 0,
+            skipped_windows: 0,
+            window_features: Vec::new(),
+            frame_ms: Vec::new(),
+            window_ms: Vec::new(),
+        }
+    }
+
+    pub fn lag(&self) -> usize {
+        self.lag
+    }
+
+    /// One US frame: its camera poses and its B-mode input (`None` if the image was unreadable).
+    pub fn push(&mut self, frame: RefineFrame, us: Option<&[f32]>) -> Result<Vec<RefinedSample>, RefineError> {
+        let begun = Instant::now();
+        let tokens = us.map(|u| self.model.encode(u)).transpose()?;
+        let features = match &tokens {
+            Some(t) => {
+                let f = self.model.frame_features(&self.with_predecessors(&frame, t))?;
+                self.frame_ms.push(begun.elapsed().as_secs_f64() * 1e3);
+                Some(f)
+            }
+            None => None,
+        };
+        self.slots.push_back(Slot { frame, tokens, features });
+        let newest = self.base + self.slots.len() - 1;
+        if newest + 1 >= WINDOW {
+            self.run_window(newest + 1 - WINDOW)?;
+        }
+        let mut out = Vec::new();
+        while self.next_emit + self.lag <= newest {
+            out.push(self.emit(self.next_emit));
+            self.next_emit += 1;
+        }
+        self.prune();
+        Ok(out)
+    }
+
+    /// Time of each frame's graphs (encoder and frame context) and each window-model run so far, ms.
+    pub fn timing(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.frame_ms.clone(), self.window_ms.clone())
+    }
+
+    /// The tokens of the two frames before `frame` and its own, oldest first. A predecessor that
+    /// is not there (the start of the stream, a dropped or unreadable frame) repeats the frame
+    /// after it, as in training.
+    fn with_predecessors(&self, frame: &RefineFrame, tokens: &[f32]) -> Vec<f32> {
+        let previous = |k: usize| self.slots.len().checked_sub(k).map(|i| &self.slots[i]);
+        let p1 = previous(1).filter(|s| s.frame.sequence.wrapping_add(1) == frame.sequence).and_then(|s| s.tokens.as_deref());
+        let p2 = p1.and(previous(2)).filter(|s| s.frame.sequence.wrapping_add(2) == frame.sequence).and_then(|s| s.tokens.as_deref());
+        let p1 = p1.unwrap_or(tokens);
+        let p2 = p2.unwrap_or(p1);
+        [p2, p1, tokens].concat()
+    }
+
+    /// The frames still held back by the lag.
+    pub fn finish(&mut self) -> Vec<RefinedSample> {
+        let end = self.base + self.slots.len();
+        let out = (self.next_emit..end).map(|t| self.emit(t)).collect();
+        self.next_emit = end;
+        out
+    }
+
+    fn slot(&self, index: usize) -> &Slot {
+        &self.slots[index - self.base]
+    }
+
+    fn run_window(&mut self, s: usize) -> Result<(), RefineError> {
+        let frames: Vec<RefineFrame> = (s..s + WINDOW).map(|i| self.slot(i).frame.clone()).collect();
+        let inputs = match window_inputs(&frames) {
+            Ok(w) => w,
+            Err(gap) => {
+                self.gaps.insert(s, gap.to_string());
+                self.skipped_windows += 1;
+                return Ok(());
+            }
+        };
+        self.window_features.clear();
+        for i in s..s + WINDOW {
+            match &self.slots[i - self.base].features {
+                Some(t) => self.window_features.extend_from_slice(t),
+                None => {
+                    let sequence = self.slot(i).frame.sequence;
+                    self.gaps.insert(s, format!("US frame {sequence} unreadable"));
+                    self.skipped_windows += 1;
+                    return Ok(());
+                }
+            }
+        }
+        let begun = Instant::now();
+        let out = self.model.window(&self.window_features, &inputs)?;
+        self.window_ms.push(begun.elapsed().as_secs_f64() * 1e3);
+        self.windows.insert(s, out);
+        self.refined_windows += 1;
+        Ok(())
+    }
+
+    fn emit(&self, t: usize) -> RefinedSample {
+        let f = &self.slot(t).frame;
+        let m = merge_at(t, self.lag, |s| self.windows.get(&s));
+        let mut sample = RefinedSample {
+            sequence: f.sequence,
+            capture: f.capture,
+            t_board_centre: f.dual,
+            refined: false,
+            reason: String::new(),
+            cam_motion: m.cam_motion,
+            us_motion: m.us_motion,
+        };
+        match (f.dual, m.residual) {
+            (None, _) => sample.reason = f.reason.clone(),
+            (Some(cam), Some(res)) => {
+                sample.t_board_centre = Some(cam * from_net_vector(&res));
+                sample.refined = true;
+            }
+            (Some(_), None) => {
+                let why = self
+                    .gaps
+                    .range(t.saturating_sub(WINDOW - 1)..=t)
+                    .next_back()
+                    .map_or_else(|| "no window around the frame within the lag (start of the stream)".to_string(), |(_, g)| g.clone());
+                sample.reason = format!("camera only: {why}");
+            }
+        }
+        sample
+    }
+
+    /// Keeps the frames later windows and emissions need, and the windows later frames merge.
+    fn prune(&mut self) {
+        let keep_from = self.next_emit.saturating_sub(WINDOW).min(self.base + self.slots.len().saturating_sub(WINDOW));
+        while self.base < keep_from {
+            self.slots.pop_front();
+            self.base += 1;
+        }
+        let oldest_window = self.next_emit.saturating_sub(WINDOW);
+        self.windows = self.windows.split_off(&oldest_window);
+        self.gaps = self.gaps.split_off(&oldest_window);
+    }
+}

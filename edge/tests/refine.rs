@@ -1,0 +1,170 @@
+//! The learned refinement with the shipped models (models/): tract's outputs equal
+//! onnxruntime's on the stored input vectors, for f32 and int8; `process --refine` on a
+//! simulated session refines every frame it can, passes the others through flagged with the
+//! reason, declares its lag, and comes out closer to the truth than the camera poses (the small
+//! version of `bench-refine`); a missing model is named.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use sonotrack_edge::refine::dataset::read_npy_f32;
+use sonotrack_edge::refine::inputs::WindowInputs;
+use sonotrack_edge::refine::model::{model_files, Precision, RefineModel};
+use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::session::simulate;
+use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
+use sonotrack_shared::session::{topics, Session};
+
+fn models() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+}
+
+fn vector(name: &str) -> Vec<f32> {
+    read_npy_f32(&models().join("testdata").join(format!("{name}.npy"))).unwrap().1
+}
+
+/// onnxruntime's outputs for a model on stored inputs, run now through its Python API.
+fn onnxruntime(model: &Path, inputs: &[&str], outputs: &[&str], prefix: &str, out: &Path) -> Vec<Vec<f32>> {
+    let mut cmd = Command::new("python3");
+    cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/onnxruntime_run.py")).arg("run").arg(model).arg(out);
+    for i in inputs {
+        cmd.arg(format!("{i}={}", models().join("testdata").join(format!("{prefix}.{i}.npy")).display()));
+    }
+    let o = cmd.output().unwrap();
+    assert!(o.status.success(), "onnxruntime: {}", String::from_utf8_lossy(&o.stderr));
+    outputs.iter().map(|n| read_npy_f32(&out.join(format!("{n}.npy"))).unwrap().1).collect()
+}
+
+/// The largest difference, and the largest magnitude in the reference.
+fn max_abs_diff(a: &[f32], b: &[f32]) -> (f32, f32) {
+    assert_eq!(a.len(), b.len());
+    let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+    (d, b.iter().map(|x| x.abs()).fold(0.0, f32::max))
+}
+
+#[test]
+fn tract_equals_onnxruntime_on_stored_vectors() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-refine-ort-{}", std::process::id()));
+    let us = vector("us_encoder.us");
+    let tokens3 = vector("us_frame.tokens");
+    let features = vector("refine_window.us_features");
+    let cam = |n: &str| -> [f32; 96] { vector(&format!("refine_window.{n}")).try_into().unwrap() };
+    let inputs = WindowInputs { cam_left: cam("cam_left"), cam_right: cam("cam_right"), cam_global: cam("cam_global") };
+    // Relative to the largest output value: the same arithmetic up to summation order, in int8
+    // too (both run the same integer kernels, QLinearConv and QLinearMatMul, with the same
+    // rounding; measured 1e-7 in both).
+    for (precision, tolerance) in [(Precision::F32, 1e-4f32), (Precision::Int8, 1e-4)] {
+        let mut model = RefineModel::load(&models(), precision).unwrap();
+        let [enc, frame, win] = model_files(&models(), precision);
+        let out = dir.join(precision.name());
+        let check = |name: &str, tract: &[f32], ort: &[f32]| {
+            let (d, scale) = max_abs_diff(tract, ort);
+            println!("{}: {name} max |tract - onnxruntime| {d:.2e} (values up to {scale:.3})", precision.name());
+            assert!(d <= tolerance * scale.max(1e-3) + 1e-6, "{}: {name} differs by {d} (values up to {scale})", precision.name());
+        };
+        let ort = onnxruntime(&enc, &["us"], &["tokens"], "us_encoder", &out);
+        check("us_encoder", &model.encode(&us).unwrap(), &ort[0]);
+        let ort = onnxruntime(&frame, &["tokens"], &["features"], "us_frame", &out);
+        check("us_frame", &model.frame_features(&tokens3).unwrap(), &ort[0]);
+        let ort = onnxruntime(
+            &win,
+            &["us_features", "cam_left", "cam_right", "cam_global"],
+            &["residual", "cam_motion", "us_motion"],
+            "refine_window",
+            &out,
+        );
+        let w = model.window(&features, &inputs).unwrap();
+        let flat = |rows: &[[f32; 6]]| rows.iter().flatten().copied().collect::<Vec<f32>>();
+        check("residual", &flat(&w.residual), &ort[0]);
+        check("cam_motion", &flat(&w.cam_motion), &ort[1]);
+        check("us_motion", &flat(&w.us_motion), &ort[2]);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn process_refine_refines_flags_and_declares_its_lag() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-refine-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("s.mcap");
+    let output = dir.join("s_refined.mcap");
+    let mut cfg = SimConfig::new(Pattern::Linear, 47, 6.0);
+    cfg.drop_rate = 0.02;
+    simulate(&cfg, &input, None).unwrap();
+    let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
+    let out = Command::new(bin).arg("process").arg(&input).arg("--out").arg(&output).arg("--refine").arg(models()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    println!("{text}");
+    assert!(text.contains("refined (f32):"), "{text}");
+
+    let check = Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(&output)
+        .arg("--require")
+        .args([topics::IMAGE_POSE, topics::CAMERA_IMAGE_POSE, topics::TRACKING_QUALITY])
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stdout));
+
+    let s = Session::open(&output).unwrap();
+    let us = s.raw(topics::US_IMAGE).count();
+    let quality = s.decode::<TrackingQuality>(topics::TRACKING_QUALITY).unwrap();
+    let refine: Vec<&TrackingQuality> = quality.iter().filter(|(_, q)| q.source == "refine").map(|(_, q)| q).collect();
+    assert_eq!(refine.len(), us, "one refine record per US frame");
+    assert!(
+        refine.iter().all(|q| q.reason.ends_with("lag 8 frames (267 ms)") || q.reason.ends_with("lag 9 frames (300 ms)")),
+        "{:?}",
+        refine[0].reason
+    );
+    let refined = refine.iter().filter(|q| q.valid).count();
+    let passed: Vec<&&TrackingQuality> = refine.iter().filter(|q| !q.valid).collect();
+    // The first frames of the stream have no window within the lag; dropped frames break windows.
+    assert!(passed.iter().any(|q| q.reason.contains("start of the stream")), "{passed:?}");
+    assert!(passed.iter().any(|q| q.reason.contains("dropped")), "{passed:?}");
+    assert!(refined > us / 2, "{refined} of {us} refined");
+
+    // Closer to the truth than the camera poses: the image centre's pose (what the model is
+    // trained on and `bench-refine` scores) against /gt/image_pose, over the frames refined.
+    // Measured 0.0627 -> 0.0579 mm here. Not every session improves: the shipped model takes a
+    // 6 s S-shaped scan (seed 43, 2 % drops) from 0.0583 to 0.0657 mm; over the benchmark set
+    // it gives 0.916x per frame.
+    let centre = sonotrack_edge::track::TrackingConfig::from_calibration(&s.calibration().unwrap(), 30.0).centre_offset();
+    let by_stamp = |topic: &str| -> std::collections::HashMap<i64, nalgebra::Isometry3<f64>> {
+        s.decode::<PoseStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose * centre)).collect()
+    };
+    let (image, camera) = (by_stamp(topics::IMAGE_POSE), by_stamp(topics::CAMERA_IMAGE_POSE));
+    assert_eq!(image.len(), camera.len(), "every frame with a camera pose has an image pose");
+    let truth: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> =
+        s.decode::<PoseStamped>(topics::GT_IMAGE_POSE).unwrap().into_iter().map(|(m, p)| (m.sequence, p.pose * centre)).collect();
+    let valid: std::collections::HashMap<i64, bool> = refine.iter().map(|q| (q.header.stamp, q.valid)).collect();
+    let (mut e_cam, mut e_ref, mut n) = (0.0, 0.0, 0);
+    for (m, i) in s.decode::<sonotrack_shared::session::msgs::Image>(topics::US_IMAGE).unwrap() {
+        let stamp = i.header.stamp;
+        let (Some(g), Some(c), Some(r), Some(true)) = (truth.get(&m.sequence), camera.get(&stamp), image.get(&stamp), valid.get(&stamp))
+        else {
+            continue;
+        };
+        e_cam += (c.translation.vector - g.translation.vector).norm();
+        e_ref += (r.translation.vector - g.translation.vector).norm();
+        n += 1;
+    }
+    let (e_cam, e_ref) = (e_cam / n as f64, e_ref / n as f64);
+    println!("image centre error, mean over the {n} refined frames: camera {e_cam:.4} mm, refined {e_ref:.4} mm");
+    assert!(e_ref < e_cam, "refined {e_ref} mm vs camera {e_cam} mm");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_missing_model_is_named() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-refine-missing-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let Err(e) = RefineModel::load(&dir, Precision::Int8) else { panic!("loaded a model from an empty folder") };
+    let text = e.to_string();
+    assert!(text.contains("us_encoder.int8.onnx") && text.contains("no such file"), "{text}");
+    std::fs::write(dir.join("us_encoder.f32.onnx"), b"not a model").unwrap();
+    let Err(e) = RefineModel::load(&dir, Precision::F32) else { panic!("loaded garbage") };
+    assert!(e.to_string().contains("us_encoder.f32.onnx: cannot load the model"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
