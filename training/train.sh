@@ -8,7 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/sonotrack-target}"
-"$PYTHON" -c "import sonotrack_training, torch, onnx, onnxruntime" 2>/dev/null || "$PYTHON" -m pip install -q ./training
+# Always reinstall the package: an older copy in site-packages would train the old networks.
+"$PYTHON" -m pip install -q ./training 2>/dev/null || "$PYTHON" -m pip install -q --break-system-packages ./training
 cargo build --release -p sonotrack-edge -p sonotrack-hil-tests
 bin="$CARGO_TARGET_DIR/release"
 "$bin/sonotrack-sim" generate-set --set training/sets/train.toml

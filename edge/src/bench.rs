@@ -174,7 +174,8 @@ pub struct RefineScore {
     pub motions_filled: usize,
 }
 
-fn median(v: &[f64]) -> f64 {
+/// The median of some timings (the upper one of an even count), NaN for none.
+pub fn median(v: &[f64]) -> f64 {
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)

@@ -12,7 +12,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use sonotrack_edge::bench::{score_session, SessionScore, METHODS};
+use sonotrack_edge::bench::{median, score_session, SessionScore, METHODS};
 use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::quad::QuadDetector;
@@ -922,12 +922,6 @@ fn process(input: &Path, out: &Path, kind: DetectorKind, refine: Option<&Path>, 
         );
     }
     Ok(true)
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Median time (ms) of tract on the stored input vectors of one precision: the per-frame graphs

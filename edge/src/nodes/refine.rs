@@ -198,12 +198,8 @@ pub fn run(
     }
     out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     let (frame_ms, window_ms) = stage.timing();
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-    };
-    report.frame_ms_p50 = median(frame_ms);
-    report.window_ms_p50 = median(window_ms);
+    report.frame_ms_p50 = crate::bench::median(&frame_ms);
+    report.window_ms_p50 = crate::bench::median(&window_ms);
     report.us_missed = us.stats.missed;
     Ok(report)
 }

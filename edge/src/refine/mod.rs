@@ -6,7 +6,7 @@
 //! `T_board_centre = T_board_centre_cam * T_res`. Split like the rest of the edge:
 //! - [`inputs`]: what the models see, built from tracking results and B-mode frames (pure);
 //! - [`merge`]: overlapping windows merged with triangular weights at a fixed lag (pure);
-//! - [`model`]: the shipped ONNX models run by tract (the per-frame encoder, the window model);
+//! - [`model`]: the shipped ONNX models run by tract (two per-frame graphs, the window model);
 //! - [`stage`]: the streaming stage the `refine` node and `process --refine` both run;
 //! - [`dataset`]: a session's windows written as NumPy arrays for `training/`.
 
