@@ -8,7 +8,7 @@
 //! Camera to camera comes from both cameras' board poses at the same still poses, independently
 //! of the tracker, and is compared with what the two hand-eye results imply.
 
-use nalgebra::{DVector, Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3, Vector6};
 use opencv::core::{Mat, Vector};
 use opencv::prelude::*;
 use sonotrack_shared::camera::PinholeCamera;
@@ -28,19 +28,6 @@ pub struct StillPose {
     pub t_cam_board: Isometry3<f64>,
 }
 
-/// Mean of rigid transforms (translation mean, normalised quaternion mean).
-pub fn mean_pose(poses: &[Isometry3<f64>]) -> Isometry3<f64> {
-    let q0 = poses[0].rotation.into_inner();
-    let mut q = Quaternion::new(0.0, 0.0, 0.0, 0.0);
-    let mut t = Vector3::zeros();
-    for p in poses {
-        let qi = p.rotation.into_inner();
-        q += if qi.dot(&q0) < 0.0 { -qi } else { qi };
-        t += p.translation.vector;
-    }
-    Isometry3::from_parts(Translation3::from(t / poses.len() as f64), UnitQuaternion::new_normalize(q))
-}
-
 /// The tracker's mean pose over the middle 60 % of `[start, end]` (the still part, whatever the
 /// residual clock offset), and how many samples it averages; `None` below 4 samples.
 pub fn tracker_between(tracker: &[(Nanos, Isometry3<f64>)], start: Nanos, end: Nanos) -> Option<(Isometry3<f64>, usize)> {
@@ -49,7 +36,7 @@ pub fn tracker_between(tracker: &[(Nanos, Isometry3<f64>)], start: Nanos, end: N
     let lo = tracker.partition_point(|s| s.0 < a);
     let hi = tracker.partition_point(|s| s.0 <= b);
     let inside: Vec<Isometry3<f64>> = tracker[lo..hi].iter().map(|s| s.1).collect();
-    (inside.len() >= 4).then(|| (mean_pose(&inside), inside.len()))
+    (inside.len() >= 4).then(|| (se3::mean_pose(&inside), inside.len()))
 }
 
 /// Whether consecutive poses only ever turned about one axis (within about 17 degrees), which
@@ -219,7 +206,7 @@ pub fn solve_hand_eye(
     let (x0l, z0l) = closed_form(&pairs[0])?;
     let (x0r, z0r) = closed_form(&pairs[1])?;
     let closed = [x0l, x0r];
-    let z0 = mean_pose(&[z0l, z0r]);
+    let z0 = se3::mean_pose(&[z0l, z0r]);
     let closed_stats = [stats(cameras[0], &pairs[0], &x0l, &z0l), stats(cameras[1], &pairs[1], &x0r, &z0r)];
 
     let unpack = |p: &DVector<f64>| {
@@ -280,7 +267,7 @@ pub fn camera_to_camera(left: &[StillPose], right: &[StillPose], hand_eye: Optio
     if estimates.len() < 3 {
         return Err(CalibError::TooFewViews { camera: "left and right together".into(), found: estimates.len(), needed: 3 });
     }
-    let mean = mean_pose(&estimates);
+    let mean = se3::mean_pose(&estimates);
     let n = estimates.len() as f64;
     let spread_deg = (estimates.iter().map(|e| e.rotation.angle_to(&mean.rotation).to_degrees().powi(2)).sum::<f64>() / n).sqrt();
     let spread_mm = (estimates.iter().map(|e| (e.translation.vector - mean.translation.vector).norm_squared()).sum::<f64>() / n).sqrt();

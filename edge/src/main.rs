@@ -990,33 +990,15 @@ fn bench_refine(
     kind: DetectorKind,
 ) -> Result<bool, String> {
     use sonotrack_edge::bench::{score_refinement, RefineScore, REFINE_METHODS};
-    let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
-    let dir = dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
     let precisions = [Precision::F32, Precision::Int8];
     let mut loaded = Vec::new();
     for p in precisions {
         loaded.push(RefineModel::load(models, p).map_err(|e| e.to_string())?);
     }
-    let sessions: Vec<_> = set.sessions.iter().zip(set.paths(&dir)).take(limit.unwrap_or(usize::MAX)).collect();
-    let pb = ProgressBar::new(sessions.len() as u64);
-    pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} sessions ({eta} left)").unwrap().progress_chars("=> "));
-    let mut scores: Vec<Vec<RefineScore>> = Vec::new();
-    for (s, path) in sessions {
-        pb.set_message(format!("{} {}", s.pattern, s.seed));
-        if !path.exists() {
-            return Err(format!(
-                "{}: missing; generate the set first: sonotrack-sim generate-set --set {}",
-                path.display(),
-                set_path.display()
-            ));
-        }
-        let session = Session::open(&path).map_err(|e| e.to_string())?;
-        let cal = session.calibration().map_err(|e| e.to_string())?;
+    let (set, scores): (BenchSet, Vec<Vec<RefineScore>>) = for_each_bench_session(set_path, dir, limit, |_, session, cal| {
         let mut refs: Vec<&mut RefineModel> = loaded.iter_mut().collect();
-        scores.push(score_refinement(&session, &cal, kind.choice(), &mut refs).map_err(|e| e.to_string())?);
-        pb.inc(1);
-    }
-    pb.finish_and_clear();
+        score_refinement(session, cal, kind.choice(), &mut refs).map_err(|e| e.to_string())
+    })?;
     let n = scores.len() as f64;
     println!(
         "benchmark set {} ({} sessions, {} s each), models {}, image-centre pose against ground truth (means over sessions; every US frame with a Dual-Cam pose)",
@@ -1118,13 +1100,20 @@ fn bench_refine(
     Ok(true)
 }
 
-fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kind: DetectorKind) -> Result<bool, String> {
+/// Opens each session of a benchmark set in turn (the first `limit`) with a progress bar, and
+/// gives it and its calibration to `score`; a session not generated yet says how to make it.
+fn for_each_bench_session<T>(
+    set_path: &Path,
+    dir: Option<&Path>,
+    limit: Option<usize>,
+    mut score: impl FnMut(&sonotrack_shared::bench::BenchSession, &Session, &sonotrack_shared::calibration::Calibration) -> Result<T, String>,
+) -> Result<(BenchSet, Vec<T>), String> {
     let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
     let dir = dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
     let sessions: Vec<_> = set.sessions.iter().zip(set.paths(&dir)).take(limit.unwrap_or(usize::MAX)).collect();
     let pb = ProgressBar::new(sessions.len() as u64);
     pb.set_style(ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} sessions ({eta} left)").unwrap().progress_chars("=> "));
-    let mut scores: Vec<(String, SessionScore)> = Vec::new();
+    let mut out = Vec::new();
     for (s, path) in sessions {
         pb.set_message(format!("{} {}", s.pattern, s.seed));
         if !path.exists() {
@@ -1136,11 +1125,17 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         }
         let session = Session::open(&path).map_err(|e| e.to_string())?;
         let cal = session.calibration().map_err(|e| e.to_string())?;
-        let score = score_session(&session, &cal, kind.choice()).map_err(|e| e.to_string())?;
-        scores.push((s.pattern.clone(), score));
+        out.push(score(s, &session, &cal)?);
         pb.inc(1);
     }
     pb.finish_and_clear();
+    Ok((set, out))
+}
+
+fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kind: DetectorKind) -> Result<bool, String> {
+    let (set, scores): (BenchSet, Vec<(String, SessionScore)>) = for_each_bench_session(set_path, dir, limit, |s, session, cal| {
+        Ok((s.pattern.clone(), score_session(session, cal, kind.choice()).map_err(|e| e.to_string())?))
+    })?;
     let name = match kind {
         DetectorKind::Ours => "ours (tracking)",
         DetectorKind::Opencv => "opencv",

@@ -75,6 +75,20 @@ pub fn from_report_vector(v: &[f64; 6]) -> Pose {
     Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), rotation)
 }
 
+/// The mean of poses close to one another: translations averaged, rotations by the normalised
+/// sum of their quaternions (all on the first one's side). `poses` must not be empty.
+pub fn mean_pose(poses: &[Pose]) -> Pose {
+    let q0 = poses[0].rotation.into_inner();
+    let mut q = nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0);
+    let mut t = Vector3::zeros();
+    for p in poses {
+        let qi = p.rotation.into_inner();
+        q += if qi.dot(&q0) < 0.0 { -qi } else { qi };
+        t += p.translation.vector;
+    }
+    Isometry3::from_parts(Translation3::from(t / poses.len() as f64), UnitQuaternion::new_normalize(q))
+}
+
 /// The geodesic angle (rad) of the rotation taking `a` to `b`:
 /// `atan2(|vee(Re - Re^T)| / 2, (tr Re - 1) / 2)` with `Re = a^T b`, stable near 0 and pi.
 pub fn rotation_angle(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {

@@ -16,7 +16,8 @@
 use std::io::Write;
 use std::path::Path;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
+use sonotrack_shared::se3::mean_pose;
 use sonotrack_shared::session::msgs::PoseStamped;
 use sonotrack_shared::session::{topics, Session};
 
@@ -96,18 +97,6 @@ pub fn read_npy_f32(path: &Path) -> Result<(Vec<usize>, Vec<f32>), String> {
 
 fn f32_bytes(v: &[f32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn mean_pose(poses: &[Isometry3<f64>]) -> Isometry3<f64> {
-    let q0 = poses[0].rotation.into_inner();
-    let mut q = Quaternion::new(0.0, 0.0, 0.0, 0.0);
-    let mut t = Vector3::zeros();
-    for p in poses {
-        let qi = p.rotation.into_inner();
-        q += if qi.dot(&q0) < 0.0 { -qi } else { qi };
-        t += p.translation.vector;
-    }
-    Isometry3::from_parts(Translation3::from(t / poses.len() as f64), UnitQuaternion::new_normalize(q))
 }
 
 /// The true image-centre pose of every frame (`None` where there is none).
