@@ -166,5 +166,11 @@ fn a_missing_model_is_named() {
     std::fs::write(dir.join("us_encoder.f32.onnx"), b"not a model").unwrap();
     let Err(e) = RefineModel::load(&dir, Precision::F32) else { panic!("loaded garbage") };
     assert!(e.to_string().contains("us_encoder.f32.onnx: cannot load the model"), "{e}");
+    // A real model where another belongs: the encoder in the frame graph's place.
+    for g in ["us_encoder", "us_frame", "refine_window"] {
+        std::fs::copy(models().join("us_encoder.f32.onnx"), dir.join(format!("{g}.f32.onnx"))).unwrap();
+    }
+    let Err(e) = RefineModel::load(&dir, Precision::F32) else { panic!("loaded an encoder as the frame graph") };
+    assert!(e.to_string().contains("us_frame.f32.onnx: input 0 is") && e.to_string().contains("expected [1, 3, 16, 32]"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

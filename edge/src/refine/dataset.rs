@@ -229,6 +229,10 @@ mod tests {
         assert_eq!(read_npy_f32(&p).unwrap(), (vec![2, 3], vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]));
         std::fs::write(&p, &b[..b.len() - 4]).unwrap();
         assert!(read_npy_f32(&p).unwrap_err().contains("20 bytes of data for shape [2, 3], expected 24"));
+        std::fs::write(&p, b"garbage, not an array").unwrap();
+        assert!(read_npy_f32(&p).unwrap_err().contains("not a NumPy .npy file"));
+        write_npy(&p, "<i8", &[1], &7i64.to_le_bytes()).unwrap();
+        assert!(read_npy_f32(&p).unwrap_err().contains("expected little-endian float32"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
