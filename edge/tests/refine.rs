@@ -74,11 +74,18 @@ fn tract_equals_onnxruntime_on_stored_vectors() {
             "refine_window",
             &out,
         );
-        let w = model.window(&features, &inputs).unwrap();
         let flat = |rows: &[[f32; 6]]| rows.iter().flatten().copied().collect::<Vec<f32>>();
-        check("residual", &flat(&w.residual), &ort[0]);
-        check("cam_motion", &flat(&w.cam_motion), &ort[1]);
-        check("us_motion", &flat(&w.us_motion), &ort[2]);
+        // Twice, with another window between: each window starts from fresh recurrent state,
+        // as in training, however many windows the model ran before it.
+        let mut other = inputs.clone();
+        other.cam_global.iter_mut().for_each(|v| *v *= -2.0);
+        for run in ["first run", "after another window"] {
+            let w = model.window(&features, &inputs).unwrap();
+            check(&format!("residual, {run}"), &flat(&w.residual), &ort[0]);
+            check(&format!("cam_motion, {run}"), &flat(&w.cam_motion), &ort[1]);
+            check(&format!("us_motion, {run}"), &flat(&w.us_motion), &ort[2]);
+            model.window(&features, &other).unwrap();
+        }
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -41,13 +41,13 @@ pub enum RefineError {
     Run { file: String, what: String },
 }
 
-/// One loaded graph and its reusable state.
+/// One loaded graph.
 struct Graph {
     file: PathBuf,
-    state: TypedSimpleState,
+    plan: TypedSimplePlan,
 }
 
-type TypedSimpleState = tract_onnx::tract_core::plan::SimpleState<TypedFact, Box<dyn TypedOp>>;
+type TypedSimplePlan = std::sync::Arc<tract_onnx::tract_core::plan::SimplePlan<TypedFact, Box<dyn TypedOp>>>;
 
 impl Graph {
     fn load(file: &Path, expected: &[&[usize]]) -> Result<(Self, Vec<Vec<usize>>), RefineError> {
@@ -74,12 +74,13 @@ impl Graph {
             .map(|i| typed.output_fact(i).ok().and_then(|f| f.shape.as_concrete().map(|s| s.to_vec())).unwrap_or_default())
             .collect();
         let plan = typed.into_runnable().map_err(|e| load(format!("{e:#}")))?;
-        let state = plan.spawn().map_err(|e| load(format!("{e:#}")))?;
-        Ok((Graph { file: file.to_path_buf(), state }, outputs))
+        Ok((Graph { file: file.to_path_buf(), plan }, outputs))
     }
 
+    /// Runs the graph from a fresh state: a tract state keeps its operators' state between runs
+    /// (the GRUs' hidden state, for streaming), and every window must start from zero as in training.
     fn run(&mut self, inputs: TVec<TValue>) -> Result<TVec<TValue>, RefineError> {
-        self.state.run(inputs).map_err(|e| RefineError::Run { file: self.file.display().to_string(), what: format!("{e:#}") })
+        self.plan.run(inputs).map_err(|e| RefineError::Run { file: self.file.display().to_string(), what: format!("{e:#}") })
     }
 }
 
