@@ -156,10 +156,10 @@ pub const REFINE_METHODS: [&str; 4] = ["Dual-Cam (global)", "Dual-Cam (local)", 
 pub struct RefineScore {
     /// In [`REFINE_METHODS`] order, on every US frame with a Dual-Cam pose and a truth.
     pub metrics: [TrajectoryMetrics; 4],
-    /// The same from the first refined frame on: the frames before it (the start of the stream,
-    /// within the lag) are the Dual-Cam poses passed through, and the trajectory metrics align
-    /// everything to the first frame, so its error weighs on every later one.
-    pub metrics_from_refined: [TrajectoryMetrics; 4],
+    /// AD (mm) of the Dual-Cam and the refined trajectories with their first frame put at its
+    /// truth: the trajectory metrics align to the first frame, so its error weighs on every later
+    /// one; this is how much of the AD the rest of the trajectory makes.
+    pub ad_first_true: [f64; 2],
     /// Per-frame error of the image-centre pose against the truth, not aligned: mean translation
     /// (mm) and rotation (deg) of the Dual-Cam and the refined poses, over the frames refined.
     pub per_frame_mm: [f64; 2],
@@ -234,21 +234,27 @@ pub fn score_refinement(
         let cam_local = local(|s| s.cam_motion, &mut filled);
         let us_local = local(|s| s.us_motion, &mut 0);
         let refined: Vec<Option<nalgebra::Isometry3<f64>>> = samples.iter().map(|s| s.t_board_centre).collect();
-        let first_refined = samples.iter().position(|s| s.refined).unwrap_or(0);
+        let pairs = |est: &[Option<nalgebra::Isometry3<f64>>]| -> (Vec<_>, Vec<_>) {
+            samples
+                .iter()
+                .zip(est.iter().zip(&dual))
+                .filter_map(|(s, (e, d))| Some((*gt.get(&s.sequence)?, (*e)?)).filter(|_| d.is_some()))
+                .unzip()
+        };
+        let metrics_of = |r: &[nalgebra::Isometry3<f64>], e: &[nalgebra::Isometry3<f64>]| {
+            trajectory_metrics(r, e, DEFAULT_TAU_MM)
+                .map_err(|e| RecordingError::Content { file: session.file.clone(), what: e.to_string() })
+        };
         let mut metrics = Vec::new();
-        let mut metrics_from_refined = Vec::new();
-        for (from, out) in [(0, &mut metrics), (first_refined, &mut metrics_from_refined)] {
-            for est in [&dual, &cam_local, &us_local, &refined] {
-                let (r, e): (Vec<_>, Vec<_>) = samples[from..]
-                    .iter()
-                    .zip(est[from..].iter().zip(&dual[from..]))
-                    .filter_map(|(s, (e, d))| Some((*gt.get(&s.sequence)?, (*e)?)).filter(|_| d.is_some()))
-                    .unzip();
-                out.push(
-                    trajectory_metrics(&r, &e, DEFAULT_TAU_MM)
-                        .map_err(|e| RecordingError::Content { file: session.file.clone(), what: e.to_string() })?,
-                );
-            }
+        for est in [&dual, &cam_local, &us_local, &refined] {
+            let (r, e) = pairs(est);
+            metrics.push(metrics_of(&r, &e)?);
+        }
+        let mut ad_first_true = [0.0; 2];
+        for (k, est) in [&dual, &refined].into_iter().enumerate() {
+            let (r, mut e) = pairs(est);
+            e[0] = r[0];
+            ad_first_true[k] = metrics_of(&r, &e)?.ad_mm;
         }
         let (mut sum, mut n) = ([0.0; 4], 0usize);
         for (s, d) in samples.iter().zip(&dual) {
@@ -264,7 +270,7 @@ pub fn score_refinement(
             per_frame_mm: [mean(0), mean(1)],
             per_frame_deg: [mean(2), mean(3)],
             metrics: metrics.try_into().expect("four estimators"),
-            metrics_from_refined: metrics_from_refined.try_into().expect("four estimators"),
+            ad_first_true,
             frame_ms: median(&run.frame_ms),
             window_ms: median(&run.window_ms),
             refined: run.samples.iter().filter(|s| s.refined).count(),

@@ -1040,15 +1040,15 @@ fn bench_refine(
         }
     }
     ad[1][0] = ad[0][0];
-    let ad_from = |pi: usize, k: usize| scores.iter().map(|s| s[pi].metrics_from_refined[k].ad_mm).sum::<f64>() / n;
-    println!(
-        "from each session's first refined frame on (the frames before it pass the Dual-Cam pose through): AD Dual-Cam (global) {:.3}, US + Dual-Cam f32 {:.3} ({:.3}x), int8 {:.3} ({:.3}x)",
-        ad_from(0, 0),
-        ad_from(0, 3),
-        ad_from(0, 3) / ad_from(0, 0),
-        ad_from(1, 3),
-        ad_from(1, 3) / ad_from(0, 0)
-    );
+    for (pi, p) in precisions.iter().enumerate() {
+        let mean = |f: &dyn Fn(&RefineScore) -> f64| scores.iter().map(|s| f(&s[pi])).sum::<f64>() / n;
+        let (d, r) = (mean(&|s| s.ad_first_true[0]), mean(&|s| s.ad_first_true[1]));
+        println!(
+            "{:<5} AD with each trajectory's first frame at its truth (the metrics align to it, so its error weighs on every later frame): Dual-Cam {d:.3}, US + Dual-Cam {r:.3} ({:.3}x)",
+            p.name(),
+            r / d
+        );
+    }
     for (pi, p) in precisions.iter().enumerate() {
         let mean = |f: &dyn Fn(&RefineScore) -> f64| scores.iter().map(|s| f(&s[pi])).sum::<f64>() / n;
         let (dt, rt) = (mean(&|s| s.per_frame_mm[0]), mean(&|s| s.per_frame_mm[1]));

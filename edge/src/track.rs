@@ -113,18 +113,34 @@ pub struct TrackResult {
 
 /// Poses of every ultrasound frame from a sampled probe trajectory.
 pub fn image_poses(cfg: &TrackingConfig, probe: &SampledTrajectory, us: &[(u32, Nanos)]) -> Vec<ImageSample> {
-    let gap = 3 * cfg.camera_period_ns + cfg.camera_period_ns / 2;
-    us.iter()
-        .map(|&(sequence, capture)| match probe.at(capture, gap, cfg.camera_period_ns) {
-            Some(p) => ImageSample { sequence, capture, t_board_image: Some(p * cfg.t_probe_image), reason: String::new() },
-            None => ImageSample {
-                sequence,
-                capture,
-                t_board_image: None,
-                reason: "no camera pose within one frame period, or a gap of more than two frames".into(),
+    us.iter().map(|&(sequence, capture)| image_sample(cfg, probe, sequence, capture)).collect()
+}
+
+/// The widest gap between two camera poses a US frame's pose is interpolated across.
+fn max_gap(cfg: &TrackingConfig) -> Nanos {
+    3 * cfg.camera_period_ns + cfg.camera_period_ns / 2
+}
+
+/// One US frame's pose from the probe trajectory. Past the trajectory's end it is extrapolated
+/// up to a camera period, as live, where the newest frame comes before the camera pose after it.
+/// Before its start it is not: nothing comes before a stream's first frames, and carrying the
+/// first two poses' difference back amplifies their noise (0.2 to 0.3 mm at the image centre on
+/// the benchmark set's first frames, against 0.06 mm interpolated).
+fn image_sample(cfg: &TrackingConfig, probe: &SampledTrajectory, sequence: u32, capture: Nanos) -> ImageSample {
+    let before_start = probe.samples.first().is_none_or(|s| capture < s.0);
+    match probe.at(capture, max_gap(cfg), cfg.camera_period_ns).filter(|_| !before_start) {
+        Some(p) => ImageSample { sequence, capture, t_board_image: Some(p * cfg.t_probe_image), reason: String::new() },
+        None => ImageSample {
+            sequence,
+            capture,
+            t_board_image: None,
+            reason: if before_start && !probe.samples.is_empty() {
+                "captured before the camera poses begin (nothing to interpolate from)".into()
+            } else {
+                "no camera pose within one frame period, or a gap of more than two frames".into()
             },
-        })
-        .collect()
+        },
+    }
 }
 
 /// What fusing one group of camera frames (a left and a right frame close in time, or one alone)
@@ -309,7 +325,7 @@ impl ImagePoseStage {
     }
 
     fn gap(&self) -> Nanos {
-        3 * self.cfg.camera_period_ns + self.cfg.camera_period_ns / 2
+        max_gap(&self.cfg)
     }
 
     /// Takes a fused sample (in time order); returns the frames it decided.
@@ -358,25 +374,16 @@ impl ImagePoseStage {
             let anchor = before.or(first_after).unwrap_or(capture);
             let passed = self.progress.is_some_and(|p| p > anchor + self.gap());
             let stalled = self.newest_us.is_some_and(|n| n - capture > self.max_wait_ns);
-            let pose = if ending || stalled || after >= 2 || (after == 1 && before.is_some()) {
-                let tr = SampledTrajectory { samples: self.window.iter().copied().collect() };
-                tr.at(capture, self.gap(), self.cfg.camera_period_ns)
+            let sample = if ending || stalled || after >= 2 || (after == 1 && before.is_some()) {
+                image_sample(&self.cfg, &SampledTrajectory { samples: self.window.iter().copied().collect() }, sequence, capture)
             } else if passed {
                 // The next valid sample, whenever it comes, is too far to interpolate towards.
-                None
+                image_sample(&self.cfg, &SampledTrajectory::default(), sequence, capture)
             } else {
                 break;
             };
             self.pending.pop_front();
-            out.push(match pose {
-                Some(p) => ImageSample { sequence, capture, t_board_image: Some(p * self.cfg.t_probe_image), reason: String::new() },
-                None => ImageSample {
-                    sequence,
-                    capture,
-                    t_board_image: None,
-                    reason: "no camera pose within one frame period, or a gap of more than two frames".into(),
-                },
-            });
+            out.push(sample);
         }
         out
     }
@@ -420,4 +427,24 @@ pub fn track(cfg: &TrackingConfig, frames: &[Vec<CameraFrame>; 2], us: &[(u32, N
 /// The probe trajectory of one view alone (the L-Cam / R-Cam baselines).
 pub fn view_trajectory(samples: &[ViewSample]) -> SampledTrajectory {
     SampledTrajectory::new(samples.iter().filter_map(|s| s.t_board_probe.map(|p| (s.t, p))).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_us_frame_before_the_camera_poses_has_none_and_says_why() {
+        let cal = sonotrack_hil_tests::rig::true_calibration(&Default::default());
+        let cfg = TrackingConfig::from_calibration(&cal, 30.0);
+        let p = cfg.camera_period_ns;
+        let probe =
+            SampledTrajectory::new((0..4).map(|k| (1_000 * p + k * p, Isometry3::from(Translation3::new(k as f64, 0.0, 0.0)))).collect());
+        let us = [(0, 1_000 * p - p / 2), (1, 1_000 * p + p / 2), (2, 1_003 * p + p / 2)];
+        let out = image_poses(&cfg, &probe, &us);
+        assert!(out[0].t_board_image.is_none() && out[0].reason.contains("before the camera poses begin"), "{:?}", out[0].reason);
+        assert!(out[1].t_board_image.is_some());
+        // Past the end, extrapolated up to a period, as live.
+        assert!(out[2].t_board_image.is_some());
+    }
 }

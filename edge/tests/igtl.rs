@@ -86,7 +86,12 @@ fn igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hol
     assert_eq!(image_transforms.len(), poses.len());
     assert_eq!(of("TRANSFORM", "ProbeToReference").len(), probe_poses);
     let status = of("STATUS", "Tracking");
-    assert_eq!((status[0]["code"].as_u64(), status[0]["name"].as_str()), (Some(1), Some("OK")));
+    // A status first and at every change: OK if the first US frame has a pose (the first frames
+    // can come before the camera poses begin, and have none), and OK once tracking runs.
+    let first_has_pose = poses.first().map(|p| p.0) == frames.keys().min().copied();
+    let first = if first_has_pose { (Some(1), Some("OK")) } else { (Some(13), Some("TrackingInvalid")) };
+    assert_eq!((status[0]["code"].as_u64(), status[0]["name"].as_str()), first);
+    assert!(status.iter().any(|s| s["name"] == "OK"), "{status:?}");
 
     for ((t, pose), (img, tf)) in poses.iter().zip(images.iter().zip(&image_transforms)) {
         assert!(close(img["timestamp"].as_f64().unwrap(), *t as f64 * 1e-9, 1e-6));

@@ -1,7 +1,7 @@
 //! The learned refinement with the shipped models (models/): tract's outputs equal
 //! onnxruntime's on the stored input vectors, for f32 and int8; `process --refine` on a
-//! simulated session refines every frame it can, passes the others through flagged with the
-//! reason, declares its lag, and comes out closer to the truth than the camera poses (the small
+//! simulated session refines every frame it can (the first ones and those after a dropped frame
+//! too), passes the others through flagged with the reason, declares its lag, and comes out closer to the truth than the camera poses (the small
 //! version of `bench-refine`); a missing model is named.
 
 use std::path::{Path, PathBuf};
@@ -125,18 +125,30 @@ fn process_refine_refines_flags_and_declares_its_lag() {
         "{:?}",
         refine[0].reason
     );
+    // Rested windows refine the first frames of the stream and those after a dropped frame; a
+    // frame passed through says why.
+    let sequences: Vec<u32> =
+        s.decode::<sonotrack_shared::session::msgs::Image>(topics::US_IMAGE).unwrap().iter().map(|(m, _)| m.sequence).collect();
+    let after_drop: Vec<usize> = (1..sequences.len()).filter(|&i| sequences[i] != sequences[i - 1] + 1).collect();
+    assert!(!after_drop.is_empty(), "the session has dropped frames");
+    for i in std::iter::once(0).chain(after_drop) {
+        // (Unless it has no camera pose at all.)
+        assert!(
+            refine[i].valid || !refine[i].reason.starts_with("camera only"),
+            "US frame {} after a gap: {}",
+            sequences[i],
+            refine[i].reason
+        );
+    }
     let refined = refine.iter().filter(|q| q.valid).count();
     let passed: Vec<&&TrackingQuality> = refine.iter().filter(|q| !q.valid).collect();
-    // The first frames of the stream have no window within the lag; dropped frames break windows.
-    assert!(passed.iter().any(|q| q.reason.contains("start of the stream")), "{passed:?}");
-    assert!(passed.iter().any(|q| q.reason.contains("dropped")), "{passed:?}");
-    assert!(refined > us / 2, "{refined} of {us} refined");
+    assert!(passed.iter().all(|q| !q.reason.is_empty()), "{passed:?}");
+    assert!(refined > us * 9 / 10, "{refined} of {us} refined");
 
     // Closer to the truth than the camera poses: the image centre's pose (what the model is
     // trained on and `bench-refine` scores) against /gt/image_pose, over the frames refined.
-    // Measured 0.0627 -> 0.0579 mm here. Not every session improves: the shipped model takes a
-    // 6 s S-shaped scan (seed 43, 2 % drops) from 0.0583 to 0.0657 mm; over the benchmark set
-    // it gives 0.916x per frame.
+    // Measured 0.0649 -> 0.0500 mm here; over the benchmark set the shipped model gives 0.792x
+    // per frame (`bench-refine`).
     let centre = sonotrack_edge::track::TrackingConfig::from_calibration(&s.calibration().unwrap(), 30.0).centre_offset();
     let by_stamp = |topic: &str| -> std::collections::HashMap<i64, nalgebra::Isometry3<f64>> {
         s.decode::<PoseStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose * centre)).collect()

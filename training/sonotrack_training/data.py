@@ -1,5 +1,6 @@
 """Windows from `sonotrack-edge refine-dataset` folders, with the paper's augmentations: sweep
-reversal and a window-consistent patch cutout (20 % of a 16 x 16 grid of patches)."""
+reversal and a window-consistent patch cutout (20 % of a 16 x 16 grid of patches), and the
+windows the edge runs where a stream begins (`start_of_segment`)."""
 
 import os
 
@@ -98,6 +99,30 @@ def reverse(batch, mask):
         b[f][sel] = se3.from_rt(r, t)
     b["gt_residual"][sel] = batch["gt_residual"][sel].flip(1)
     return b
+
+
+def segment_start_index(pad):
+    """Per window, the positions' source frames in a window that begins `pad` (B,) frames before
+    the stream does: position j shows frame max(0, j - pad) of the real window."""
+    j = torch.arange(16)
+    return (j[None, :] - pad[:, None]).clamp_min(0)
+
+
+def start_of_segment(fields, pad):
+    """What the edge runs in the first frames of a stream (or after a gap): the window ending
+    16 - pad frames into it, as if the probe had rested at the stream's first frame for `pad`
+    (B,) frames before it. `fields` holds per-position tensors (B, 16, ...) of real windows
+    that begin at the stream's first frame: camera motions (zero into a rested frame), poses
+    relative to the first frame, residuals, per-frame US features."""
+    idx = segment_start_index(pad)
+    out = {}
+    for k, v in fields.items():
+        g = idx.reshape(*idx.shape, *([1] * (v.dim() - 2))).expand(-1, -1, *v.shape[2:])
+        out[k] = torch.gather(v, 1, g)
+        if k in ("cam_left", "cam_right"):
+            rested = (torch.arange(16)[None, :] <= pad[:, None]).reshape(*idx.shape, *([1] * (v.dim() - 2)))
+            out[k] = torch.where(rested, torch.zeros_like(out[k]), out[k])
+    return out
 
 
 def cutout(us, mask, fraction=0.2, grid=16, generator=None):

@@ -212,6 +212,17 @@ def main(argv=None):
             hs = [us_forward(b["us"][i : i + 64])[0] for i in range(0, b["us"].shape[0], 64)]
             return q, torch.cat(hs)
 
+    def start_features(b, pad):
+        """The branches' features of the windows the edge runs where a stream begins (`pad`
+        rested frames first), from real windows beginning at the stream's first frame: the
+        frame features are gathered (the edge reuses the first frame's), then the window half runs."""
+        with torch.no_grad():
+            g = torch.cat([frame_features(b["us"][i : i + 64]) for i in range(0, b["us"].shape[0], 64)])
+            p = data.start_of_segment({k: b[k] for k in ("cam_left", "cam_right", "cam_global", "gt_residual")} | {"g": g}, pad)
+            q, _ = camera(p["cam_left"], p["cam_right"])
+            h, _ = us(p["g"])
+        return q, h, p
+
     log("fusion: computing the frozen branches' features")
     parts = {"q": [], "h": [], "cam_global": [], "gt_residual": []}
     for i in range(0, len(train_w), 256):
@@ -219,6 +230,14 @@ def main(argv=None):
         for b in (chunk, data.reverse(chunk, torch.ones(chunk["cam_left"].shape[0], dtype=torch.bool))):
             q, h = features(b)
             for k, v in (("q", q), ("h", h), ("cam_global", b["cam_global"]), ("gt_residual", b["gt_residual"])):
+                parts[k].append(v)
+        # Every window also as the start of a stream, 1 to 15 rested frames, one in three of
+        # them (the edge runs one such window per frame of a stream's first 15).
+        pick = torch.rand(chunk["us"].shape[0], generator=gen) < 1 / 3
+        if pick.any():
+            sub = {k: v[pick] for k, v in chunk.items()}
+            q, h, p = start_features(sub, torch.randint(1, WINDOW, (int(pick.sum()),), generator=gen))
+            for k, v in (("q", q), ("h", h), ("cam_global", p["cam_global"]), ("gt_residual", p["gt_residual"])):
                 parts[k].append(v)
     fusion_set = {k: torch.cat(v) for k, v in parts.items()}
     val_q, val_h = features(val_all)

@@ -112,6 +112,21 @@ pub fn window_inputs(frames: &[RefineFrame]) -> Result<WindowInputs, WindowGap> 
     Ok(out)
 }
 
+/// The window ending at the last of `real` (1 to [`WINDOW`] consecutive refinable frames, the
+/// first of them where the stream, or a run of refinable frames after a gap, began): the first
+/// frame repeated in front, as if the probe had rested there before the stream began. The repeats
+/// count back in sequence so the window reads as consecutive frames. This is what lets the
+/// first frames of a stream be refined within the lag; training builds the same windows.
+pub fn rested_window(real: &[RefineFrame]) -> Vec<RefineFrame> {
+    assert!((1..=WINDOW).contains(&real.len()), "1 to {WINDOW} frames");
+    let rest = WINDOW - real.len();
+    let first = &real[0];
+    (0..rest)
+        .map(|k| RefineFrame { sequence: first.sequence.wrapping_sub((rest - k) as u32), ..first.clone() })
+        .chain(real.iter().cloned())
+        .collect()
+}
+
 /// Whether a window of frames can be refined at all (consecutive, all with a Dual-Cam pose).
 pub fn window_gap(frames: &[RefineFrame]) -> Result<(), WindowGap> {
     for (i, f) in frames.iter().enumerate() {
@@ -177,6 +192,20 @@ mod tests {
         let mut lost = frames;
         lost[3].dual = None;
         assert!(matches!(window_inputs(&lost), Err(WindowGap::NoCameraPose { sequence: 103, .. })));
+    }
+
+    #[test]
+    fn a_rested_window_repeats_the_first_frame_without_motion() {
+        let real: Vec<RefineFrame> = (0..5u32).map(|i| frame(100 + i, i as f64 * 0.5)).collect();
+        let frames = rested_window(&real);
+        assert_eq!(frames.iter().map(|f| f.sequence).collect::<Vec<_>>(), (89..105).collect::<Vec<u32>>());
+        let w = window_inputs(&frames).unwrap();
+        let full = window_inputs(&(0..WINDOW as u32).map(|i| frame(100 + i, i as f64 * 0.5)).collect::<Vec<_>>()).unwrap();
+        // Rested: no motion, the first frame's pose; then the stream's own motions and poses.
+        assert!(w.cam_left[..6 * 12].iter().chain(&w.cam_global[..6 * 12]).all(|&v| v == 0.0));
+        assert_eq!(&w.cam_left[6 * 12..], &full.cam_left[6..6 * 5]);
+        assert_eq!(&w.cam_global[6 * 11..], &full.cam_global[..6 * 5]);
+        assert_eq!(rested_window(&(0..16u32).map(|i| frame(i, 0.0)).collect::<Vec<_>>()).len(), WINDOW);
     }
 
     #[test]

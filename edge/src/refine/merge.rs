@@ -1,11 +1,13 @@
 //! Overlapping windows merged into one estimate per frame, at a fixed lag.
 //!
-//! Window `s` covers frames `s..s + 16` and exists once frame `s + 15` has arrived. Frame `t` is
-//! emitted when frame `t + lag` arrives, from the windows complete by then, each weighted by the
-//! triangular weight of `t`'s position in it (centre frames count most). A frame near a window's
-//! start is at its edge, where the window saw no context before it; the lag is what lets a
-//! window that has `t` nearer its centre be complete in time. At the end of a stream the last
-//! frames are merged from the windows there are; that is the same rule, since no later window exists.
+//! Every refinable frame `e` ends one window, frames `e - 15..=e`; where the stream (or a run of
+//! refinable frames after a gap) began fewer than 16 frames before, its first frame stands in
+//! for the frames before it ([`super::inputs::rested_window`]). Frame `t` is emitted when frame
+//! `t + lag` arrives, from the windows ending by then that hold it as a real frame, each weighted
+//! by the triangular weight of `t`'s position in it (centre frames count most). A frame near a
+//! window's end is where the window saw nothing after it; the lag is what lets windows that have
+//! `t` nearer their centre be complete in time. At the end of a stream the last frames are merged
+//! from the windows there are; that is the same rule, since no later window exists.
 
 use sonotrack_shared::Nanos;
 
@@ -36,6 +38,14 @@ pub fn lag_frames(frame_period_ns: Nanos) -> usize {
     ((MAX_LAG_NS * 50 / (frame_period_ns.max(1) * 51)) as usize).min(WINDOW - 1)
 }
 
+/// A window the stage ran, keyed by the frame it ends at.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RanWindow {
+    pub outputs: WindowOutputs,
+    /// Index of its first real frame (later than `end - 15` in a rested window).
+    pub first: usize,
+}
+
 /// One frame's merged estimates; `None` where no window gave one.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Merged {
@@ -58,25 +68,27 @@ fn weighted(items: impl Iterator<Item = ([f32; 6], f64)>) -> Option<[f64; 6]> {
     (total > 0.0).then(|| sum.map(|s| s / total))
 }
 
-/// Merges frame `t` from the windows `window(s)` returns (complete, refinable windows only) that
-/// are complete by frame `t + lag`. Residuals are averaged as vectors: they are corrections of a
-/// fraction of a millimetre and degree, where SE(3) is flat.
-pub fn merge_at<'a>(t: usize, lag: usize, window: impl Fn(usize) -> Option<&'a WindowOutputs>) -> Merged {
-    let first = t.saturating_sub(WINDOW - 1);
-    let in_time = |s: usize| s + WINDOW - 1 <= t + lag;
-    let residuals: Vec<([f32; 6], f64)> = (first..=t)
-        .filter(|&s| in_time(s))
-        .filter_map(|s| window(s).map(|w| (w.residual[t - s], triangular_weight(t - s, WINDOW))))
+/// Merges frame `t` from the windows `window(end)` returns that end by frame `t + lag`. Residuals
+/// are averaged as vectors: they are corrections of a fraction of a millimetre and degree, where
+/// SE(3) is flat. A motion counts only between two real frames of a window.
+pub fn merge_at<'a>(t: usize, lag: usize, window: impl Fn(usize) -> Option<&'a RanWindow>) -> Merged {
+    let window = &window;
+    // The windows ending within the lag that hold frame `min_first` as a real frame, by their end.
+    let holding = move |min_first: usize| {
+        (t..=t + lag.min(WINDOW - 1)).filter_map(move |e| window(e).filter(|w| w.first <= min_first).map(|w| (e, w)))
+    };
+    let residuals: Vec<([f32; 6], f64)> = holding(t)
+        .map(|(e, w)| {
+            let j = t + WINDOW - 1 - e;
+            (w.outputs.residual[j], triangular_weight(j, WINDOW))
+        })
         .collect();
     let motions = |pick: fn(&WindowOutputs) -> &[[f32; 6]; WINDOW - 1]| {
-        if t == 0 {
-            return None;
-        }
-        weighted(
-            (t.saturating_sub(WINDOW - 1)..t)
-                .filter(|&s| in_time(s))
-                .filter_map(|s| window(s).map(|w| (pick(w)[t - 1 - s], triangular_weight(t - 1 - s, WINDOW - 1)))),
-        )
+        let previous = t.checked_sub(1)?;
+        weighted(holding(previous).filter(|&(e, _)| e < t + WINDOW - 1).map(|(e, w)| {
+            let j = t + WINDOW - 1 - e;
+            (pick(&w.outputs)[j - 1], triangular_weight(j - 1, WINDOW - 1))
+        }))
     };
     Merged {
         windows: residuals.len(),
@@ -90,8 +102,15 @@ pub fn merge_at<'a>(t: usize, lag: usize, window: impl Fn(usize) -> Option<&'a W
 mod tests {
     use super::*;
 
-    fn window(value: f32) -> WindowOutputs {
-        WindowOutputs { residual: [[value; 6]; WINDOW], cam_motion: [[value; 6]; WINDOW - 1], us_motion: [[-value; 6]; WINDOW - 1] }
+    fn window(value: f32, first: usize) -> RanWindow {
+        RanWindow {
+            outputs: WindowOutputs {
+                residual: [[value; 6]; WINDOW],
+                cam_motion: [[value; 6]; WINDOW - 1],
+                us_motion: [[-value; 6]; WINDOW - 1],
+            },
+            first,
+        }
     }
 
     #[test]
@@ -102,21 +121,38 @@ mod tests {
     }
 
     #[test]
-    fn only_windows_complete_within_the_lag_count() {
-        let windows: Vec<WindowOutputs> = (0..40).map(|s| window(s as f32)).collect();
-        let get = |s: usize| windows.get(s);
-        // Frame 20 with lag 8: windows 5..=13 (13 + 15 = 28 = 20 + 8).
+    fn only_windows_ending_within_the_lag_count() {
+        // Window e ends at frame e; the stream began at frame 0.
+        let windows: Vec<RanWindow> = (0..40usize).map(|e| window(e as f32, e.saturating_sub(WINDOW - 1))).collect();
+        let get = |e: usize| windows.get(e);
+        // Frame 20 with lag 8: windows ending at 20..=28.
         let m = merge_at(20, 8, get);
         assert_eq!(m.windows, 9);
-        let w: Vec<f64> = (5..=13).map(|s| triangular_weight(20 - s, WINDOW)).collect();
-        let expect = (5..=13).zip(&w).map(|(s, w)| s as f64 * w).sum::<f64>() / w.iter().sum::<f64>();
+        let w: Vec<f64> = (20..=28).map(|e| triangular_weight(20 + 15 - e, WINDOW)).collect();
+        let expect = (20..=28).zip(&w).map(|(e, w)| e as f64 * w).sum::<f64>() / w.iter().sum::<f64>();
         assert!((m.residual.unwrap()[0] - expect).abs() < 1e-9);
         assert_eq!(m.us_motion.unwrap()[0], -m.cam_motion.unwrap()[0]);
-        // The first frames have no window in time.
-        assert_eq!(merge_at(2, 8, get).windows, 0);
-        assert!(merge_at(2, 8, get).residual.is_none());
+        // The first frames are refined by rested windows, and have no motion into frame 0.
+        assert_eq!(merge_at(0, 8, get).windows, 9);
+        assert!(merge_at(0, 8, get).cam_motion.is_none());
+        assert!(merge_at(1, 8, get).cam_motion.is_some());
         // A missing window is skipped, not zero.
-        let m = merge_at(20, 8, |s| if s == 13 { None } else { windows.get(s) });
+        let m = merge_at(20, 8, |e| if e == 28 { None } else { windows.get(e) });
         assert_eq!(m.windows, 8);
+    }
+
+    #[test]
+    fn a_window_counts_only_for_its_real_frames() {
+        // A gap before frame 30: windows ending at 30.. begin there (rested), earlier ones end by 29.
+        let windows: Vec<RanWindow> =
+            (0..60usize).map(|e| window(e as f32, if e >= 30 { (e.saturating_sub(15)).max(30) } else { e.saturating_sub(15) })).collect();
+        let get = |e: usize| windows.get(e);
+        // Frame 27 ends no window after 29: those ending at 30..=35 hold frame 30 on.
+        assert_eq!(merge_at(27, 8, get).windows, 3);
+        // Frame 30 is refined by the rested windows 30..=38; no motion reaches it across the gap.
+        let m = merge_at(30, 8, get);
+        assert_eq!(m.windows, 9);
+        assert!(m.cam_motion.is_none());
+        assert!(merge_at(31, 8, get).cam_motion.is_some());
     }
 }

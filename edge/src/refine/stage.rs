@@ -2,8 +2,10 @@
 //! poses out, each `lag` frames after it arrived. The `refine` node and `process --refine` run
 //! this same stage, so a recording refines offline exactly as it would live.
 //!
-//! A frame no window could refine (the first frames of a stream, a dropped US frame or a lost
-//! board nearby) passes through with its Dual-Cam pose, flagged `refined: false` with the reason.
+//! Every refinable frame (a Dual-Cam pose and a readable B-mode image) ends one window; the first
+//! frames of a stream, and those after a dropped frame or a lost board, end rested windows
+//! ([`super::inputs::rested_window`]). A frame that is not refinable passes through with its
+//! Dual-Cam pose, flagged `refined: false` with the reason.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Instant;
@@ -11,8 +13,8 @@ use std::time::Instant;
 use nalgebra::Isometry3;
 use sonotrack_shared::Nanos;
 
-use super::inputs::{from_net_vector, window_inputs, RefineFrame, WINDOW};
-use super::merge::{merge_at, WindowOutputs};
+use super::inputs::{from_net_vector, rested_window, window_inputs, RefineFrame, WINDOW};
+use super::merge::{merge_at, RanWindow};
 use super::model::{RefineError, RefineModel};
 
 /// One refined US frame.
@@ -45,10 +47,11 @@ pub struct RefineStage<'m> {
     slots: VecDeque<Slot>,
     base: usize,
     next_emit: usize,
-    windows: BTreeMap<usize, WindowOutputs>,
-    /// Why each recent window could not be refined.
-    gaps: BTreeMap<usize, String>,
-    /// Windows refined, windows skipped.
+    /// Index of the first frame of the run of refinable frames the newest frame ends, if it is refinable.
+    run_start: Option<usize>,
+    /// By the frame each ends at.
+    windows: BTreeMap<usize, RanWindow>,
+    /// Windows run; frames that ended none (not refinable).
     pub refined_windows: usize,
     pub skipped_windows: usize,
     window_features: Vec<f32>,
@@ -65,8 +68,8 @@ impl<'m> RefineStage<'m> {
             slots: VecDeque::new(),
             base: 0,
             next_emit: 0,
+            run_start: None,
             windows: BTreeMap::new(),
-            gaps: BTreeMap::new(),
             refined_windows: 0,
             skipped_windows: 0,
             window_features: Vec::new(),
@@ -91,10 +94,18 @@ impl<'m> RefineStage<'m> {
             }
             None => None,
         };
+        let newest = self.base + self.slots.len();
+        let follows = self.slots.back().is_some_and(|s| s.frame.sequence.wrapping_add(1) == frame.sequence);
+        let refinable = frame.dual.is_some() && features.is_some();
+        self.run_start = match (refinable, self.run_start) {
+            (false, _) => None,
+            (true, Some(a)) if follows => Some(a),
+            (true, _) => Some(newest),
+        };
         self.slots.push_back(Slot { frame, tokens, features });
-        let newest = self.base + self.slots.len() - 1;
-        if newest + 1 >= WINDOW {
-            self.run_window(newest + 1 - WINDOW)?;
+        match self.run_start {
+            Some(a) => self.run_window(newest, a)?,
+            None => self.skipped_windows += 1,
         }
         let mut out = Vec::new();
         while self.next_emit + self.lag <= newest {
@@ -134,39 +145,31 @@ impl<'m> RefineStage<'m> {
         &self.slots[index - self.base]
     }
 
-    fn run_window(&mut self, s: usize) -> Result<(), RefineError> {
-        let frames: Vec<RefineFrame> = (s..s + WINDOW).map(|i| self.slot(i).frame.clone()).collect();
-        let inputs = match window_inputs(&frames) {
-            Ok(w) => w,
-            Err(gap) => {
-                self.gaps.insert(s, gap.to_string());
-                self.skipped_windows += 1;
-                return Ok(());
-            }
-        };
+    /// The window ending at frame `end`, in a run of refinable frames that began at `run_start`.
+    fn run_window(&mut self, end: usize, run_start: usize) -> Result<(), RefineError> {
+        let first = run_start.max((end + 1).saturating_sub(WINDOW));
+        let real: Vec<RefineFrame> = (first..=end).map(|i| self.slot(i).frame.clone()).collect();
+        let inputs = window_inputs(&rested_window(&real)).expect("a run of refinable frames makes a window");
         self.window_features.clear();
-        for i in s..s + WINDOW {
-            match &self.slots[i - self.base].features {
-                Some(t) => self.window_features.extend_from_slice(t),
-                None => {
-                    let sequence = self.slot(i).frame.sequence;
-                    self.gaps.insert(s, format!("US frame {sequence} unreadable"));
-                    self.skipped_windows += 1;
-                    return Ok(());
-                }
-            }
+        let features = |i: usize| self.slots[i - self.base].features.as_deref().expect("refinable frames have features");
+        for _ in 0..WINDOW - real.len() {
+            self.window_features.extend_from_slice(features(first));
+        }
+        for i in first..=end {
+            self.window_features.extend_from_slice(features(i));
         }
         let begun = Instant::now();
-        let out = self.model.window(&self.window_features, &inputs)?;
+        let outputs = self.model.window(&self.window_features, &inputs)?;
         self.window_ms.push(begun.elapsed().as_secs_f64() * 1e3);
-        self.windows.insert(s, out);
+        self.windows.insert(end, RanWindow { outputs, first });
         self.refined_windows += 1;
         Ok(())
     }
 
     fn emit(&self, t: usize) -> RefinedSample {
-        let f = &self.slot(t).frame;
-        let m = merge_at(t, self.lag, |s| self.windows.get(&s));
+        let slot = self.slot(t);
+        let f = &slot.frame;
+        let m = merge_at(t, self.lag, |e| self.windows.get(&e));
         let mut sample = RefinedSample {
             sequence: f.sequence,
             capture: f.capture,
@@ -182,27 +185,20 @@ impl<'m> RefineStage<'m> {
                 sample.t_board_centre = Some(cam * from_net_vector(&res));
                 sample.refined = true;
             }
-            (Some(_), None) => {
-                let why = self
-                    .gaps
-                    .range(t.saturating_sub(WINDOW - 1)..=t)
-                    .next_back()
-                    .map_or_else(|| "no window around the frame within the lag (start of the stream)".to_string(), |(_, g)| g.clone());
-                sample.reason = format!("camera only: {why}");
-            }
+            (Some(_), None) if slot.features.is_none() => sample.reason = format!("camera only: US frame {} unreadable", f.sequence),
+            (Some(_), None) => sample.reason = "camera only: no window holds the frame".to_string(),
         }
         sample
     }
 
     /// Keeps the frames later windows and emissions need, and the windows later frames merge.
     fn prune(&mut self) {
-        let keep_from = self.next_emit.saturating_sub(WINDOW).min(self.base + self.slots.len().saturating_sub(WINDOW));
+        let end = self.base + self.slots.len();
+        let keep_from = self.next_emit.min(end.saturating_sub(WINDOW - 1));
         while self.base < keep_from {
             self.slots.pop_front();
             self.base += 1;
         }
-        let oldest_window = self.next_emit.saturating_sub(WINDOW);
-        self.windows = self.windows.split_off(&oldest_window);
-        self.gaps = self.gaps.split_off(&oldest_window);
+        self.windows = self.windows.split_off(&self.next_emit);
     }
 }
