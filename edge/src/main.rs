@@ -959,7 +959,12 @@ fn tract_timing(model: &mut RefineModel, vectors: &Path, repeat: usize) -> Resul
 
 /// onnxruntime's median time (ms) on the same files and inputs, through its Python API.
 fn ort_timing(models: &Path, precision: Precision, repeat: usize) -> Result<(f64, f64), String> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/onnxruntime_run.py");
+    // The checkout the models sit in first (a binary built elsewhere still times them), then the one it was built from.
+    let tool = "hil_tests/tools/onnxruntime_run.py";
+    let candidates = [models.join("..").join(tool), Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(tool)];
+    let script = candidates.iter().find(|p| p.exists()).ok_or_else(|| {
+        format!("onnxruntime timing needs {tool}: found neither {} nor {}", candidates[0].display(), candidates[1].display())
+    })?;
     let vectors = models.join("testdata");
     let [enc, frame, win] = sonotrack_edge::refine::model::model_files(models, precision);
     let run = |model: &Path, inputs: &[&str], prefix: &str| -> Result<f64, String> {
