@@ -124,8 +124,8 @@ fn max_gap(cfg: &TrackingConfig) -> Nanos {
 /// One US frame's pose from the probe trajectory. Past the trajectory's end it is extrapolated
 /// up to a camera period, as live, where the newest frame comes before the camera pose after it.
 /// Before its start it is not: nothing comes before a stream's first frames, and carrying the
-/// first two poses' difference back amplifies their noise (0.2 to 0.3 mm at the image centre on
-/// the benchmark set's first frames, against 0.06 mm interpolated).
+/// first two poses' difference back amplifies their noise, on the frame every trajectory metric
+/// aligns to.
 fn image_sample(cfg: &TrackingConfig, probe: &SampledTrajectory, sequence: u32, capture: Nanos) -> ImageSample {
     let before_start = probe.samples.first().is_none_or(|s| capture < s.0);
     match probe.at(capture, max_gap(cfg), cfg.camera_period_ns).filter(|_| !before_start) {

@@ -101,20 +101,14 @@ def reverse(batch, mask):
     return b
 
 
-def segment_start_index(pad):
-    """Per window, the positions' source frames in a window that begins `pad` (B,) frames before
-    the stream does: position j shows frame max(0, j - pad) of the real window."""
-    j = torch.arange(16)
-    return (j[None, :] - pad[:, None]).clamp_min(0)
-
-
 def start_of_segment(fields, pad):
     """What the edge runs in the first frames of a stream (or after a gap): the window ending
     16 - pad frames into it, as if the probe had rested at the stream's first frame for `pad`
     (B,) frames before it. `fields` holds per-position tensors (B, 16, ...) of real windows
     that begin at the stream's first frame: camera motions (zero into a rested frame), poses
     relative to the first frame, residuals, per-frame US features."""
-    idx = segment_start_index(pad)
+    # Position j shows frame max(0, j - pad) of the real window.
+    idx = (torch.arange(16)[None, :] - pad[:, None]).clamp_min(0)
     out = {}
     for k, v in fields.items():
         g = idx.reshape(*idx.shape, *([1] * (v.dim() - 2))).expand(-1, -1, *v.shape[2:])
