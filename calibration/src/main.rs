@@ -21,7 +21,7 @@ use sonotrack_calibration::intrinsics::{calibrate, solve_pnp, DistortionModel, I
 use sonotrack_calibration::output::{camera_info_yaml, set_intrinsics, set_t_probe_cam, write_calibration};
 use sonotrack_calibration::plots;
 use sonotrack_calibration::temporal::{
-    angular_velocity, check_motion, estimate_image_lag, estimate_lag, frame_difference, rolling_shutter_poses, LagEstimate,
+    angular_velocity, check_motion, estimate_image_lag, estimate_lag, image_shifts, rolling_shutter_poses, LagEstimate,
 };
 use sonotrack_calibration::views::{board_views, still_runs, BoardView, Readout};
 use sonotrack_edge::detect::quad::QuadDetector;
@@ -504,20 +504,26 @@ fn temporal_cmd(common: &Common) -> Result<(), String> {
         lags.push(("tracker", estimate_lag("tracker", &reference, &tracker_velocity, 500.0, gap).map_err(|e| e.to_string())?));
     }
     if let Ok(frames) = us_frames(&session) {
-        // The image plane's corners and centre, moved by the left camera's poses.
         let u = &cal.ultrasound;
         let t_cam_image = cal.cameras["left"].t_probe_cam.to_pose().inverse() * u.t_probe_image.to_pose();
-        let (w, h) = (u.output_width as f64 * u.pixel_spacing_mm[0], u.output_height as f64 * u.pixel_spacing_mm[1]);
-        let points: Vec<Point3<f64>> = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h), (w / 2.0, h / 2.0)]
-            .iter()
-            .map(|&(x, y)| t_cam_image * Point3::new(x, y, 0.0))
-            .collect();
-        let differences = frame_difference(frames.iter().map(|f| (f.time, f.pixels.as_slice())), 100_000_000);
-        let spread = differences.iter().map(|d| d.2).fold(f64::MIN, f64::max) - differences.iter().map(|d| d.2).fold(f64::MAX, f64::min);
-        if differences.len() < 30 || spread < 0.5 {
-            return Err(format!("us: the B-mode image hardly changes ({} frame pairs, differences span {spread:.2} grey levels): record with the probe on the skin and moving", differences.len()));
+        let centre = Point3::new(
+            (u.output_width as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[0],
+            (u.output_height as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[1],
+            0.0,
+        );
+        let shifts = image_shifts(&frames, 100_000_000).map_err(|e| e.to_string())?;
+        let moving = shifts.iter().filter(|s| s.shift_px[0].abs() >= 0.2).count();
+        if moving < 30 {
+            return Err(format!(
+                "us: the B-mode image's content hardly moves along the array ({moving} of {} frame pairs shifted by 0.2 px or more): record with the probe on the skin, rocking it side to side along the array and sliding it",
+                shifts.len()
+            ));
         }
-        lags.push(("us", estimate_image_lag(&cam_poses[0], &points, &differences, 500.0, gap).map_err(|e| e.to_string())?));
+        lags.push((
+            "us",
+            estimate_image_lag(&cam_poses[0], &t_cam_image, &centre, u.pixel_spacing_mm[0], &shifts, 500.0, gap)
+                .map_err(|e| e.to_string())?,
+        ));
     }
     // The lags are residuals of the offsets the recording was stamped with.
     let recorded = session.calibration().map_err(|e| e.to_string())?.latency_ns;

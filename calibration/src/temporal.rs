@@ -3,20 +3,23 @@
 //! The probe's angular velocity, expressed in the probe's own frame, is the same for everything
 //! rigidly on it: the cameras' board poses and the tracker's probe poses give it with nothing
 //! but the cameras' mounting rotations (the design values suffice), and its three signed
-//! components make a sharp correlation peak. The B-mode image's own motion (the mean absolute
-//! difference of consecutive frames, which grows as the plane moves through the speckle) is
-//! compared with how far the image plane moved between the same two instants by the camera's
-//! poses, by rank correlation (the two are related monotonically, not linearly). For a candidate
-//! lag `d` a stream's samples at recorded time `t` are paired with the reference at `t - d`; the
-//! correlation is searched over +-0.5 s in 5 ms steps, then at 1 ms around the best, and the
-//! peak is placed between the 1 ms samples by a parabola. The peak's height and width say how
-//! far to trust it.
+//! components make a sharp correlation peak. The B-mode image's own motion is the shift of its
+//! content along the array from one frame to the next (phase correlation: the speckle moves
+//! with the tissue), compared with how far the cameras' poses say a point at the image centre
+//! moved along the array between the same two instants; both are signed and follow the hand's
+//! tremor, so the peak is a few tens of ms wide. (The shift down the beam is left out: the beam
+//! runs close to the cameras' viewing axes, along which a camera's pose is least certain, and
+//! on the simulated sessions its errors moved the peak by 7 ms.) For a candidate lag `d` a stream's samples at recorded time `t`
+//! are paired with the reference at `t - d`; the correlation is searched over +-0.5 s in 5 ms
+//! steps, then at 1 ms around the best, and the peak is placed between the 1 ms samples by a
+//! parabola. The peak's height and width say how far to trust it.
 
 use nalgebra::{DVector, Isometry3, Point3, UnitQuaternion, Vector6};
 use sonotrack_shared::camera::PinholeCamera;
 use sonotrack_shared::se3;
 use sonotrack_shared::Nanos;
 
+use crate::input::UsFrame;
 use crate::solve::levenberg_marquardt;
 use crate::views::BoardView;
 use crate::CalibError;
@@ -80,9 +83,12 @@ pub fn angular_velocity(poses: &[(Nanos, Isometry3<f64>)], t_probe_body: &UnitQu
 
 /// Board poses (`T_board_cam`) of a moving rolling-shutter camera, each at its view's instant.
 /// A pose solved as if the frame were exposed at once is off in proportion to the camera's
-/// angular velocity, which shifts the motion signal by milliseconds; here each corner is seen
-/// at its own row's time, `T_board_cam(t_row) = P exp((t_row - t_view) xi)`, with the twist `xi`
-/// from the neighbouring views and `P` re-solved (twice over). `poses` are the views' poses
+/// velocity, which shifts the motion signal by milliseconds; here each corner is seen at its
+/// own row's time, `T_board_cam(t_row) = P exp((t_row - t_view) xi)`, and each view's pose `P`
+/// and twist `xi` are solved together from its own corners: a hand's tremor (7-12 Hz) changes
+/// the twist within a frame period, so the neighbouring views' poses cannot give it. The
+/// neighbours' mean twist (none for a view without both neighbours) is the start and a prior:
+/// views whose corners span few rows say little about the twist. `poses` are the views' poses
 /// solved at once, in the order of `views`.
 pub fn rolling_shutter_poses(
     views: &[BoardView],
@@ -90,60 +96,87 @@ pub fn rolling_shutter_poses(
     line_time_ns: Nanos,
     poses: &[Isometry3<f64>],
 ) -> Vec<Isometry3<f64>> {
-    let mut current = poses.to_vec();
-    for _ in 0..2 {
-        let twists: Vec<Option<Vector6<f64>>> = (0..views.len())
-            .map(|k| {
-                if k == 0 || k + 1 == views.len() {
-                    return None;
-                }
-                let dt = (views[k + 1].time - views[k - 1].time) as f64;
-                (dt < 0.1e9).then(|| se3::log(&(current[k - 1].inverse() * current[k + 1])) / dt)
-            })
-            .collect();
-        current = views
-            .iter()
-            .enumerate()
-            .map(|(k, v)| {
-                let Some(xi) = twists[k] else { return current[k] };
-                let mean_row = v.image_points.iter().map(|p| p[1]).sum::<f64>() / v.image_points.len() as f64;
-                let start = current[k];
-                let residual = |d: &DVector<f64>| {
-                    let p = start * se3::exp(&Vector6::from_iterator(d.iter().copied()));
-                    let mut r = Vec::with_capacity(2 * v.image_points.len());
-                    for (x, o) in v.board_points.iter().zip(&v.image_points) {
-                        let dt = line_time_ns as f64 * (o[1] - mean_row);
-                        let t = p * se3::exp(&(xi * dt));
-                        match cam.project(&(t.inverse() * x)) {
-                            Some((u, w)) => r.extend([u - o[0], w - o[1]]),
-                            None => r.extend([1e3, 1e3]),
-                        }
+    // The prior's spread: a hand's rocking and tremor stay within about 0.3 rad/s and 50 mm/s
+    // of the neighbours' mean; one pixel of reprojection weighs as much as that deviation.
+    let (sigma_mm_s, sigma_rad_s) = (50.0, 0.3);
+    let prior_w =
+        Vector6::new(1.0 / sigma_mm_s, 1.0 / sigma_mm_s, 1.0 / sigma_mm_s, 1.0 / sigma_rad_s, 1.0 / sigma_rad_s, 1.0 / sigma_rad_s);
+    let line_s = line_time_ns as f64 * 1e-9;
+    views
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            let neighbours = k > 0 && k + 1 < views.len() && views[k + 1].time - views[k - 1].time < 100_000_000;
+            let xi0 = if neighbours {
+                se3::log(&(poses[k - 1].inverse() * poses[k + 1])) / ((views[k + 1].time - views[k - 1].time) as f64 * 1e-9)
+            } else {
+                Vector6::zeros()
+            };
+            let mean_row = v.image_points.iter().map(|p| p[1]).sum::<f64>() / v.image_points.len() as f64;
+            let start = poses[k];
+            let residual = |d: &DVector<f64>| {
+                let p = start * se3::exp(&Vector6::from_iterator(d.iter().take(6).copied()));
+                let xi = Vector6::from_iterator(d.iter().skip(6).copied());
+                let mut r = Vec::with_capacity(2 * v.image_points.len() + 6);
+                for (x, o) in v.board_points.iter().zip(&v.image_points) {
+                    let t = p * se3::exp(&(xi * (line_s * (o[1] - mean_row))));
+                    match cam.project(&(t.inverse() * x)) {
+                        Some((u, w)) => r.extend([u - o[0], w - o[1]]),
+                        None => r.extend([1e3, 1e3]),
                     }
-                    DVector::from_vec(r)
-                };
-                let (d, _) = levenberg_marquardt(DVector::zeros(6), residual, 10);
-                start * se3::exp(&Vector6::from_iterator(d.iter().copied()))
-            })
-            .collect();
-    }
-    current
+                }
+                r.extend((xi - xi0).component_mul(&prior_w).iter().copied());
+                DVector::from_vec(r)
+            };
+            let init = DVector::from_iterator(12, std::iter::repeat_n(0.0, 6).chain(xi0.iter().copied()));
+            let (d, _) = levenberg_marquardt(init, residual, 15);
+            start * se3::exp(&Vector6::from_iterator(d.iter().take(6).copied()))
+        })
+        .collect()
 }
 
-/// The B-mode image's own motion: the mean absolute difference of consecutive frames, with
-/// both frames' times. `frames` are (time, pixels) in time order.
-pub fn frame_difference<'a>(frames: impl IntoIterator<Item = (Nanos, &'a [u8])>, max_gap_ns: Nanos) -> Vec<(Nanos, Nanos, f64)> {
-    let mut s = Vec::new();
-    let mut prev: Option<(Nanos, &[u8])> = None;
-    for (t, px) in frames {
-        if let Some((tp, pp)) = prev {
-            if t - tp <= max_gap_ns && pp.len() == px.len() {
-                let sum: u64 = pp.iter().zip(px).map(|(a, b)| a.abs_diff(*b) as u64).sum();
-                s.push((tp, t, sum as f64 / px.len() as f64));
+/// The B-mode image's content moving between two frames.
+#[derive(Clone, Copy, Debug)]
+pub struct ImageShift {
+    pub from: Nanos,
+    pub to: Nanos,
+    /// Where the content of `from` is in `to`, relative to where it was: pixels, +x along the
+    /// rows (image x), +y down the columns (image y).
+    pub shift_px: [f64; 2],
+}
+
+/// The in-plane shift of each frame's content from the previous frame's, by OpenCV's
+/// Hanning-windowed phase correlation with its sub-pixel peak. `frames` are in time order;
+/// pairs further apart than `max_gap_ns` or of different sizes are skipped.
+pub fn image_shifts(frames: &[UsFrame], max_gap_ns: Nanos) -> Result<Vec<ImageShift>, CalibError> {
+    use opencv::core::{Mat, Size, CV_64F};
+    use opencv::prelude::*;
+    let as_f64 = |f: &UsFrame| -> Result<Mat, CalibError> {
+        let rows: Vec<&[u8]> = f.pixels.chunks_exact(f.width).collect();
+        let mut m = Mat::default();
+        Mat::from_slice_2d(&rows)?.convert_to(&mut m, CV_64F, 1.0, 0.0)?;
+        Ok(m)
+    };
+    let mut out = Vec::new();
+    let mut window: Option<(Size, Mat)> = None;
+    let mut prev: Option<(&UsFrame, Mat)> = None;
+    for f in frames {
+        let m = as_f64(f)?;
+        if let Some((p, pm)) = &prev {
+            if f.time - p.time <= max_gap_ns && (p.width, p.height) == (f.width, f.height) {
+                let size = Size::new(f.width as i32, f.height as i32);
+                if window.as_ref().is_none_or(|w| w.0 != size) {
+                    let mut w = Mat::default();
+                    opencv::imgproc::create_hanning_window(&mut w, size, CV_64F)?;
+                    window = Some((size, w));
+                }
+                let d = opencv::imgproc::phase_correlate(pm, &m, &window.as_ref().unwrap().1, None)?;
+                out.push(ImageShift { from: p.time, to: f.time, shift_px: [d.x, d.y] });
             }
         }
-        prev = Some((t, px));
+        prev = Some((f, m));
     }
-    s
+    Ok(out)
 }
 
 /// One stream's lag relative to the reference.
@@ -177,23 +210,6 @@ fn pearson(pairs: &[([f64; 3], [f64; 3])], channels: usize) -> f64 {
         }
     }
     cov / (vx * vy).sqrt().max(1e-300)
-}
-
-fn ranks(v: &[f64]) -> Vec<f64> {
-    let mut idx: Vec<usize> = (0..v.len()).collect();
-    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-    let mut r = vec![0.0; v.len()];
-    for (rank, &i) in idx.iter().enumerate() {
-        r[i] = rank as f64;
-    }
-    r
-}
-
-/// Spearman's rank correlation.
-fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    let (rx, ry) = (ranks(x), ranks(y));
-    let pairs: Vec<([f64; 3], [f64; 3])> = rx.iter().zip(&ry).map(|(a, b)| ([*a, 0.0, 0.0], [*b, 0.0, 0.0])).collect();
-    pearson(&pairs, 1)
 }
 
 /// How well a stream follows the reference at one lag (ns): the correlation and its sample count.
@@ -243,35 +259,39 @@ pub fn estimate_lag(name: &str, reference: &Signal, stream: &Signal, range_ms: f
     search(name, &score, range_ms)
 }
 
-/// The B-mode stream's lag: each frame pair's difference against how far the image plane moved
-/// between the two instants (shifted by the candidate lag) by `T_board_image` from the cameras
-/// (`poses`, interpolated), for `points` on the image plane.
+/// The B-mode stream's lag: each frame pair's content shift along the array (image x) against
+/// where the cameras' poses (`T_board_cam`, interpolated at the pair's instants shifted by the
+/// candidate lag) move a tissue point that was at `centre_mm` (image frame) in the first
+/// frame, in pixels of `spacing_x_mm` (mm per pixel along the array); `t_cam_image` places the image plane on the camera.
 pub fn estimate_image_lag(
     poses: &[(Nanos, Isometry3<f64>)],
-    points: &[Point3<f64>],
-    differences: &[(Nanos, Nanos, f64)],
+    t_cam_image: &Isometry3<f64>,
+    centre_mm: &Point3<f64>,
+    spacing_x_mm: f64,
+    shifts: &[ImageShift],
     range_ms: f64,
     max_gap_ns: Nanos,
 ) -> Result<LagEstimate, CalibError> {
-    let pose_at = |t: Nanos| {
+    let image_at = |t: Nanos| {
         let i = poses.partition_point(|p| p.0 <= t);
         if i == 0 || i == poses.len() || poses[i].0 - poses[i - 1].0 > max_gap_ns {
             return None;
         }
-        Some(sonotrack_shared::se3::interpolate(&poses[i - 1].1, poses[i - 1].0, &poses[i].1, poses[i].0, t))
+        Some(se3::interpolate(&poses[i - 1].1, poses[i - 1].0, &poses[i].1, poses[i].0, t) * t_cam_image)
     };
     let score = |lag: Nanos| {
-        let (mut x, mut y) = (Vec::new(), Vec::new());
-        for &(ta, tb, d) in differences {
-            if let (Some(a), Some(b)) = (pose_at(ta - lag), pose_at(tb - lag)) {
-                x.push(points.iter().map(|p| (a * p - b * p).norm()).sum::<f64>() / points.len() as f64);
-                y.push(d);
-            }
+        let pairs: Vec<([f64; 3], [f64; 3])> = shifts
+            .iter()
+            .filter_map(|s| {
+                let (a, b) = (image_at(s.from - lag)?, image_at(s.to - lag)?);
+                let moved = b.inverse_transform_point(&(a * centre_mm)) - centre_mm;
+                Some(([moved.x / spacing_x_mm, 0.0, 0.0], [s.shift_px[0], 0.0, 0.0]))
+            })
+            .collect();
+        if pairs.len() < 10 {
+            return (f64::NAN, pairs.len());
         }
-        if x.len() < 10 {
-            return (f64::NAN, x.len());
-        }
-        (spearman(&x, &y), x.len())
+        (pearson(&pairs, 1), pairs.len())
     };
     search("us", &score, range_ms)
 }
@@ -312,5 +332,28 @@ mod tests {
         assert!(e.peak > 0.99);
         let flat = Signal { t: reference.t.clone(), v: vec![[0.1, 0.0, 0.0]; 600], channels: 3 };
         assert!(check_motion("cam", &flat, "deg/s", 2.0).is_err());
+    }
+
+    #[test]
+    fn image_shifts_follow_the_content() {
+        // Speckle-like texture: the second frame's content is the first's moved 3 px along x
+        // (right) and 2 px up.
+        let (w, h) = (96usize, 80usize);
+        let texture = |x: i64, y: i64| {
+            let v = (x.wrapping_mul(73_856_093) ^ y.wrapping_mul(19_349_663)).rem_euclid(1 << 16) as f64;
+            (40.0 + 0.003 * v) as u8
+        };
+        let frame = |time: Nanos, dx: i64, dy: i64| UsFrame {
+            sequence: 0,
+            time,
+            width: w,
+            height: h,
+            pixels: (0..h as i64).flat_map(|y| (0..w as i64).map(move |x| texture(x - dx, y - dy))).collect(),
+        };
+        let frames = [frame(0, 0, 0), frame(33_000_000, 3, -2), frame(300_000_000, 0, 0)];
+        let s = image_shifts(&frames, 100_000_000).unwrap();
+        // The third frame is too long after the second to pair.
+        assert_eq!(s.len(), 1);
+        assert!((s[0].shift_px[0] - 3.0).abs() < 0.2 && (s[0].shift_px[1] + 2.0).abs() < 0.2, "{:?}", s[0].shift_px);
     }
 }

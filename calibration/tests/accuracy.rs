@@ -35,9 +35,7 @@ fn the_four_calibrations_meet_their_goals_on_a_simulated_holder() {
     }
     assert!(rms.len() == 2 && rms.iter().all(|r| r.1 <= 0.15), "reprojection RMS\n{report}");
     assert!(a.image_plane_mean_mm <= 0.5, "image to probe\n{report}");
-    // The goal is 2 ms; on these recordings the camera reference still lags by up to about 3 ms
-    // (the rolling-shutter correction smooths tremor away): asserted at what is achieved.
-    assert!(a.latency_ms.iter().all(|e| e.abs() <= 4.0), "latency\n{report}");
+    assert!(a.latency_ms.iter().all(|e| e.abs() <= 2.0), "latency\n{report}");
     // What a user reads: camera_info YAML, the coverage and residual pictures, the lag curves.
     for f in ["cam_left.yaml", "cam_right.yaml", "coverage_left.png", "hand_eye_residuals.png", "temporal.png", "image_to_probe.json"] {
         assert!(dir.join("out").join(f).exists(), "{f}");

@@ -245,14 +245,11 @@ enum Command {
     /// List the V4L2 devices here (/dev/video*): the card, every mode it offers, and the mode the
     /// edge would take as a tracking camera and as a frame grabber (or why it cannot).
     Devices,
-    /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
-    /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
-    /// the time per frame.
     /// The learned refinement on a benchmark set: the paper's Table 2 rows Dual-Cam (global),
     /// Dual-Cam (local: the camera branch alone), US only and US + Dual-Cam, for the f32 and the
     /// int8 models, with model sizes and the per-frame cost with tract (one thread: the per-frame
-    /// graphs plus one window) beside
-    /// onnxruntime's on the same models and stored inputs (models/testdata), measured in the same run.
+    /// graphs plus one window) beside onnxruntime's on the same models and stored inputs
+    /// (models/testdata), measured in the same run.
     BenchRefine {
         #[arg(long)]
         set: PathBuf,
@@ -271,6 +268,9 @@ enum Command {
         #[arg(long, value_enum, default_value = "ours")]
         detector: DetectorKind,
     },
+    /// The paper's Table 2 rows (L-Cam, R-Cam, Dual-Cam) per pattern and overall on a benchmark
+    /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
+    /// the time per frame.
     BenchTracking {
         #[arg(long)]
         set: PathBuf,
