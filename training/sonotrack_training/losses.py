@@ -71,12 +71,14 @@ def triplet_loss(features, targets, scale, margin=0.2):
     return torch.relu(dh[idx, pos] - dh[idx, neg] + margin).mean()
 
 
-def fusion_loss(residual, gt_residual, lambda_rot=1.0, lambda_res=1e-3, delta_mm=0.01):
+def fusion_loss(residual, gt_residual, weight=None, lambda_rot=1.0, lambda_res=1e-3, delta_mm=0.01):
     """Refined-pose error T_gt^-1 T_cam T_res: with T_gt = T_cam exp(gt_residual) this is the
     residual's own error; plus the residual norm. The Huber loss is divided by its delta, so
     beyond a hundredth of a millimetre it is the error in mm, on the footing of the geodesic
-    angle in degrees (errors here are hundredths of both)."""
+    angle in degrees (errors here are hundredths of both). `weight` (batch x window, optional)
+    weighs each frame's pose error; it is normalised to mean 1."""
     p, g = se3.to_rt(residual), se3.to_rt(gt_residual)
-    lt = huber((p[1] - g[1]).norm(dim=-1), delta_mm).mean() / delta_mm
-    lr = se3.geodesic_deg(g[0], p[0]).mean()
+    w = torch.ones(residual.shape[:-1]) if weight is None else weight / weight.mean()
+    lt = (huber((p[1] - g[1]).norm(dim=-1), delta_mm) * w).mean() / delta_mm
+    lr = (se3.geodesic_deg(g[0], p[0]) * w).mean()
     return lt + lambda_rot * lr + lambda_res * (residual * residual).sum(-1).mean(), lt, lr

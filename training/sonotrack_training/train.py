@@ -124,6 +124,7 @@ def main(argv=None):
     ap.add_argument("--camera-epochs", type=int, default=12)
     ap.add_argument("--us-epochs", type=int, default=4)
     ap.add_argument("--fusion-epochs", type=int, default=20)
+    ap.add_argument("--start-weight", type=float, default=4.0, help="weight in the fusion's loss of a stream's first frame (and its rested copies)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args(argv)
@@ -151,7 +152,7 @@ def main(argv=None):
     fusion.step_norm.scale.copy_(channel_std(all_train["cam_global"][:, 1:] - all_train["cam_global"][:, :-1]))
     fusion.residual_scale.scale.copy_(channel_std(all_train["gt_residual"]))
     motion_scale = camera.motion_scale.scale
-    report = {"windows": {"train": len(train_w), "val": len(val_w)}, "sessions": {"train": [s.name for s in train_s], "val": [s.name for s in val_s]}}
+    report = {"arguments": {k: v for k, v in vars(args).items()}, "windows": {"train": len(train_w), "val": len(val_w)}, "sessions": {"train": [s.name for s in train_s], "val": [s.name for s in val_s]}}
     torch.manual_seed(args.seed)
 
     # Stage 1: the camera branch.
@@ -224,21 +225,27 @@ def main(argv=None):
         return q, h, p
 
     log("fusion: computing the frozen branches' features")
-    parts = {"q": [], "h": [], "cam_global": [], "gt_residual": []}
+    parts = {"q": [], "h": [], "cam_global": [], "gt_residual": [], "weight": []}
     for i in range(0, len(train_w), 256):
         chunk = train_w.batch(range(i, min(i + 256, len(train_w))))
         for b in (chunk, data.reverse(chunk, torch.ones(chunk["cam_left"].shape[0], dtype=torch.bool))):
             q, h = features(b)
             for k, v in (("q", q), ("h", h), ("cam_global", b["cam_global"]), ("gt_residual", b["gt_residual"])):
                 parts[k].append(v)
+            parts["weight"].append(torch.ones(q.shape[0], WINDOW))
         # Every window also as the start of a stream, 1 to 15 rested frames, one in three of
-        # them (the edge runs one such window per frame of a stream's first 15).
+        # them (the edge runs one such window per frame of a stream's first 15). The rested
+        # frames and the first real one are the stream's first frame, weighted by --start-weight:
+        # trajectories are compared aligned at their first frame, so its error is every frame's.
         pick = torch.rand(chunk["us"].shape[0], generator=gen) < 1 / 3
         if pick.any():
             sub = {k: v[pick] for k, v in chunk.items()}
-            q, h, p = start_features(sub, torch.randint(1, WINDOW, (int(pick.sum()),), generator=gen))
+            pad = torch.randint(1, WINDOW, (int(pick.sum()),), generator=gen)
+            q, h, p = start_features(sub, pad)
             for k, v in (("q", q), ("h", h), ("cam_global", p["cam_global"]), ("gt_residual", p["gt_residual"])):
                 parts[k].append(v)
+            first = torch.arange(WINDOW)[None, :] <= pad[:, None]
+            parts["weight"].append(1.0 + (args.start_weight - 1.0) * first.float())
     fusion_set = {k: torch.cat(v) for k, v in parts.items()}
     val_q, val_h = features(val_all)
 
@@ -252,7 +259,7 @@ def main(argv=None):
 
     def fusion_step(b):
         res = fusion(b["q"], b["h"], b["cam_global"])
-        return losses.fusion_loss(res, b["gt_residual"])[0]
+        return losses.fusion_loss(res, b["gt_residual"], b["weight"])[0]
 
     def fusion_error():
         with torch.no_grad():
