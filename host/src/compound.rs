@@ -379,77 +379,120 @@ fn paste_nearest(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z0: usize, z1: usize, voxels: &mut [[f32; 2]]) {
-    let rows = Rows::new(grid, f);
-    let [nx, ny, _] = grid.dims;
-    let plane = nx * ny;
-    let (nx64, ny64, z0i, z1i) = (nx as i64, ny as i64, z0 as i64, z1 as i64);
-    let offsets = [0, 1, nx, nx + 1, plane, plane + 1, plane + nx, plane + nx + 1];
-    // A pixel reaches the voxels below and above it in z.
-    for (y, xa, xb) in runs_in(clip, &rows, z0 as f64 - 1.0, z1 as f64, 1e-9) {
-        let row = &f.pixels[y * f.width..(y + 1) * f.width];
-        let s = rows.start(y);
-        for x in xa..=xb {
-            let xf = x as f64;
-            let p = [s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]];
-            // Truncation of a shifted positive number is the floor.
-            let b = [(p[0] + 4096.0) as i64 - 4096, (p[1] + 4096.0) as i64 - 4096, (p[2] + 4096.0) as i64 - 4096];
-            let fx = (p[0] - b[0] as f64) as f32;
-            let fy = (p[1] - b[1] as f64) as f32;
-            let fz = (p[2] - b[2] as f64) as f32;
-            let w = [
-                (1.0 - fx) * (1.0 - fy) * (1.0 - fz),
-                fx * (1.0 - fy) * (1.0 - fz),
-                (1.0 - fx) * fy * (1.0 - fz),
-                fx * fy * (1.0 - fz),
-                (1.0 - fx) * (1.0 - fy) * fz,
-                fx * (1.0 - fy) * fz,
-                (1.0 - fx) * fy * fz,
-                fx * fy * fz,
-            ];
-            if (row[x] as u16) < clip.min_value {
-                continue;
+/// The voxels of one slab, `z0..z1` of the grid.
+struct Slab<'a> {
+    voxels: &'a mut [[f32; 2]],
+    nx: usize,
+    ny: usize,
+    z0: i64,
+    z1: i64,
+}
+
+impl Slab<'_> {
+    /// Applies `put(voxel, corner)` to the eight voxels of the cell whose lowest corner is `b`,
+    /// those of them in this slab and in the grid.
+    #[inline(always)]
+    fn cell(&mut self, b: [i64; 3], mut put: impl FnMut(&mut [f32; 2], usize)) {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        if b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx && b[1] + 1 < ny && b[2] >= self.z0 && b[2] + 1 < self.z1 {
+            // All eight inside: no checks.
+            let base = ((b[2] - self.z0) as usize * self.ny + b[1] as usize) * self.nx + b[0] as usize;
+            let plane = self.nx * self.ny;
+            for (c, o) in [0, 1, self.nx, self.nx + 1, plane, plane + 1, plane + self.nx, plane + self.nx + 1].into_iter().enumerate() {
+                put(&mut self.voxels[base + o], c);
             }
-            let v = row[x] as f32;
-            if b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx64 && b[1] + 1 < ny64 && b[2] >= z0i && b[2] + 1 < z1i {
-                // All eight inside this slab: no checks.
-                let base = ((b[2] - z0i) as usize * ny + b[1] as usize) * nx + b[0] as usize;
-                for c in 0..8 {
-                    linear_put(compounding, &mut voxels[base + offsets[c]], v, w[c]);
+        } else {
+            for c in 0..8 {
+                let (i, j, k) = (b[0] + (c & 1) as i64, b[1] + ((c >> 1) & 1) as i64, b[2] + ((c >> 2) & 1) as i64);
+                if i < 0 || j < 0 || i >= nx || j >= ny || k < self.z0 || k >= self.z1 {
+                    continue;
                 }
-            } else {
-                for c in 0..8 {
-                    let (i, j, k) = (b[0] + (c & 1) as i64, b[1] + ((c >> 1) & 1) as i64, b[2] + ((c >> 2) & 1) as i64);
-                    if i < 0 || j < 0 || i >= nx64 || j >= ny64 || k < z0i || k >= z1i || w[c] <= 0.0 {
-                        continue;
-                    }
-                    let at = ((k - z0i) as usize * ny + j as usize) * nx + i as usize;
-                    linear_put(compounding, &mut voxels[at], v, w[c]);
-                }
+                let at = ((k - self.z0) as usize * self.ny + j as usize) * self.nx + i as usize;
+                put(&mut self.voxels[at], c);
             }
         }
     }
 }
 
+impl Slab<'_> {
+    /// Adds a cell's summed weights and weighted values to its voxels.
+    #[inline(always)]
+    fn add(&mut self, b: [i64; 3], weights: &[f32; 8], weighted: &[f32; 8]) {
+        self.cell(b, |voxel, c| {
+            voxel[0] += weighted[c];
+            voxel[1] += weights[c];
+        });
+    }
+}
+
+/// The cell a position (index space) falls in and its eight trilinear weights, corner `c` at
+/// offset `(c & 1, c >> 1 & 1, c >> 2)`.
 #[inline(always)]
-fn linear_put(compounding: Compounding, voxel: &mut [f32; 2], v: f32, w: f32) {
-    match compounding {
-        Compounding::Mean => {
-            voxel[0] += v * w;
-            voxel[1] += w;
-        }
-        Compounding::Maximum => {
-            if w > 0.0 && (voxel[1] == 0.0 || v > voxel[0]) {
-                voxel[0] = v;
+fn trilinear(p: [f64; 3]) -> ([i64; 3], [f32; 8]) {
+    // Truncation of a shifted positive number is the floor.
+    let b = p.map(|v| (v + 4096.0) as i64 - 4096);
+    let f: [f32; 3] = std::array::from_fn(|a| (p[a] - b[a] as f64) as f32);
+    let xy = [(1.0 - f[0]) * (1.0 - f[1]), f[0] * (1.0 - f[1]), (1.0 - f[0]) * f[1], f[0] * f[1]];
+    let w = std::array::from_fn(|c| xy[c & 3] * if c < 4 { 1.0 - f[2] } else { f[2] });
+    (b, w)
+}
+
+fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z0: usize, z1: usize, voxels: &mut [[f32; 2]]) {
+    let rows = Rows::new(grid, f);
+    let mut slab = Slab { voxels, nx: grid.dims[0], ny: grid.dims[1], z0: z0 as i64, z1: z1 as i64 };
+    // A pixel reaches the voxels below and above it in z.
+    for (y, xa, xb) in runs_in(clip, &rows, z0 as f64 - 1.0, z1 as f64, 1e-9) {
+        let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        let s = rows.start(y);
+        let pixels = (xa..=xb).filter(|&x| row[x] as u16 >= clip.min_value).map(|x| {
+            let xf = x as f64;
+            let (b, w) = trilinear([s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]]);
+            (b, w, row[x] as f32)
+        });
+        match compounding {
+            Compounding::Mean => {
+                // The pixels of a row in one cell (about six of a 0.08 mm frame in a 0.5 mm
+                // cell) are summed here and added to its voxels once. A cell's pixels are
+                // consecutive and every slab the cell reaches takes all of them, so each voxel
+                // gets the same sums in the same order for any number of threads.
+                const NONE: [i64; 3] = [i64::MIN; 3];
+                let (mut cell, mut sw, mut svw) = (NONE, [0f32; 8], [0f32; 8]);
+                for (b, w, v) in pixels {
+                    if (b[0] ^ cell[0]) | (b[1] ^ cell[1]) | (b[2] ^ cell[2]) != 0 {
+                        if cell != NONE {
+                            slab.add(cell, &sw, &svw);
+                        }
+                        (cell, sw, svw) = (b, [0.0; 8], [0.0; 8]);
+                    }
+                    for c in 0..8 {
+                        sw[c] += w[c];
+                        svw[c] += v * w[c];
+                    }
+                }
+                if cell != NONE {
+                    slab.add(cell, &sw, &svw);
+                }
             }
-            voxel[1] += w;
-        }
-        Compounding::Latest => {
-            if w > 0.0 {
-                voxel[0] = v;
+            Compounding::Maximum => {
+                for (b, w, v) in pixels {
+                    slab.cell(b, |voxel, c| {
+                        if w[c] > 0.0 && (voxel[1] == 0.0 || v > voxel[0]) {
+                            voxel[0] = v;
+                        }
+                        voxel[1] += w[c];
+                    });
+                }
             }
-            voxel[1] += w;
+            Compounding::Latest => {
+                for (b, w, v) in pixels {
+                    slab.cell(b, |voxel, c| {
+                        if w[c] > 0.0 {
+                            voxel[0] = v;
+                        }
+                        voxel[1] += w[c];
+                    });
+                }
+            }
         }
     }
 }
@@ -487,6 +530,62 @@ impl Accumulated {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn trilinear_sums_match_pixel_by_pixel_pasting_for_any_thread_count() {
+        // Frames tilted through the grid, 0.3 mm pixels on a 1 mm grid: several pixels a cell,
+        // cells cut by the slabs' boundaries.
+        let (w, h) = (60usize, 40usize);
+        let pixels: Vec<u8> = (0..w * h).map(|i| (i * 37 % 251) as u8).collect();
+        let frames: Vec<Frame> = (0..9)
+            .map(|k| {
+                let r = nalgebra::Rotation3::from_euler_angles(0.4, 0.15 * k as f64, 0.3).to_homogeneous();
+                let mut m = r * Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(0.3, 0.3, 1.0));
+                m[(0, 3)] = 0.7 * k as f64;
+                m[(2, 3)] = 0.45 * k as f64;
+                Frame { pixels: &pixels, width: w, height: h, t_reference_pixel: m }
+            })
+            .collect();
+        let clip = Clip::from_rectangle([0, 0], [0, 0], w, h);
+        let grid = grid_around(&frames, &clip, [1.0; 3]).unwrap();
+        let sums = |threads| match paste(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads) {
+            Accumulated::Linear { voxels, .. } => voxels,
+            Accumulated::Nearest { .. } => unreachable!(),
+        };
+        let one = sums(1);
+        for threads in [2, 3, 5] {
+            assert!(sums(threads) == one, "{threads} threads give other sums than 1");
+        }
+        // Every pixel's eight weights added one by one, in f64.
+        let mut reference = vec![[0f64; 2]; grid.voxels()];
+        let [nx, ny, nz] = grid.dims;
+        for f in &frames {
+            let m = pixel_to_index(&grid, f);
+            for y in 0..h {
+                for x in 0..w {
+                    let p = m * nalgebra::Vector4::new(x as f64, y as f64, 0.0, 1.0);
+                    let b = [p[0].floor(), p[1].floor(), p[2].floor()];
+                    for c in 0..8 {
+                        let o = [(c & 1) as f64, ((c >> 1) & 1) as f64, (c >> 2) as f64];
+                        let weight: f64 = (0..3).map(|a| if o[a] == 1.0 { p[a] - b[a] } else { 1.0 - (p[a] - b[a]) }).product();
+                        let (i, j, k) = (b[0] + o[0], b[1] + o[1], b[2] + o[2]);
+                        if i >= 0.0 && j >= 0.0 && k >= 0.0 && (i as usize) < nx && (j as usize) < ny && (k as usize) < nz {
+                            let at = (k as usize * ny + j as usize) * nx + i as usize;
+                            reference[at][0] += weight * pixels[y * w + x] as f64;
+                            reference[at][1] += weight;
+                        }
+                    }
+                }
+            }
+        }
+        let reached = reference.iter().filter(|r| r[1] > 0.0).count();
+        assert!(reached > 1000, "{reached}");
+        for (got, want) in one.iter().zip(&reference) {
+            for k in 0..2 {
+                assert!((got[k] as f64 - want[k]).abs() <= 1e-4 * (1.0 + want[k].abs()), "{got:?} against {want:?}");
+            }
+        }
+    }
 
     #[test]
     fn pixels_darker_than_the_rejection_threshold_are_not_pasted() {
