@@ -157,6 +157,17 @@ pub fn image_shifts(frames: &[UsFrame], max_gap_ns: Nanos) -> Result<Vec<ImageSh
         Mat::from_slice_2d(&rows)?.convert_to(&mut m, CV_64F, 1.0, 0.0)?;
         Ok(m)
     };
+    if let Some(f) = frames.iter().find(|f| f.width < 16 || f.height < 16 || f.pixels.len() != f.width * f.height) {
+        return Err(CalibError::Input {
+            file: format!("B-mode frame {}", f.sequence),
+            what: format!(
+                "{}x{} with {} bytes: expected at least 16x16 pixels, one byte each, to measure how its content moves",
+                f.width,
+                f.height,
+                f.pixels.len()
+            ),
+        });
+    }
     let mut out = Vec::new();
     let mut window: Option<(Size, Mat)> = None;
     let mut prev: Option<(&UsFrame, Mat)> = None;
@@ -355,5 +366,13 @@ mod tests {
         // The third frame is too long after the second to pair.
         assert_eq!(s.len(), 1);
         assert!((s[0].shift_px[0] - 3.0).abs() < 0.2 && (s[0].shift_px[1] + 2.0).abs() < 0.2, "{:?}", s[0].shift_px);
+        // A frame too small to correlate, or whose pixels are not its size, is refused by name.
+        let mut tiny = frame(0, 0, 0);
+        (tiny.width, tiny.height, tiny.pixels, tiny.sequence) = (0, 0, vec![], 7);
+        let e = image_shifts(&[tiny], 100_000_000).unwrap_err().to_string();
+        assert!(e.contains("B-mode frame 7") && e.contains("0x0"), "{e}");
+        let mut short = frame(0, 0, 0);
+        short.pixels.truncate(100);
+        assert!(image_shifts(&[short], 100_000_000).is_err());
     }
 }
