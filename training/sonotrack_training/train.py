@@ -152,7 +152,7 @@ def main(argv=None):
     fusion.step_norm.scale.copy_(channel_std(all_train["cam_global"][:, 1:] - all_train["cam_global"][:, :-1]))
     fusion.residual_scale.scale.copy_(channel_std(all_train["gt_residual"]))
     motion_scale = camera.motion_scale.scale
-    report = {"arguments": {k: v for k, v in vars(args).items()}, "windows": {"train": len(train_w), "val": len(val_w)}, "sessions": {"train": [s.name for s in train_s], "val": [s.name for s in val_s]}}
+    report = {"arguments": dict(vars(args)), "windows": {"train": len(train_w), "val": len(val_w)}, "sessions": {"train": [s.name for s in train_s], "val": [s.name for s in val_s]}}
     torch.manual_seed(args.seed)
 
     # Stage 1: the camera branch.
