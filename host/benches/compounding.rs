@@ -4,14 +4,19 @@
 //! beside a plain single-threaded loop measured in the same run (one matrix product per pixel,
 //! float accumulation, what a first C version would do). Medians of several runs.
 //!
-//! `cargo bench -p sonotrack-host --bench compounding -- [--session S.mcap] [--runs 5]`
+//! Memory: the heap's peak while compounding (counted by this program's allocator), against the
+//! 8-bit volume it makes. The frames are the caller's and are not counted.
+//!
+//! `cargo bench -p sonotrack-host --bench compounding -- [--session S.mcap] [--runs 5] [--only plus|session]`
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::Parser;
 use nalgebra::{Matrix4, Vector4};
-use sonotrack_host::compound::{grid_around, paste, Clip, Frame, Grid, Positions};
+use sonotrack_host::compound::{compound_volume, grid_around, Clip, Frame, Grid, Positions};
 use sonotrack_host::plus::{resolve, Compounding, Interpolation, PlusConfig, TrackedSequence};
 
 #[derive(Parser)]
@@ -21,8 +26,59 @@ struct Args {
     session: Option<PathBuf>,
     #[arg(long, default_value_t = 5)]
     runs: usize,
+    /// Only PLUS's sequence (`plus`) or only the session (`session`); both by default.
+    #[arg(long)]
+    only: Option<Only>,
     #[arg(long, hide = true)]
     bench: bool,
+}
+
+/// The system allocator, counting the bytes it holds and their peak.
+struct Counting;
+
+static HELD: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+fn held(change: isize) {
+    let now = (HELD.fetch_add(change as usize, Ordering::Relaxed) as isize + change) as usize;
+    PEAK.fetch_max(now, Ordering::Relaxed);
+}
+
+// SAFETY: every call goes to the system allocator unchanged; only the counters are added.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        held(layout.size() as isize);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        held(layout.size() as isize);
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        held(-(layout.size() as isize));
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        held(new_size as isize - layout.size() as isize);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// The heap's peak above what it held at the start, while `work` runs.
+fn peak_bytes<T>(work: impl FnOnce() -> T) -> (T, usize) {
+    let start = HELD.load(Ordering::Relaxed);
+    PEAK.store(start, Ordering::Relaxed);
+    let out = work();
+    (out, PEAK.load(Ordering::Relaxed) - start)
+}
+
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum Only {
+    Plus,
+    Session,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -105,7 +161,15 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
                 (0..runs)
                     .map(|_| {
                         let t = Instant::now();
-                        std::hint::black_box(paste(grid, frames, clip, interpolation, Compounding::Mean, Positions::Double, threads));
+                        std::hint::black_box(compound_volume(
+                            grid,
+                            frames,
+                            clip,
+                            interpolation,
+                            Compounding::Mean,
+                            Positions::Double,
+                            threads,
+                        ));
                         t.elapsed().as_secs_f64()
                     })
                     .collect(),
@@ -119,11 +183,33 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
             );
         }
     }
+    let mib = |b: usize| b as f64 / (1 << 20) as f64;
+    let frame = frames[0].width * frames[0].height;
+    println!("\nmemory: the 8-bit volume is {:.2} MiB, a frame {:.2} MiB", mib(grid.voxels()), mib(frame));
+    println!("| interpolation | threads | heap peak while compounding MiB | x the volume |");
+    println!("|---|---|---|---|");
+    for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
+        for threads in [1, 2] {
+            let (volume, peak) =
+                peak_bytes(|| compound_volume(grid, frames, clip, interpolation, Compounding::Mean, Positions::Double, threads));
+            drop(volume);
+            println!("| {interpolation:?} | {threads} | {:.2} | {:.2} |", mib(peak), peak as f64 / grid.voxels() as f64);
+        }
+    }
 }
 
 fn main() {
     std::env::set_current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
     let args = Args::parse();
+    if args.only != Some(Only::Session) {
+        bench_plus(args.runs);
+    }
+    if args.only != Some(Only::Plus) {
+        bench_session(args.session, args.runs);
+    }
+}
+
+fn bench_plus(runs: usize) {
     let plus = Path::new("../shared/data/plus");
     let config = PlusConfig::read(&plus.join("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
     let seq = TrackedSequence::read(&plus.join("SpinePhantomFreehand.igs.mha")).unwrap();
@@ -143,9 +229,22 @@ fn main() {
         .collect();
     let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, seq.width, seq.height);
     let grid = grid_around(&frames, &clip, r.spacing_mm).unwrap();
-    bench("PLUS SpinePhantomFreehand", &grid, &frames, &clip, args.runs);
+    bench("PLUS SpinePhantomFreehand", &grid, &frames, &clip, runs);
+    // The whole reconstruction as PLUS's device set asks it (with its STICK hole filling).
+    for threads in [1, 2] {
+        let (out, peak) = peak_bytes(|| sonotrack_host::reconstruct::compound(&frames, r, threads).unwrap());
+        println!(
+            "| {:?} + {} hole filling (the device set) | {threads} | {:.2} | {:.2} |",
+            r.interpolation,
+            r.fill_holes.len(),
+            peak as f64 / (1 << 20) as f64,
+            peak as f64 / out.grid.voxels() as f64
+        );
+    }
+}
 
-    let session_path = args.session.unwrap_or_else(|| PathBuf::from("bench_out/v1/s_301.mcap"));
+fn bench_session(session: Option<PathBuf>, runs: usize) {
+    let session_path = session.unwrap_or_else(|| PathBuf::from("bench_out/v1/s_301.mcap"));
     let session_path = if session_path.exists() {
         session_path
     } else {
@@ -160,5 +259,5 @@ fn main() {
     let frames = sf.frames();
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
     let grid = grid_around(&frames, &clip, [0.25; 3]).unwrap();
-    bench(&format!("simulated session {}", session_path.display()), &grid, &frames, &clip, args.runs);
+    bench(&format!("simulated session {}", session_path.display()), &grid, &frames, &clip, runs);
 }

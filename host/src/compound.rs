@@ -2,12 +2,18 @@
 //! every tracked frame is carried into the output grid and its value given to the nearest voxel
 //! (or to the 8 around it, with trilinear weights); values and weights are accumulated and the
 //! volume is normalised at the end (a nearest-neighbour mean keeps PLUS's integer running mean,
-//! see [`running_mean`]); voxels no pixel reached are then filled from their neighbourhood. Pure: frames, their `ImageToReference` matrices and the settings in; a volume out.
+//! see [`running_mean`]); voxels no pixel reached are then filled from their neighbourhood.
+//! Pure: frames, their `ImageToReference` matrices and the settings in; a volume out.
 //!
-//! Pixel positions are stepped along each row (one addition per pixel, no matrix product). Each
-//! thread owns a slab of the output and takes, in frame order, the pixels that fall in it, so
-//! every voxel sees its pixels in the same order whatever the thread count: any number of
-//! threads gives the same volume (PLUS's threads race on shared voxels; ours never share one).
+//! A pixel's position is its row's start plus its column times the row's step (no matrix product
+//! per pixel). Each thread owns a slab of the output at a time and takes, in frame order, the
+//! pixels that fall in it, so every voxel sees its pixels in the same order whatever the thread
+//! count: any number of threads gives the same volume (PLUS's threads race on shared voxels; ours
+//! never share one). Sums are held only for the slabs being pasted; the volume keeps a byte and a
+//! bit a voxel.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use nalgebra::{Matrix4, Vector4};
 use rayon::prelude::*;
@@ -159,20 +165,16 @@ pub fn grid_around(frames: &[Frame], clip: &Clip, spacing: [f64; 3]) -> Option<G
     Some(Grid { origin: lo, spacing, dims })
 }
 
-/// What the pasting accumulated, before normalisation.
-pub enum Accumulated {
-    /// Nearest neighbour (2 bytes a voxel, side by side in one cache line): the value so far
-    /// (the running mean, the maximum or the latest) and how many pixels reached the voxel
-    /// (saturating at 255).
-    Nearest { grid: Grid, voxels: Vec<[u8; 2]> },
-    /// Trilinear (8 bytes a voxel): weighted sum and weight.
-    Linear { grid: Grid, voxels: Vec<[f32; 2]>, compounding: Compounding },
-}
-
-/// Pastes every frame into `grid`. `threads` only changes how fast: the output is cut into slabs
-/// along z, each thread takes whole slabs, and a slab takes every frame's pixels that fall in it,
-/// in frame order.
-pub fn paste(
+/// Compounds every frame into `grid`: pastes, normalises (a linear mean: the weighted sum over
+/// the weight, rounded; a nearest-neighbour value is already final) and marks the voxels a pixel
+/// reached; a voxel none reached is 0.
+///
+/// The grid is cut into slabs along z. A thread takes a slab, pastes every frame's pixels that
+/// fall in it, in frame order, into its own accumulation buffer, writes the slab's 8-bit values
+/// and takes the next slab. So no voxel is shared between threads, and each sees its pixels in
+/// the same order whatever the slabs' size: `threads` only changes how fast. Only the threads'
+/// buffers hold sums (see [`slab_planes`]), never the whole grid.
+pub fn compound_volume(
     grid: &Grid,
     frames: &[Frame],
     clip: &Clip,
@@ -180,50 +182,119 @@ pub fn paste(
     compounding: Compounding,
     positions: Positions,
     threads: usize,
-) -> Accumulated {
+) -> Volume {
     let plane = grid.dims[0] * grid.dims[1];
     let threads = threads.max(1);
-    // A few slabs a thread, so that a sweep that crowds some slabs does not leave a core idle.
-    let per = grid.dims[2].div_ceil(threads * 3).max(1);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
-    let slab = |z0: usize| (z0, (z0 + per).min(grid.dims[2]));
+    let per = slab_planes(grid, interpolation, threads);
+    let mut values = vec![0u8; grid.voxels()];
+    let reached: Vec<AtomicU64> = (0..grid.voxels().div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
+    let slabs = Mutex::new(values.chunks_mut(per * plane).enumerate());
+    let work = Slabs { slabs: &slabs, reached: &reached, per, plane, nz: grid.dims[2] };
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(grid.dims[2].div_ceil(per)) {
+            scope.spawn(|| match interpolation {
+                Interpolation::NearestNeighbor => work.run(
+                    |slab: &mut [[u8; 2]], z0, z1| {
+                        for f in frames {
+                            paste_nearest(grid, f, clip, compounding, positions, z0, z1, slab);
+                        }
+                    },
+                    |v| (v[0], v[1] > 0),
+                ),
+                Interpolation::Linear => work.run(
+                    |slab: &mut [[f32; 2]], z0, z1| {
+                        for f in frames {
+                            paste_linear(grid, f, clip, compounding, z0, z1, slab);
+                        }
+                    },
+                    |&[s, w]| match (compounding, w > 0.0) {
+                        (_, false) => (0, false),
+                        (Compounding::Mean, true) => ((s / w).round().clamp(0.0, 255.0) as u8, true),
+                        (_, true) => (s.clamp(0.0, 255.0) as u8, true),
+                    },
+                ),
+            });
+        }
+    });
+    let words = reached.into_iter().map(AtomicU64::into_inner).collect();
+    Volume { grid: *grid, values, hit: VoxelMask { words, len: grid.voxels() } }
+}
+
+/// The bytes a voxel takes while it is being pasted: nearest neighbour keeps the value so far
+/// (the running mean, the maximum or the latest) and how many pixels reached it (saturating at
+/// 255), side by side; trilinear keeps a weighted sum and a weight, in f32.
+fn accumulator_bytes(interpolation: Interpolation) -> usize {
     match interpolation {
-        Interpolation::NearestNeighbor => {
-            let mut voxels = vec![[0u8; 2]; grid.voxels()];
-            pool.install(|| {
-                voxels.par_chunks_mut(per * plane).enumerate().for_each(|(k, v)| {
-                    let (z0, z1) = slab(k * per);
-                    first_touch(v);
-                    for f in frames {
-                        paste_nearest(grid, f, clip, compounding, positions, z0, z1, v);
-                    }
-                });
-            });
-            Accumulated::Nearest { grid: *grid, voxels }
-        }
-        Interpolation::Linear => {
-            let mut voxels = vec![[0f32; 2]; grid.voxels()];
-            pool.install(|| {
-                voxels.par_chunks_mut(per * plane).enumerate().for_each(|(k, v)| {
-                    let (z0, z1) = slab(k * per);
-                    first_touch(v);
-                    for f in frames {
-                        paste_linear(grid, f, clip, compounding, z0, z1, v);
-                    }
-                });
-            });
-            Accumulated::Linear { grid: *grid, voxels, compounding }
-        }
+        Interpolation::NearestNeighbor => 2,
+        Interpolation::Linear => 8,
     }
 }
 
-/// Writes a slab's zeros before any pixel is added. A fresh allocation is mapped to the kernel's
-/// shared zero page on its first read; a first read-modify-write then faults twice, and the second
-/// fault flushes the TLB of every core (an interrupt to each): on this 2-core VM that was a tenth
-/// of the time of a trilinear paste, and half of it on a 33 M-voxel grid. Written here, each page
-/// faults once, on the thread that owns it.
-fn first_touch<T: Copy + Default>(slab: &mut [T]) {
-    slab.fill(T::default());
+/// Planes a slab: the threads' buffers together hold at most 1.25 bytes a voxel of the grid, so
+/// that with the 8-bit volume and its 1-bit mask the memory stays within 2.5 times the volume;
+/// and at least three slabs a thread, so that a sweep that crowds some slabs does not leave a core
+/// idle. Thinner slabs cost time: a cell cut by a slab's edge is pasted by both slabs.
+fn slab_planes(grid: &Grid, interpolation: Interpolation, threads: usize) -> usize {
+    let nz = grid.dims[2];
+    let by_memory = 5 * nz / (4 * threads * accumulator_bytes(interpolation));
+    by_memory.min(nz.div_ceil(threads * 3)).max(1)
+}
+
+/// The accumulation buffer's bytes [`compound_volume`] needs for `grid` on `threads` threads,
+/// besides the volume and its mask.
+pub fn working_bytes(grid: &Grid, interpolation: Interpolation, threads: usize) -> usize {
+    let threads = threads.max(1);
+    let per = slab_planes(grid, interpolation, threads);
+    threads.min(grid.dims[2].div_ceil(per)) * per * grid.dims[0] * grid.dims[1] * accumulator_bytes(interpolation)
+}
+
+/// The slabs still to paste, shared by the threads.
+struct Slabs<'s, 'v> {
+    slabs: &'s Mutex<std::iter::Enumerate<std::slice::ChunksMut<'v, u8>>>,
+    reached: &'s [AtomicU64],
+    per: usize,
+    plane: usize,
+    nz: usize,
+}
+
+impl Slabs<'_, '_> {
+    /// Takes slabs until none is left: `paste(buffer, z0, z1)` accumulates planes `z0..z1`, and
+    /// `value` turns a voxel's accumulator into its value (0 where no pixel reached it) and
+    /// whether a pixel reached it.
+    fn run<V: Copy + Default>(&self, paste: impl Fn(&mut [V], usize, usize), value: impl Fn(&V) -> (u8, bool)) {
+        let mut buffer: Vec<V> = Vec::new();
+        loop {
+            let Some((k, out)) = self.slabs.lock().expect("no thread panics holding the slabs").next() else { return };
+            let (z0, z1) = (k * self.per, ((k + 1) * self.per).min(self.nz));
+            if buffer.is_empty() {
+                buffer = vec![V::default(); self.per * self.plane];
+            }
+            let slab = &mut buffer[..out.len()];
+            // Zeros written, not only allocated: a fresh allocation reads as the kernel's shared
+            // zero page, and a first read-modify-write then faults twice, the second fault
+            // flushing every core's TLB (half the time of a trilinear paste on a 33 M-voxel grid
+            // when the whole grid was one buffer).
+            slab.fill(V::default());
+            paste(slab, z0, z1);
+            // A word of the mask at a time: its 64 voxels' values and bits.
+            let base = z0 * self.plane;
+            let mut i = 0;
+            while i < out.len() {
+                let (word_at, first_bit) = ((base + i) / 64, (base + i) % 64);
+                let n = (64 - first_bit).min(out.len() - i);
+                let mut word = 0u64;
+                for (j, (o, v)) in out[i..i + n].iter_mut().zip(&slab[i..i + n]).enumerate() {
+                    let (x, reached) = value(v);
+                    *o = x;
+                    word |= (reached as u64) << (first_bit + j);
+                }
+                if word != 0 {
+                    self.reached[word_at].fetch_or(word, Ordering::Relaxed);
+                }
+                i += n;
+            }
+        }
+    }
 }
 
 /// The matrix from pixel (column, row, 0, 1) to continuous voxel index.
@@ -394,9 +465,7 @@ impl Slab<'_> {
     #[inline(always)]
     fn cell(&mut self, b: [i64; 3], mut put: impl FnMut(&mut [f32; 2], usize)) {
         let (nx, ny) = (self.nx as i64, self.ny as i64);
-        if b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx && b[1] + 1 < ny && b[2] >= self.z0 && b[2] + 1 < self.z1 {
-            // All eight inside: no checks.
-            let base = ((b[2] - self.z0) as usize * self.ny + b[1] as usize) * self.nx + b[0] as usize;
+        if let Some(base) = self.inner(b) {
             let plane = self.nx * self.ny;
             for (c, o) in [0, 1, self.nx, self.nx + 1, plane, plane + 1, plane + self.nx, plane + self.nx + 1].into_iter().enumerate() {
                 put(&mut self.voxels[base + o], c);
@@ -415,6 +484,14 @@ impl Slab<'_> {
 }
 
 impl Slab<'_> {
+    /// The index of the cell's lowest corner when all eight corners are in this slab and in the grid.
+    #[inline(always)]
+    fn inner(&self, b: [i64; 3]) -> Option<usize> {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        (b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx && b[1] + 1 < ny && b[2] >= self.z0 && b[2] + 1 < self.z1)
+            .then(|| ((b[2] - self.z0) as usize * self.ny + b[1] as usize) * self.nx + b[0] as usize)
+    }
+
     /// Adds a cell's summed weights and weighted values to its voxels.
     #[inline(always)]
     fn add(&mut self, b: [i64; 3], weights: &[f32; 8], weighted: &[f32; 8]) {
@@ -444,49 +521,18 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
     for (y, xa, xb) in runs_in(clip, &rows, z0 as f64 - 1.0, z1 as f64, 1e-9) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
-        let pixels = (xa..=xb).filter(|&x| row[x] as u16 >= clip.min_value).map(|x| {
-            let xf = x as f64;
-            let (b, w) = trilinear([s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]]);
-            (b, w, row[x] as f32)
-        });
         match compounding {
-            Compounding::Mean => {
-                // The pixels of a row in one cell (about six of a 0.08 mm frame in a 0.5 mm
-                // cell) are summed here and added to its voxels once. A cell's pixels are
-                // consecutive and every slab the cell reaches takes all of them, so each voxel
-                // gets the same sums in the same order for any number of threads.
-                const NONE: [i64; 3] = [i64::MIN; 3];
-                let (mut cell, mut sw, mut svw) = (NONE, [0f32; 8], [0f32; 8]);
-                for (b, w, v) in pixels {
-                    if (b[0] ^ cell[0]) | (b[1] ^ cell[1]) | (b[2] ^ cell[2]) != 0 {
-                        if cell != NONE {
-                            slab.add(cell, &sw, &svw);
-                        }
-                        (cell, sw, svw) = (b, [0.0; 8], [0.0; 8]);
-                    }
-                    for c in 0..8 {
-                        sw[c] += w[c];
-                        svw[c] += v * w[c];
-                    }
-                }
-                if cell != NONE {
-                    slab.add(cell, &sw, &svw);
-                }
-            }
-            Compounding::Maximum => {
+            Compounding::Mean => mean_row(&mut slab, row, xa, xb, clip.min_value, s, rows.dx),
+            Compounding::Maximum | Compounding::Latest => {
+                let pixels = (xa..=xb).filter(|&x| row[x] as u16 >= clip.min_value).map(|x| {
+                    let xf = x as f64;
+                    let (b, w) = trilinear([s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]]);
+                    (b, w, row[x] as f32)
+                });
+                let latest = compounding == Compounding::Latest;
                 for (b, w, v) in pixels {
                     slab.cell(b, |voxel, c| {
-                        if w[c] > 0.0 && (voxel[1] == 0.0 || v > voxel[0]) {
-                            voxel[0] = v;
-                        }
-                        voxel[1] += w[c];
-                    });
-                }
-            }
-            Compounding::Latest => {
-                for (b, w, v) in pixels {
-                    slab.cell(b, |voxel, c| {
-                        if w[c] > 0.0 {
+                        if w[c] > 0.0 && (latest || voxel[1] == 0.0 || v > voxel[0]) {
                             voxel[0] = v;
                         }
                         voxel[1] += w[c];
@@ -497,33 +543,186 @@ fn paste_linear(grid: &Grid, f: &Frame, clip: &Clip, compounding: Compounding, z
     }
 }
 
+/// Trilinear MEAN over the columns `xa..=xb` of one row that starts at `s` (index space) and steps
+/// `dx` a pixel. The pixels of a row in one cell (about six of a 0.08 mm frame in a 0.5 mm cell)
+/// are summed here and added to its voxels once. A cell's pixels are consecutive and every slab
+/// the cell reaches takes all of them, so each voxel gets the same sums in the same order for any
+/// number of threads.
+fn mean_row(slab: &mut Slab, row: &[u8], xa: usize, xb: usize, min_value: u16, s: [f64; 3], dx: [f64; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { avx2::mean_row(slab, &row[xa..=xb], xa, min_value, s, dx) };
+    }
+    mean_row_portable(slab, &row[xa..=xb], xa, min_value, s, dx)
+}
+
+/// A row's pixels from column `xa` on, one at a time. Its arithmetic is the AVX2 version's, step
+/// for step, so both give the same sums bit for bit.
+fn mean_row_portable(slab: &mut Slab, pixels: &[u8], xa: usize, min_value: u16, s: [f64; 3], dx: [f64; 3]) {
+    const NONE: [i64; 3] = [i64::MIN; 3];
+    let (mut cell, mut sw, mut svw) = (NONE, [0f32; 8], [0f32; 8]);
+    for (k, &value) in pixels.iter().enumerate() {
+        if (value as u16) < min_value {
+            continue;
+        }
+        let xf = (xa + k) as f64;
+        let p = [s[0] + xf * dx[0], s[1] + xf * dx[1], s[2] + xf * dx[2]];
+        // Truncation of a shifted positive number is the floor; the clamp keeps a position far
+        // outside the grid (never pasted) from overflowing the AVX2 version's 32-bit integers.
+        let b = p.map(|v| (v + 4096.0).clamp(0.0, (1u64 << 30) as f64) as i64 - 4096);
+        if (b[0] ^ cell[0]) | (b[1] ^ cell[1]) | (b[2] ^ cell[2]) != 0 {
+            if cell != NONE {
+                slab.add(cell, &sw, &svw);
+            }
+            (cell, sw, svw) = (b, [0.0; 8], [0.0; 8]);
+        }
+        let [fx, fy, fz]: [f32; 3] = std::array::from_fn(|a| (p[a] - b[a] as f64) as f32);
+        let (gx, gy, gz) = (1.0 - fx, 1.0 - fy, 1.0 - fz);
+        // Corner c at offset (c & 1, c >> 1 & 1, c >> 2): its weight is wx * wy * wz.
+        let wx = [gx, fx, gx, fx, gx, fx, gx, fx];
+        let wy = [gy, gy, fy, fy, gy, gy, fy, fy];
+        let wz = [gz, gz, gz, gz, fz, fz, fz, fz];
+        let v = value as f32;
+        for c in 0..8 {
+            let w = wx[c] * wy[c] * wz[c];
+            sw[c] += w;
+            svw[c] += v * w;
+        }
+    }
+    if cell != NONE {
+        slab.add(cell, &sw, &svw);
+    }
+}
+
+/// The row loop in 256-bit registers: a pixel's position in one (x, y, z and a spare lane), its
+/// cell's eight corner weights in another. Multiplies and adds stay separate (no fused
+/// multiply-add), as in the portable loop.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::Slab;
+
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn mean_row(slab: &mut Slab, pixels: &[u8], xa: usize, min_value: u16, s: [f64; 3], dx: [f64; 3]) {
+        let start = _mm256_setr_pd(s[0], s[1], s[2], 0.0);
+        let step = _mm256_setr_pd(dx[0], dx[1], dx[2], 0.0);
+        let (shift, top) = (_mm256_set1_pd(4096.0), _mm256_set1_pd((1u64 << 30) as f64));
+        let shift_i = _mm_set1_epi32(4096);
+        let one = _mm_set1_ps(1.0);
+        // Lanes of [1 - f, f] (x, y, z, spare in each half) that make each corner's factor.
+        let (ix, iy, iz) = (
+            _mm256_setr_epi32(0, 4, 0, 4, 0, 4, 0, 4),
+            _mm256_setr_epi32(1, 1, 5, 5, 1, 1, 5, 5),
+            _mm256_setr_epi32(2, 2, 2, 2, 6, 6, 6, 6),
+        );
+        let mut cell = _mm_set1_epi32(i32::MIN);
+        let mut open = false;
+        let (mut sw, mut svw) = (_mm256_setzero_ps(), _mm256_setzero_ps());
+        for (k, &value) in pixels.iter().enumerate() {
+            if (value as u16) < min_value {
+                continue;
+            }
+            let xf = _mm256_set1_pd((xa + k) as f64);
+            let p = _mm256_add_pd(start, _mm256_mul_pd(xf, step));
+            let shifted = _mm256_min_pd(_mm256_max_pd(_mm256_add_pd(p, shift), _mm256_setzero_pd()), top);
+            let b = _mm_sub_epi32(_mm256_cvttpd_epi32(shifted), shift_i);
+            // Lanes x, y, z equal (the spare lane is 0 in both once a cell is open).
+            if _mm_movemask_epi8(_mm_cmpeq_epi32(b, cell)) != 0xffff {
+                if open {
+                    flush(slab, cell, sw, svw);
+                }
+                (cell, open, sw, svw) = (b, true, _mm256_setzero_ps(), _mm256_setzero_ps());
+            }
+            let f = _mm256_cvtpd_ps(_mm256_sub_pd(p, _mm256_cvtepi32_pd(b)));
+            let gf = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_sub_ps(one, f)), f, 1);
+            let w = _mm256_mul_ps(
+                _mm256_mul_ps(_mm256_permutevar8x32_ps(gf, ix), _mm256_permutevar8x32_ps(gf, iy)),
+                _mm256_permutevar8x32_ps(gf, iz),
+            );
+            sw = _mm256_add_ps(sw, w);
+            svw = _mm256_add_ps(svw, _mm256_mul_ps(_mm256_set1_ps(value as f32), w));
+        }
+        if open {
+            flush(slab, cell, sw, svw);
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn flush(slab: &mut Slab, cell: __m128i, sw: __m256, svw: __m256) {
+        let mut b = [0i32; 4];
+        _mm_storeu_si128(b.as_mut_ptr().cast(), cell);
+        let b = [b[0] as i64, b[1] as i64, b[2] as i64];
+        if let Some(base) = slab.inner(b) {
+            // A voxel is (weighted sum, weight), and corners 0 and 1 (2 and 3, ...) are
+            // neighbours in x: one 128-bit add takes two voxels.
+            let (lo, hi) = (_mm256_unpacklo_ps(svw, sw), _mm256_unpackhi_ps(svw, sw));
+            let plane = slab.nx * slab.ny;
+            let voxels = &mut slab.voxels[base..base + plane + slab.nx + 2];
+            let at = voxels.as_mut_ptr().cast::<f32>();
+            for (offset, add) in [
+                (0, _mm256_castps256_ps128(lo)),
+                (slab.nx, _mm256_castps256_ps128(hi)),
+                (plane, _mm256_extractf128_ps(lo, 1)),
+                (plane + slab.nx, _mm256_extractf128_ps(hi, 1)),
+            ] {
+                // SAFETY: voxels `offset` and `offset + 1` are inside the slice (checked by
+                // `inner` and by the slicing above).
+                let p = unsafe { at.add(2 * offset) };
+                unsafe { _mm_storeu_ps(p, _mm_add_ps(_mm_loadu_ps(p), add)) };
+            }
+            return;
+        }
+        let (mut w, mut vw) = ([0f32; 8], [0f32; 8]);
+        _mm256_storeu_ps(w.as_mut_ptr(), sw);
+        _mm256_storeu_ps(vw.as_mut_ptr(), svw);
+        slab.add(b, &w, &vw);
+    }
+}
+
 /// A compounded volume: 8-bit values and which voxels any pixel reached.
 pub struct Volume {
     pub grid: Grid,
     pub values: Vec<u8>,
-    pub hit: Vec<bool>,
+    pub hit: VoxelMask,
 }
 
-impl Accumulated {
-    /// Normalises (a linear mean: the weighted sum over the weight, rounded; a nearest-neighbour
-    /// value is already final); a voxel no pixel reached is 0.
-    pub fn normalise(self) -> Volume {
-        match self {
-            Accumulated::Nearest { grid, voxels } => {
-                Volume { grid, values: voxels.iter().map(|v| v[0]).collect(), hit: voxels.iter().map(|v| v[1] > 0).collect() }
-            }
-            Accumulated::Linear { grid, voxels, compounding } => {
-                let values = voxels
-                    .iter()
-                    .map(|&[s, w]| match (compounding, w > 0.0) {
-                        (_, false) => 0,
-                        (Compounding::Mean, true) => (s / w).round().clamp(0.0, 255.0) as u8,
-                        (_, true) => s.clamp(0.0, 255.0) as u8,
-                    })
-                    .collect();
-                Volume { grid, values, hit: voxels.iter().map(|v| v[1] > 0.0).collect() }
-            }
+/// One bit a voxel, in the volume's order (x fastest).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VoxelMask {
+    words: Vec<u64>,
+    len: usize,
+}
+
+impl VoxelMask {
+    pub fn from_fn(len: usize, mut set: impl FnMut(usize) -> bool) -> VoxelMask {
+        let mut words = vec![0u64; len.div_ceil(64)];
+        for i in (0..len).filter(|&i| set(i)) {
+            words[i / 64] |= 1 << (i % 64);
         }
+        VoxelMask { words, len }
+    }
+
+    #[inline]
+    pub fn get(&self, i: usize) -> bool {
+        assert!(i < self.len, "voxel {i} of {}", self.len);
+        self.words[i / 64] >> (i % 64) & 1 == 1
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// How many voxels are set.
+    pub fn count(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
     }
 }
 
@@ -548,14 +747,28 @@ mod tests {
             .collect();
         let clip = Clip::from_rectangle([0, 0], [0, 0], w, h);
         let grid = grid_around(&frames, &clip, [1.0; 3]).unwrap();
-        let sums = |threads| match paste(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads) {
-            Accumulated::Linear { voxels, .. } => voxels,
-            Accumulated::Nearest { .. } => unreachable!(),
+        let plane = grid.dims[0] * grid.dims[1];
+        // The sums of slabs of `per` planes, side by side.
+        let sums = |per: usize| {
+            let mut voxels = vec![[0f32; 2]; grid.voxels()];
+            for (k, slab) in voxels.chunks_mut(per * plane).enumerate() {
+                for f in &frames {
+                    paste_linear(&grid, f, &clip, Compounding::Mean, k * per, ((k + 1) * per).min(grid.dims[2]), slab);
+                }
+            }
+            voxels
         };
-        let one = sums(1);
-        for threads in [2, 3, 5] {
-            assert!(sums(threads) == one, "{threads} threads give other sums than 1");
+        let one = sums(grid.dims[2]);
+        for per in [1, 2, 3, 5] {
+            assert!(sums(per) == one, "slabs of {per} planes give other sums than one slab");
         }
+        let volume = |threads| compound_volume(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads);
+        let single = volume(1);
+        for threads in [2, 3, 5] {
+            let v = volume(threads);
+            assert!(v.values == single.values && v.hit == single.hit, "{threads} threads give another volume than 1");
+        }
+        assert_eq!(single.hit.count(), one.iter().filter(|v| v[1] > 0.0).count());
         // Every pixel's eight weights added one by one, in f64.
         let mut reference = vec![[0f64; 2]; grid.voxels()];
         let [nx, ny, nz] = grid.dims;
@@ -587,6 +800,41 @@ mod tests {
         }
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_row_loop_gives_the_portable_sums_bit_for_bit() {
+        if !std::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 here: nothing to compare");
+            return;
+        }
+        let (nx, ny, nz) = (23usize, 17usize, 12usize);
+        let pixels: Vec<u8> = (0..400).map(|i| (i * 89 % 256) as u8).collect();
+        let mut lcg = 12345u64;
+        let mut uniform = move || {
+            lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (lcg >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut portable, mut avx2) = (vec![[0f32; 2]; nx * ny * nz], vec![[0f32; 2]; nx * ny * nz]);
+        for row in 0..300 {
+            // Rows that start outside the grid, cross its faces and cut the slab's bounds.
+            let s = [uniform() * 30.0 - 5.0, uniform() * 24.0 - 4.0, uniform() * 16.0 - 2.0];
+            let dx = [uniform() * 0.3 - 0.15, uniform() * 0.3 - 0.15, uniform() * 0.1 - 0.05];
+            let (xa, min_value) = (row % 7, (row % 3 * 40) as u16);
+            for (voxels, simd) in [(&mut portable, false), (&mut avx2, true)] {
+                let mut slab = Slab { voxels: &mut voxels[2 * nx * ny..], nx, ny, z0: 2, z1: nz as i64 };
+                if simd {
+                    // SAFETY: AVX2 was detected above.
+                    unsafe { avx2::mean_row(&mut slab, &pixels[xa..], xa, min_value, s, dx) };
+                } else {
+                    mean_row_portable(&mut slab, &pixels[xa..], xa, min_value, s, dx);
+                }
+            }
+        }
+        let reached = portable.iter().filter(|v| v[1] > 0.0).count();
+        assert!(reached > 500, "{reached} voxels reached");
+        assert!(portable.iter().zip(&avx2).all(|(a, b)| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()));
+    }
+
     #[test]
     fn pixels_darker_than_the_rejection_threshold_are_not_pasted() {
         // Left half 5, right half 200; 1 mm pixels on a 1 mm grid.
@@ -595,12 +843,12 @@ mod tests {
         let clip = Clip::from_rectangle([0, 0], [0, 0], 8, 4);
         let grid = grid_around(&[frame], &clip, [1.0; 3]).unwrap();
         for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
-            let all = paste(&grid, &[frame], &clip, interpolation, Compounding::Mean, Positions::Double, 1).normalise();
+            let all = compound_volume(&grid, &[frame], &clip, interpolation, Compounding::Mean, Positions::Double, 1);
             let bright =
-                paste(&grid, &[frame], &clip.rejecting_below(10.0), interpolation, Compounding::Mean, Positions::Double, 1).normalise();
-            assert_eq!(all.hit.iter().filter(|&&h| h).count(), 32, "{interpolation:?}");
-            assert_eq!(bright.hit.iter().filter(|&&h| h).count(), 16, "{interpolation:?}: only the bright half");
-            assert!(bright.values.iter().zip(&bright.hit).all(|(v, h)| !h || *v == 200));
+                compound_volume(&grid, &[frame], &clip.rejecting_below(10.0), interpolation, Compounding::Mean, Positions::Double, 1);
+            assert_eq!(all.hit.count(), 32, "{interpolation:?}");
+            assert_eq!(bright.hit.count(), 16, "{interpolation:?}: only the bright half");
+            assert!(bright.values.iter().enumerate().all(|(i, v)| !bright.hit.get(i) || *v == 200));
         }
     }
 
@@ -633,16 +881,27 @@ mod tests {
     #[test]
     fn a_gaussian_kernel_fills_a_hole_from_enough_known_neighbours() {
         let grid = Grid { origin: [0.0; 3], spacing: [1.0; 3], dims: [5, 5, 5] };
-        let mut hit = vec![true; 125];
-        let values: Vec<u8> = (0..125).map(|i| if i % 2 == 0 { 100 } else { 110 }).collect();
-        hit[62] = false; // the centre
-        let volume = Volume { grid, values, hit };
+        let values: Vec<u8> = (0..125)
+            .map(|i| {
+                if i == 62 {
+                    0
+                } else if i % 2 == 0 {
+                    100
+                } else {
+                    110
+                }
+            })
+            .collect();
         let kernel = [HoleFilling::Gaussian { size: 3, stdev: 1.0, min_ratio: 0.5 }];
-        let filled = fill_holes(&volume, &kernel);
-        assert!((100..=110).contains(&filled[62]), "{}", filled[62]);
+        // The centre is the hole.
+        let mut volume = Volume { grid, values: values.clone(), hit: VoxelMask::from_fn(125, |i| i != 62) };
+        assert_eq!(fill_holes(&mut volume, &kernel), 1);
+        assert!((100..=110).contains(&volume.values[62]), "{}", volume.values[62]);
+        assert_eq!(volume.values.iter().enumerate().filter(|&(i, v)| *v != values[i]).count(), 1, "only the hole changes");
         // Too few known voxels around: left a hole.
-        let sparse = Volume { grid, values: volume.values.clone(), hit: (0..125).map(|i| i % 5 == 0 && i != 62).collect() };
-        assert_eq!(fill_holes(&sparse, &kernel)[62], 0);
+        let mut sparse = Volume { grid, values, hit: VoxelMask::from_fn(125, |i| i % 5 == 0 && i != 62) };
+        assert_eq!(fill_holes(&mut sparse, &kernel), 0);
+        assert_eq!(sparse.values[62], 0);
     }
 
     #[test]
@@ -692,9 +951,11 @@ const STICKS: [[i64; 3]; 13] = [
 
 /// Fills the voxels no pixel reached, each from the volume as pasted (never from a voxel filled
 /// before it): the kernels are tried in order until one gives a value; a hole none can fill
-/// stays 0.
-pub fn fill_holes(volume: &Volume, kernels: &[HoleFilling]) -> Vec<u8> {
+/// stays 0. Returns how many holes were filled. The kernels read reached voxels only, so a hole
+/// is filled in place, a few planes at a time, without a copy of the volume.
+pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
     let [nx, ny, nz] = volume.grid.dims;
+    let plane = nx * ny;
     let at = |x: i64, y: i64, z: i64| (z as usize * ny + y as usize) * nx + x as usize;
     let inside = |x: i64, y: i64, z: i64| x >= 0 && y >= 0 && z >= 0 && x < nx as i64 && y < ny as i64 && z < nz as i64;
     // Each Gaussian kernel's weights, as PLUS tabulates them (in single precision).
@@ -718,31 +979,48 @@ pub fn fill_holes(volume: &Volume, kernels: &[HoleFilling]) -> Vec<u8> {
             HoleFilling::Stick { .. } => Vec::new(),
         })
         .collect();
-    let mut out = volume.values.clone();
-    out.par_chunks_mut(nx * ny).enumerate().for_each(|(z, plane)| {
-        for y in 0..ny {
-            for x in 0..nx {
-                let here = (x as i64, y as i64, z as i64);
-                if volume.hit[at(here.0, here.1, here.2)] {
-                    continue;
-                }
-                let mut filled = None;
-                for (k, kernel) in kernels.iter().enumerate() {
-                    filled = match *kernel {
-                        HoleFilling::Stick { length_limit, sticks_to_use } => {
-                            stick(volume, here, length_limit, sticks_to_use, &at, &inside)
-                        }
-                        HoleFilling::Gaussian { size, min_ratio, .. } => gaussian(volume, here, size, min_ratio, &weights[k], &at, &inside),
-                    };
-                    if filled.is_some() {
-                        break;
+    let batch = 8;
+    let mut filled_planes = vec![0u8; batch.min(nz) * plane];
+    let mut filled = 0;
+    for z0 in (0..nz).step_by(batch) {
+        let z1 = (z0 + batch).min(nz);
+        let out = &mut filled_planes[..(z1 - z0) * plane];
+        let pasted = &*volume;
+        out.par_chunks_mut(plane).enumerate().for_each(|(dz, plane)| {
+            let z = z0 + dz;
+            for y in 0..ny {
+                for x in 0..nx {
+                    let here = (x as i64, y as i64, z as i64);
+                    if pasted.hit.get(at(here.0, here.1, here.2)) {
+                        continue;
                     }
+                    let mut value = None;
+                    for (k, kernel) in kernels.iter().enumerate() {
+                        value = match *kernel {
+                            HoleFilling::Stick { length_limit, sticks_to_use } => {
+                                stick(pasted, here, length_limit, sticks_to_use, &at, &inside)
+                            }
+                            HoleFilling::Gaussian { size, min_ratio, .. } => {
+                                gaussian(pasted, here, size, min_ratio, &weights[k], &at, &inside)
+                            }
+                        };
+                        if value.is_some() {
+                            break;
+                        }
+                    }
+                    plane[y * nx + x] = value.unwrap_or(0);
                 }
-                plane[y * nx + x] = filled.unwrap_or(0);
+            }
+        });
+        let base = z0 * plane;
+        for (i, &v) in out.iter().enumerate() {
+            if !volume.hit.get(base + i) && v > 0 {
+                volume.values[base + i] = v;
+                filled += 1;
             }
         }
-    });
-    out
+    }
+    filled
 }
 
 fn gaussian(
@@ -760,7 +1038,7 @@ fn gaussian(
     for c in z - r..=z + r {
         for b in y - r..=y + r {
             for a in x - r..=x + r {
-                if !inside(a, b, c) || !volume.hit[at(a, b, c)] {
+                if !inside(a, b, c) || !volume.hit.get(at(a, b, c)) {
                     continue;
                 }
                 let w = kernel[(n * n * (c - z + r) + n * (b - y + r) + (a - x + r)) as usize] as f64;
@@ -789,7 +1067,7 @@ fn stick(
                 return Some(None);
             }
             let i = at(a, b, c);
-            volume.hit[i].then(|| Some((j, volume.values[i] as f64)))
+            volume.hit.get(i).then(|| Some((j, volume.values[i] as f64)))
         })?
     };
     let mut scored: Vec<(f64, f64)> = Vec::with_capacity(STICKS.len());

@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Translation3};
 use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_TAU_MM};
 use sonotrack_shared::session::{topics, Session};
 
-use crate::compound::{grid_around, paste, Clip, Grid, Positions, Volume};
+use crate::compound::{compound_volume, grid_around, Clip, Grid, Positions, Volume};
 use crate::plus::{Compounding, Interpolation};
 use crate::session::{frames_of, PoseSource, SessionFrames};
 use crate::surface::{isosurface, reconstruction_metrics, Mesh, ReconstructionMetrics};
@@ -34,7 +34,7 @@ const PAD_MM: f64 = 2.0;
 fn label_volume(grid: &Grid, sf: &SessionFrames, threads: usize) -> (Volume, Mesh) {
     let fr = sf.frames();
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
-    let volume = paste(grid, &fr, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise();
+    let volume = compound_volume(grid, &fr, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads);
     let values: Vec<f32> = volume.values.iter().map(|&v| v as f32).collect();
     let mesh = isosurface(grid, &values, 127.5, Some(&volume.hit));
     (volume, mesh)
@@ -96,5 +96,5 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
 pub fn bmode_volume(session: &Session, grid: &Grid, threads: usize) -> Result<Volume, String> {
     let sf = frames_of(session, topics::US_IMAGE, PoseSource::Edge).map_err(|e| e.to_string())?;
     let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
-    Ok(paste(grid, &sf.frames(), &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads).normalise())
+    Ok(compound_volume(grid, &sf.frames(), &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads))
 }

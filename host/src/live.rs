@@ -2,11 +2,83 @@
 //! is a fixed lattice (voxel centres at integer multiples of the spacing in the reference frame)
 //! stored as 16^3-voxel bricks made when a frame first reaches them, so no extent is needed in
 //! advance and memory follows the region actually scanned. Pure: frames in, snapshots out.
+//!
+//! [`PoseMatcher`] pairs frames with the poses of the serial link, which come on another line.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
+use std::time::{Duration, Instant};
+
+use nalgebra::Isometry3;
+use sonotrack_shared::wire::ImagePose;
+use sonotrack_shared::Nanos;
 
 use crate::compound::{Frame, Grid};
 use crate::plus::Interpolation;
+
+/// Pairs each frame with the serial link's pose of its capture time. The frames (OpenIGTLink
+/// IMAGEs) and the poses come over two lines, each in order but either before the other, so a
+/// frame waits for its pose a while and a pose is kept a while for its frame.
+pub struct PoseMatcher<T> {
+    poses: VecDeque<ImagePose>,
+    waiting: VecDeque<(Instant, Nanos, T)>,
+}
+
+/// Poses kept for frames still to come (about 30 s of 30 frames/s).
+const POSES_KEPT: usize = 1024;
+/// Capture times this close are the same frame's: an OpenIGTLink time stamp has 2^-32 s steps.
+const SAME_FRAME_NS: Nanos = 1_000;
+
+impl<T> Default for PoseMatcher<T> {
+    fn default() -> Self {
+        PoseMatcher { poses: VecDeque::new(), waiting: VecDeque::new() }
+    }
+}
+
+impl<T> PoseMatcher<T> {
+    /// A frame captured at `stamp`, come at `arrived`: with its pose if that has come already
+    /// (`None` inside when the edge marked the pose invalid), else `None` and it waits.
+    pub fn frame(&mut self, arrived: Instant, stamp: Nanos, frame: T) -> Option<(T, Option<Isometry3<f64>>)> {
+        match self.poses.iter().rev().find(|p| (p.capture_ns - stamp).abs() <= SAME_FRAME_NS) {
+            Some(p) => Some((frame, p.t_board_image())),
+            None => {
+                self.waiting.push_back((arrived, stamp, frame));
+                None
+            }
+        }
+    }
+
+    /// A pose from the link: the frames that waited for it, with it.
+    pub fn pose(&mut self, pose: ImagePose) -> Vec<(T, Option<Isometry3<f64>>)> {
+        let mut placed = Vec::new();
+        let mut k = 0;
+        while k < self.waiting.len() {
+            if (self.waiting[k].1 - pose.capture_ns).abs() <= SAME_FRAME_NS {
+                let (_, _, frame) = self.waiting.remove(k).expect("k is in range");
+                placed.push((frame, pose.t_board_image()));
+            } else {
+                k += 1;
+            }
+        }
+        if self.poses.len() == POSES_KEPT {
+            self.poses.pop_front();
+        }
+        self.poses.push_back(pose);
+        placed
+    }
+
+    /// The frames that have waited longer than `patience` by `now` (all of them with `None`):
+    /// no pose will come for them.
+    pub fn give_up(&mut self, now: Instant, patience: Option<Duration>) -> Vec<T> {
+        let mut out = Vec::new();
+        while let Some((arrived, _, _)) = self.waiting.front() {
+            if patience.is_some_and(|p| now.duration_since(*arrived) <= p) {
+                break;
+            }
+            out.push(self.waiting.pop_front().expect("a front").2);
+        }
+        out
+    }
+}
 
 const BRICK: i64 = 16;
 const BRICK_VOXELS: usize = (BRICK * BRICK * BRICK) as usize;
@@ -118,6 +190,33 @@ impl LiveVolume {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_frame_meets_its_pose_whichever_comes_first() {
+        let pose = |k: i64, valid: bool| {
+            let t = Isometry3::translation(k as f64, 0.0, 0.0);
+            ImagePose::new(k as u32, k * 33_333_333, valid.then_some(&t))
+        };
+        let now = Instant::now();
+        let mut m = PoseMatcher::default();
+        // The pose first: the frame is placed as it comes (its stamp 1 ns off, an IGTL rounding).
+        assert!(m.pose(pose(1, true)).is_empty());
+        let (f, t) = m.frame(now, 33_333_334, "one").unwrap();
+        assert_eq!((f, t.unwrap().translation.x), ("one", 1.0));
+        // The frame first: it waits, and its pose places it.
+        assert!(m.frame(now, 2 * 33_333_333, "two").is_none());
+        assert!(m.frame(now, 3 * 33_333_333, "three").is_none());
+        let placed = m.pose(pose(2, true));
+        assert_eq!(placed.len(), 1);
+        assert_eq!(placed[0].0, "two");
+        // An invalid pose places nothing: the frame comes back without one.
+        let placed = m.pose(pose(3, false));
+        assert!(placed.len() == 1 && placed[0].1.is_none());
+        // A frame whose pose never comes is given up after the patience, not before.
+        assert!(m.frame(now, 9 * 33_333_333, "nine").is_none());
+        assert!(m.give_up(now + Duration::from_millis(100), Some(Duration::from_millis(500))).is_empty());
+        assert_eq!(m.give_up(now + Duration::from_millis(600), Some(Duration::from_millis(500))), vec!["nine"]);
+    }
     use nalgebra::Matrix4;
 
     #[test]
@@ -146,7 +245,7 @@ mod tests {
 
     #[test]
     fn the_live_volume_is_the_offline_one_on_the_same_lattice() {
-        use crate::compound::{paste, Clip, Positions};
+        use crate::compound::{compound_volume, Clip, Positions};
         use crate::plus::Compounding;
         let pixels: Vec<u8> = (0..40 * 30).map(|i| (i * 7 % 251) as u8).collect();
         let pose = |k: usize| {
@@ -164,7 +263,7 @@ mod tests {
         }
         let (grid, v) = live.snapshot().unwrap();
         let clip = Clip::from_rectangle([0, 0], [0, 0], 40, 30);
-        let offline = paste(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, 2).normalise();
+        let offline = compound_volume(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, 2);
         let differ = v.iter().zip(&offline.values).filter(|(a, b)| (**a as i32 - **b as i32).abs() > 1).count();
         assert!(v.iter().filter(|&&x| x > 0).count() > 1000);
         assert_eq!(differ, 0, "every voxel within a grey level of the offline reconstruction");

@@ -62,10 +62,17 @@ enum Command {
         spacing: f64,
         #[arg(long, value_enum, default_value = "linear")]
         interpolation: InterpolationArg,
-        /// Where a frame lies: the IMAGE's own matrix, or the ImageToReference TRANSFORM sent
-        /// with it (same timestamp; the IMAGE then gives only the pixel spacing).
+        /// Where a frame lies: the IMAGE's own matrix; the ImageToReference TRANSFORM sent
+        /// with it (same timestamp); or the image pose of the same capture time from the serial
+        /// pose link (`--serial`). With the last two the IMAGE gives only the pixel spacing.
         #[arg(long, value_enum, default_value = "image")]
         placement: Placement,
+        /// The serial pose link's port (`sonotrack-edge run --serial`, `serial-replay`), for
+        /// `--placement serial`.
+        #[arg(long)]
+        serial: Option<PathBuf>,
+        #[arg(long, default_value_t = 115_200)]
+        baud: u32,
     },
     /// Score a tracked simulated session (the output of `sonotrack-edge process`, or a
     /// recording of `sonotrack-edge run`) against its ground truth with the paper's metrics: the
@@ -94,13 +101,37 @@ enum Command {
     },
 }
 
-fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: InterpolationArg, placement: Placement) -> Result<(), String> {
+/// What comes in while `live` runs, from the OpenIGTLink server and the serial link.
+enum Incoming {
+    Message(std::time::Instant, [u8; sonotrack_shared::igtl::HEADER_SIZE], Vec<u8>),
+    /// The server's stream ended (closed, or a message cut short: the reason).
+    Ended(Option<String>),
+    Pose(sonotrack_shared::wire::ImagePose),
+    /// The serial port failed (unplugged): the reason.
+    SerialFailed(String),
+}
+
+/// How long a frame waits for its pose from the serial link.
+const POSE_PATIENCE: std::time::Duration = std::time::Duration::from_millis(500);
+
+fn live(
+    connect: &str,
+    out: &std::path::Path,
+    spacing: f64,
+    interpolation: InterpolationArg,
+    placement: Placement,
+    serial: Option<(&std::path::Path, u32)>,
+) -> Result<(), String> {
     use sonotrack_shared::igtl;
+    use sonotrack_shared::wire::{FrameDecoder, LinkStats, Message};
     use std::io::Read;
     use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
+    use std::sync::{Arc, Mutex};
     if !(spacing > 0.0) {
         return Err(format!("--spacing {spacing}: a positive voxel size in mm"));
+    }
+    if (placement == Placement::Serial) != serial.is_some() {
+        return Err("--placement serial and --serial PORT go together: the serial link gives the poses".into());
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let (snap, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
@@ -108,21 +139,51 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone()).map_err(|e| e.to_string())?;
     }
+    let (tx, rx) = std::sync::mpsc::channel::<Incoming>();
+    let link_stats = Arc::new(Mutex::new(LinkStats::default()));
+    if let Some((path, baud)) = serial {
+        let mut port = serialport::new(path.to_string_lossy(), baud)
+            .timeout(std::time::Duration::from_millis(100))
+            .open()
+            .map_err(|e| format!("serial port {}: {e}", path.display()))?;
+        let (tx, stats, name) = (tx.clone(), link_stats.clone(), path.display().to_string());
+        std::thread::spawn(move || {
+            let (mut decoder, mut buf) = (FrameDecoder::new(), [0u8; 256]);
+            loop {
+                let n = match port.read(&mut buf) {
+                    Ok(n) => n,
+                    Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => 0,
+                    Err(e) => {
+                        let _ = tx.send(Incoming::SerialFailed(format!("serial port {name}: {e}")));
+                        return;
+                    }
+                };
+                for &b in &buf[..n] {
+                    if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
+                        if tx.send(Incoming::Pose(p)).is_err() {
+                            return;
+                        }
+                    }
+                }
+                *stats.lock().expect("the link's counters") = decoder.stats;
+            }
+        });
+    }
     let mut stream = std::net::TcpStream::connect(connect).map_err(|e| format!("OpenIGTLink server {connect}: {e}"))?;
     eprintln!("connected to {connect}");
     // The socket is read on its own thread, so a signal is seen while the server is quiet.
-    let (tx, rx) = std::sync::mpsc::channel::<Result<(std::time::Instant, [u8; igtl::HEADER_SIZE], Vec<u8>), String>>();
     std::thread::spawn(move || loop {
         let mut header = [0u8; igtl::HEADER_SIZE];
         if stream.read_exact(&mut header).is_err() {
+            let _ = tx.send(Incoming::Ended(None));
             break;
         }
         let mut body = vec![0u8; igtl::body_size(&header) as usize];
         if let Err(e) = stream.read_exact(&mut body) {
-            let _ = tx.send(Err(format!("a message cut short: {e}")));
+            let _ = tx.send(Incoming::Ended(Some(format!("a message cut short: {e}"))));
             break;
         }
-        if tx.send(Ok((std::time::Instant::now(), header, body))).is_err() {
+        if tx.send(Incoming::Message(std::time::Instant::now(), header, body)).is_err() {
             break;
         }
     });
@@ -132,13 +193,32 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
     };
     let mut volume = sonotrack_host::live::LiveVolume::new(spacing, interpolation);
     let (mut lags_ms, mut skipped, mut snapshots) = (Vec::new(), 0usize, 0usize);
+    let (mut pose_invalid, mut pose_missing) = (0usize, 0usize);
     let mut image_to_reference: Option<(i64, [[f64; 4]; 4])> = None;
+    let mut matcher = sonotrack_host::live::PoseMatcher::<(std::time::Instant, igtl::ReceivedImage)>::default();
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap());
     let write = |path: &std::path::Path, v: &sonotrack_host::live::LiveVolume| -> Result<bool, String> {
         let Some((g, values)) = v.snapshot() else { return Ok(false) };
         sonotrack_host::metaimage::write_nrrd(path, g.dims, g.spacing, g.origin, &values).map_err(|e| e.to_string())?;
         Ok(true)
+    };
+    // A frame placed by `pose` (reference from image, mm), the pixel spacing from its own matrix.
+    let with_spacing = |image: &igtl::ReceivedImage, pose: nalgebra::Matrix4<f64>| {
+        let t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
+        let (sx, sy) = (t.fixed_view::<3, 1>(0, 0).norm(), t.fixed_view::<3, 1>(0, 1).norm());
+        pose * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0))
+    };
+    let mut add = |volume: &mut sonotrack_host::live::LiveVolume, arrived: std::time::Instant, image: &igtl::ReceivedImage, t| {
+        volume.add(&sonotrack_host::compound::Frame {
+            pixels: &image.pixels,
+            width: image.width,
+            height: image.height,
+            t_reference_pixel: t,
+        });
+        lags_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
+        bar.set_message(format!("{} frames, {:.0} MiB", volume.frames, volume.bytes() as f64 / 1048576.0));
+        bar.tick();
     };
     loop {
         if snap.swap(false, Ordering::Relaxed) {
@@ -151,12 +231,29 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        let gave_up = matcher.give_up(std::time::Instant::now(), Some(POSE_PATIENCE)).len();
+        (skipped, pose_missing) = (skipped + gave_up, pose_missing + gave_up);
         let (arrived, header, body) = match rx.recv_timeout(std::time::Duration::from_millis(100)) {
-            Ok(Ok(m)) => m,
+            Ok(Incoming::Message(arrived, header, body)) => (arrived, header, body),
+            Ok(Incoming::Pose(p)) => {
+                for ((arrived, image), pose) in matcher.pose(p) {
+                    match pose {
+                        Some(pose) => add(&mut volume, arrived, &image, with_spacing(&image, pose.to_homogeneous())),
+                        None => (skipped, pose_invalid) = (skipped + 1, pose_invalid + 1),
+                    }
+                }
+                continue;
+            }
             // The volume so far is still written: nothing compounded is lost with the stream.
-            Ok(Err(e)) => {
-                bar.println(format!("{connect}: {e}; the stream ended there"));
+            Ok(Incoming::Ended(why)) => {
+                if let Some(e) = why {
+                    bar.println(format!("{connect}: {e}; the stream ended there"));
+                }
                 break;
+            }
+            Ok(Incoming::SerialFailed(e)) => {
+                bar.println(format!("{e}; frames are no longer placed"));
+                continue;
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
@@ -186,27 +283,26 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
                 continue;
             }
         };
-        let mut t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
-        if placement == Placement::Transform {
-            // The pose from the TRANSFORM of the same instant; the spacing from the IMAGE's axes.
-            let Some((_, pose)) = image_to_reference.filter(|(stamp, _)| *stamp == m.stamp) else {
-                skipped += 1;
-                continue;
-            };
-            let (sx, sy) = (t.fixed_view::<3, 1>(0, 0).norm(), t.fixed_view::<3, 1>(0, 1).norm());
-            t = nalgebra::Matrix4::from_fn(|r, c| pose[r][c])
-                * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0));
+        match placement {
+            Placement::Image => {
+                let t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
+                add(&mut volume, arrived, &image, t);
+            }
+            // The pose from the TRANSFORM of the same instant.
+            Placement::Transform => match image_to_reference.filter(|(stamp, _)| *stamp == m.stamp) {
+                Some((_, pose)) => add(&mut volume, arrived, &image, with_spacing(&image, nalgebra::Matrix4::from_fn(|r, c| pose[r][c]))),
+                None => skipped += 1,
+            },
+            Placement::Serial => match matcher.frame(arrived, m.stamp, (arrived, image)) {
+                Some(((arrived, image), Some(pose))) => add(&mut volume, arrived, &image, with_spacing(&image, pose.to_homogeneous())),
+                Some((_, None)) => (skipped, pose_invalid) = (skipped + 1, pose_invalid + 1),
+                None => {}
+            },
         }
-        volume.add(&sonotrack_host::compound::Frame {
-            pixels: &image.pixels,
-            width: image.width,
-            height: image.height,
-            t_reference_pixel: t,
-        });
-        lags_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
-        bar.set_message(format!("{} frames, {:.0} MiB", volume.frames, volume.bytes() as f64 / 1048576.0));
-        bar.tick();
     }
+    // Frames still waiting for a pose get none.
+    let gave_up = matcher.give_up(std::time::Instant::now(), None).len();
+    (skipped, pose_missing) = (skipped + gave_up, pose_missing + gave_up);
     bar.finish_and_clear();
     let final_path = out.join("volume.nrrd");
     let wrote = write(&final_path, &volume)?;
@@ -222,6 +318,18 @@ fn live(connect: &str, out: &std::path::Path, spacing: f64, interpolation: Inter
         q(0.99),
         lags_ms.last().copied().unwrap_or(f64::NAN)
     );
+    if serial.is_some() {
+        let s = *link_stats.lock().expect("the link's counters");
+        println!(
+            "serial link: {} messages, {} damaged frames ({} bytes dropped); {} frames with an invalid pose, {} with none within {} ms",
+            s.messages,
+            s.damaged(),
+            s.bytes_discarded,
+            pose_invalid,
+            pose_missing,
+            POSE_PATIENCE.as_millis()
+        );
+    }
     Ok(())
 }
 
@@ -344,6 +452,7 @@ fn eval_all(
 enum Placement {
     Image,
     Transform,
+    Serial,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -463,7 +572,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     if let Some(path) = a.surface.as_deref() {
         let values: Vec<f32> = r.values.iter().map(|&v| v as f32).collect();
         // Only where frames reached (or holes were filled): a gap is not a border.
-        let known: Vec<bool> = r.reached.iter().zip(&r.values).map(|(h, v)| *h || *v > 0).collect();
+        let known = sonotrack_host::compound::VoxelMask::from_fn(r.values.len(), |i| r.reached.get(i) || r.values[i] > 0);
         let mesh = sonotrack_host::surface::isosurface(&g, &values, 127.5, Some(&known));
         match path.extension().and_then(|e| e.to_str()) {
             Some("ply") => mesh.write_ply(path),
@@ -524,7 +633,9 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
-        Command::Live { connect, out, spacing, interpolation, placement } => live(connect, out, *spacing, *interpolation, *placement),
+        Command::Live { connect, out, spacing, interpolation, placement, serial, baud } => {
+            live(connect, out, *spacing, *interpolation, *placement, serial.as_deref().map(|p| (p, *baud)))
+        }
         Command::Eval { sessions, spacing, out_dir, report, json, threads } => {
             eval_all(sessions, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)
         }

@@ -5,7 +5,7 @@
 
 use nalgebra::Matrix4;
 
-use crate::compound::{fill_holes, grid_around, paste, Clip, Frame, Grid, Positions};
+use crate::compound::{compound_volume, fill_holes, grid_around, working_bytes, Clip, Frame, Grid, Positions, VoxelMask};
 use crate::plus::{resolve, PlusConfig, PlusError, ReconstructionConfig, TrackedSequence};
 
 /// What a reconstruction made.
@@ -13,7 +13,7 @@ pub struct Reconstruction {
     pub grid: Grid,
     pub values: Vec<u8>,
     /// Voxels a pixel reached.
-    pub reached: Vec<bool>,
+    pub reached: VoxelMask,
     pub frames_used: usize,
     /// Frames left out: no valid `ImageToReference` (a transform whose status is not OK).
     pub frames_skipped: usize,
@@ -74,18 +74,26 @@ pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> R
         Some(f) => clip.with_fan(f),
         None => clip,
     };
-    check_memory(&grid)?;
+    check_memory(&grid, r, threads)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
-    let volume = paste(&grid, frames, &clip, r.interpolation, r.compounding, positions, threads).normalise();
-    let voxels_hit = volume.hit.iter().filter(|&&h| h).count();
-    let values = if r.fill_holes.is_empty() { volume.values.clone() } else { fill_holes(&volume, &r.fill_holes) };
-    let holes_filled = values.iter().zip(&volume.hit).filter(|(v, h)| !**h && **v > 0).count();
-    Ok(Reconstruction { grid, values, reached: volume.hit, frames_used: frames.len(), frames_skipped: 0, voxels_hit, holes_filled })
+    let mut volume = compound_volume(&grid, frames, &clip, r.interpolation, r.compounding, positions, threads);
+    let voxels_hit = volume.hit.count();
+    let holes_filled = if r.fill_holes.is_empty() { 0 } else { fill_holes(&mut volume, &r.fill_holes) };
+    Ok(Reconstruction {
+        grid,
+        values: volume.values,
+        reached: volume.hit,
+        frames_used: frames.len(),
+        frames_skipped: 0,
+        voxels_hit,
+        holes_filled,
+    })
 }
 
-/// Refuses a grid the machine cannot hold (sums and weights, 8 bytes a voxel, and the output).
-fn check_memory(grid: &Grid) -> Result<(), String> {
-    let need = grid.voxels() as u64 * 10;
+/// Refuses a grid the machine cannot hold: the 8-bit volume, its 1-bit mask and the threads'
+/// accumulation buffers.
+fn check_memory(grid: &Grid, r: &ReconstructionConfig, threads: usize) -> Result<(), String> {
+    let need = (grid.voxels() + grid.voxels().div_ceil(8) + working_bytes(grid, r.interpolation, threads)) as u64;
     let available = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|m| m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))

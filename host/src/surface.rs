@@ -9,7 +9,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::compound::Grid;
+use crate::compound::{Grid, VoxelMask};
 
 /// A triangle mesh, millimetres.
 #[derive(Clone, Debug, Default)]
@@ -71,7 +71,7 @@ const TETRAHEDRA: [[usize; 4]; 6] = [[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [
 /// The surface where `values` cross `level` (`values` on `grid`, x fastest), only in cubes whose
 /// eight corners are all `known` when given (a voxel no pixel reached is no evidence of a border:
 /// a gap inside a vessel must not become a bubble of surface).
-pub fn isosurface(grid: &Grid, values: &[f32], level: f32, known: Option<&[bool]>) -> Mesh {
+pub fn isosurface(grid: &Grid, values: &[f32], level: f32, known: Option<&VoxelMask>) -> Mesh {
     let [nx, ny, nz] = grid.dims;
     let at = |i: usize, j: usize, k: usize| values[(k * ny + j) * nx + i];
     let position = |i: usize, j: usize, k: usize| -> [f32; 3] {
@@ -100,7 +100,7 @@ pub fn isosurface(grid: &Grid, values: &[f32], level: f32, known: Option<&[bool]
                 if let Some(known) = known {
                     if (0..8).any(|c| {
                         let (a, b, d) = corner(c);
-                        !known[(d * ny + b) * nx + a]
+                        !known.get((d * ny + b) * nx + a)
                     }) {
                         continue;
                     }

@@ -149,3 +149,89 @@ fn live_can_place_frames_by_their_image_to_reference_transform() {
     assert!(close as f64 >= 0.999 * values.len() as f64, "{close} of {} voxels within a grey level", values.len());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn live_can_place_frames_by_the_serial_pose_link() {
+    use serialport::SerialPort;
+    use sonotrack_shared::wire::{encode, ImagePose, Message};
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-serial-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let input = dir.join("l.mcap");
+    simulate(&SimConfig::new(Pattern::Linear, 11, 2.0), &input, None).unwrap();
+    let session = Session::open(&input).unwrap();
+    let spacing = session.calibration().unwrap().ultrasound.pixel_spacing_mm;
+    let sf = session_frames(&session, PoseSource::GroundTruth).unwrap();
+    // The holder's end of the serial link is a real pseudo-terminal; `live` opens the other end.
+    let (mut line, other_end) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    let port = other_end.name().expect("the pty's path");
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let tcp_port = listener.local_addr().unwrap().port();
+    let out = dir.join("live");
+    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &format!("127.0.0.1:{tcp_port}"), "--spacing", "0.3", "--placement", "serial", "--serial", &port])
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // `live` opens the serial port before it connects.
+    let (mut socket, _) = listener.accept().unwrap();
+    let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
+    let (mut invalid, mut missing) = (0, 0);
+    for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
+        let t = 1_000_000_000 + k as i64 * 33_333_333;
+        let frame = igtl::ImageFrame { width: sf.width as u16, height: sf.height as u16, pixels, spacing_mm: spacing };
+        // Every seventh pose is marked invalid by the edge; frame 10's pose is lost.
+        let valid = k % 7 != 3;
+        let wire = ImagePose::new(k as u32, t, valid.then_some(pose));
+        let image = igtl::image("Image_Reference", t, k as u32, &frame, pose);
+        // The pose before its IMAGE, or after it.
+        let pose_first = k % 2 == 0;
+        if pose_first && k != 10 {
+            line.write_all(&encode(&Message::ImagePose(wire))).unwrap();
+        }
+        socket.write_all(&image).unwrap();
+        if !pose_first && k != 10 {
+            std::thread::sleep(Duration::from_millis(2));
+            line.write_all(&encode(&Message::ImagePose(wire))).unwrap();
+        }
+        if k == 20 {
+            // Line noise between two frames.
+            line.write_all(&[0x13, 0x00, 0xFF, 0x7E, 0x00, 0x00, 0x42, 0x99]).unwrap();
+        }
+        if k == 10 {
+            missing += 1;
+        } else if !valid {
+            invalid += 1;
+        } else {
+            // Placed by the pose as the wire carries it (f32), scaled by the IMAGE's spacing.
+            let header: [u8; igtl::HEADER_SIZE] = image[..igtl::HEADER_SIZE].try_into().unwrap();
+            let back = igtl::parse_image(&header, &image[igtl::HEADER_SIZE..]).unwrap();
+            let m = nalgebra::Matrix4::from_fn(|r, c| back.t_reference_pixel[r][c]);
+            let (sx, sy) = (m.fixed_view::<3, 1>(0, 0).norm(), m.fixed_view::<3, 1>(0, 1).norm());
+            let placed = wire.t_board_image().unwrap().to_homogeneous()
+                * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0));
+            expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: placed });
+        }
+        std::thread::sleep(Duration::from_millis(3));
+    }
+    line.flush().unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    drop(socket);
+    let o = client.wait_with_output().unwrap();
+    let printed = String::from_utf8_lossy(&o.stdout);
+    println!("{printed}");
+    assert!(o.status.success());
+    let n = sf.pixels.len();
+    assert!(printed.contains(&format!("{} frames compounded ({} skipped)", n - invalid - missing, invalid + missing)), "{printed}");
+    assert!(printed.contains(&format!("{invalid} frames with an invalid pose, 1 with none")), "{printed}");
+    let damaged: usize = printed.split("messages, ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(damaged >= 1, "the line noise is counted: {printed}");
+    let (g, values) = expected.snapshot().unwrap();
+    let file = std::fs::read(out.join("volume.nrrd")).unwrap();
+    let header_end = file.windows(2).position(|w| w == b"\n\n").unwrap() + 2;
+    assert!(String::from_utf8_lossy(&file[..header_end]).contains(&format!("sizes: {} {} {}", g.dims[0], g.dims[1], g.dims[2])));
+    assert!(file[header_end..] == values[..], "placed by the serial poses, the volume is the library's");
+    drop(other_end);
+    std::fs::remove_dir_all(&dir).ok();
+}
