@@ -8,6 +8,11 @@
 //! window's end is where the window saw nothing after it; the lag is what lets windows that have
 //! `t` nearer their centre be complete in time. At the end of a stream the last frames are merged
 //! from the windows there are; that is the same rule, since no later window exists.
+//!
+//! A run's first frame also takes the outputs of its rested copies: in a rested window every
+//! position up to the first real frame is that frame, and training asks the same residual of
+//! each. Their mean is the better estimate, and this frame's error is the one the trajectory
+//! metrics carry to every later frame (they align the trajectories at it).
 
 use sonotrack_shared::Nanos;
 
@@ -77,12 +82,13 @@ pub fn merge_at<'a>(t: usize, lag: usize, window: impl Fn(usize) -> Option<&'a R
     let holding = move |min_first: usize| {
         (t..=t + lag.min(WINDOW - 1)).filter_map(move |e| window(e).filter(|w| w.first <= min_first).map(|w| (e, w)))
     };
-    let residuals: Vec<([f32; 6], f64)> = holding(t)
-        .map(|(e, w)| {
-            let j = t + WINDOW - 1 - e;
-            (w.outputs.residual[j], triangular_weight(j, WINDOW))
-        })
-        .collect();
+    let holders: Vec<(usize, &RanWindow)> = holding(t).collect();
+    let residuals = holders.iter().flat_map(|&(e, w)| {
+        let j = t + WINDOW - 1 - e;
+        // Positions before `j` in a window whose first real frame is `t` are rested copies of it.
+        let from = if w.first == t { 0 } else { j };
+        (from..=j).map(move |i| (w.outputs.residual[i], triangular_weight(i, WINDOW)))
+    });
     let motions = |pick: fn(&WindowOutputs) -> &[[f32; 6]; WINDOW - 1]| {
         let previous = t.checked_sub(1)?;
         weighted(holding(previous).filter(|&(e, _)| e < t + WINDOW - 1).map(|(e, w)| {
@@ -91,8 +97,8 @@ pub fn merge_at<'a>(t: usize, lag: usize, window: impl Fn(usize) -> Option<&'a R
         }))
     };
     Merged {
-        windows: residuals.len(),
-        residual: weighted(residuals.into_iter()),
+        windows: holders.len(),
+        residual: weighted(residuals),
         cam_motion: motions(|w| &w.cam_motion),
         us_motion: motions(|w| &w.us_motion),
     }
@@ -134,6 +140,28 @@ mod tests {
         assert_eq!(m.us_motion.unwrap()[0], -m.cam_motion.unwrap()[0]);
         // The first frames are refined by rested windows, and have no motion into frame 0.
         assert_eq!(merge_at(0, 8, get).windows, 9);
+        // Frame 0 also takes its rested copies: window e holds it at positions 0..=15 - e.
+        let rested = |value: fn(usize) -> f32| {
+            let windows: Vec<RanWindow> = (0..20usize)
+                .map(|e| {
+                    let mut w = window(0.0, e.saturating_sub(WINDOW - 1));
+                    for (i, r) in w.outputs.residual.iter_mut().enumerate() {
+                        *r = [value(i); 6];
+                    }
+                    w
+                })
+                .collect();
+            merge_at(0, 8, |e| windows.get(e)).residual.unwrap()[0]
+        };
+        let (sum, total) = (0..=8usize)
+            .flat_map(|e| (0..=15 - e).map(|i| (i as f64 * triangular_weight(i, WINDOW), triangular_weight(i, WINDOW))))
+            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        assert!((rested(|i| i as f32) - sum / total).abs() < 1e-9);
+        // Frame 1 is no run's first frame: only its own position in each window counts.
+        let m = merge_at(1, 8, get);
+        let w: Vec<f64> = (1..=9).map(|e| triangular_weight(1 + 15 - e, WINDOW)).collect();
+        let expect = (1..=9usize).zip(&w).map(|(e, w)| e as f64 * w).sum::<f64>() / w.iter().sum::<f64>();
+        assert!((m.residual.unwrap()[0] - expect).abs() < 1e-9);
         assert!(merge_at(0, 8, get).cam_motion.is_none());
         assert!(merge_at(1, 8, get).cam_motion.is_some());
         // A missing window is skipped, not zero.
