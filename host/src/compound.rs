@@ -726,6 +726,171 @@ impl VoxelMask {
     }
 }
 
+/// The 13 line directions a stick may take through a hole.
+const STICKS: [[i64; 3]; 13] = [
+    [1, 0, 0],
+    [0, 1, 0],
+    [0, 0, 1],
+    [1, 1, 0],
+    [1, 0, 1],
+    [0, 1, 1],
+    [1, -1, 0],
+    [1, 0, -1],
+    [0, 1, -1],
+    [1, 1, 1],
+    [-1, 1, 1],
+    [1, -1, 1],
+    [-1, -1, 1],
+];
+
+/// Fills the voxels no pixel reached, each from the volume as pasted (never from a voxel filled
+/// before it): the kernels are tried in order until one gives a value; a hole none can fill
+/// stays 0. Returns how many holes were filled. The kernels read reached voxels only, so a hole
+/// is filled in place, a few planes at a time, without a copy of the volume.
+pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
+    let [nx, ny, nz] = volume.grid.dims;
+    let plane = nx * ny;
+    let at = |x: i64, y: i64, z: i64| (z as usize * ny + y as usize) * nx + x as usize;
+    let inside = |x: i64, y: i64, z: i64| x >= 0 && y >= 0 && z >= 0 && x < nx as i64 && y < ny as i64 && z < nz as i64;
+    // Each Gaussian kernel's weights, as PLUS tabulates them (in single precision).
+    let weights: Vec<Vec<f32>> = kernels
+        .iter()
+        .map(|k| match *k {
+            HoleFilling::Gaussian { size, stdev, .. } => {
+                let range = (size - 1) as f32 / 2.0;
+                let divisor = stdev * stdev * 2.0;
+                let term = (2.0 * std::f32::consts::PI).powf(1.5) * stdev.powi(3);
+                let n = size as usize;
+                (0..n * n * n)
+                    .map(|i| {
+                        let (x, y, z) =
+                            ((i % n) as f64 - range as f64, ((i / n) % n) as f64 - range as f64, (i / (n * n)) as f64 - range as f64);
+                        let e = -(x * x / divisor as f64 + y * y / divisor as f64 + z * z / divisor as f64);
+                        (1.0f32 / term) * e.exp() as f32
+                    })
+                    .collect()
+            }
+            HoleFilling::Stick { .. } => Vec::new(),
+        })
+        .collect();
+    let batch = 8;
+    let mut filled_planes = vec![0u8; batch.min(nz) * plane];
+    let mut filled = 0;
+    for z0 in (0..nz).step_by(batch) {
+        let z1 = (z0 + batch).min(nz);
+        let out = &mut filled_planes[..(z1 - z0) * plane];
+        let pasted = &*volume;
+        out.par_chunks_mut(plane).enumerate().for_each(|(dz, plane)| {
+            let z = z0 + dz;
+            for y in 0..ny {
+                for x in 0..nx {
+                    let here = (x as i64, y as i64, z as i64);
+                    if pasted.hit.get(at(here.0, here.1, here.2)) {
+                        continue;
+                    }
+                    let mut value = None;
+                    for (k, kernel) in kernels.iter().enumerate() {
+                        value = match *kernel {
+                            HoleFilling::Stick { length_limit, sticks_to_use } => {
+                                stick(pasted, here, length_limit, sticks_to_use, &at, &inside)
+                            }
+                            HoleFilling::Gaussian { size, min_ratio, .. } => {
+                                gaussian(pasted, here, size, min_ratio, &weights[k], &at, &inside)
+                            }
+                        };
+                        if value.is_some() {
+                            break;
+                        }
+                    }
+                    plane[y * nx + x] = value.unwrap_or(0);
+                }
+            }
+        });
+        let base = z0 * plane;
+        for (i, &v) in out.iter().enumerate() {
+            if !volume.hit.get(base + i) && v > 0 {
+                volume.values[base + i] = v;
+                filled += 1;
+            }
+        }
+    }
+    filled
+}
+
+fn gaussian(
+    volume: &Volume,
+    (x, y, z): (i64, i64, i64),
+    size: i32,
+    min_ratio: f32,
+    kernel: &[f32],
+    at: &impl Fn(i64, i64, i64) -> usize,
+    inside: &impl Fn(i64, i64, i64) -> bool,
+) -> Option<u8> {
+    let r = ((size - 1) / 2) as i64;
+    let n = size as i64;
+    let (mut sum, mut weight, mut known) = (0.0f64, 0.0f64, 0usize);
+    for c in z - r..=z + r {
+        for b in y - r..=y + r {
+            for a in x - r..=x + r {
+                if !inside(a, b, c) || !volume.hit.get(at(a, b, c)) {
+                    continue;
+                }
+                let w = kernel[(n * n * (c - z + r) + n * (b - y + r) + (a - x + r)) as usize] as f64;
+                sum += volume.values[at(a, b, c)] as f64 * w;
+                weight += w;
+                known += 1;
+            }
+        }
+    }
+    (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| (sum / weight) as u8)
+}
+
+fn stick(
+    volume: &Volume,
+    (x, y, z): (i64, i64, i64),
+    limit: i32,
+    sticks_to_use: usize,
+    at: &impl Fn(i64, i64, i64) -> usize,
+    inside: &impl Fn(i64, i64, i64) -> bool,
+) -> Option<u8> {
+    // The nearest reached voxel along `d`, at most `max_steps` away: (steps, value).
+    let walk = |d: &[i64; 3], sign: i64, max_steps: i32| -> Option<(i32, f64)> {
+        (1..=max_steps).find_map(|j| {
+            let (a, b, c) = (x + sign * d[0] * j as i64, y + sign * d[1] * j as i64, z + sign * d[2] * j as i64);
+            if !inside(a, b, c) {
+                return Some(None);
+            }
+            let i = at(a, b, c);
+            volume.hit.get(i).then(|| Some((j, volume.values[i] as f64)))
+        })?
+    };
+    let mut scored: Vec<(f64, f64)> = Vec::with_capacity(STICKS.len());
+    for d in &STICKS {
+        // A stick spans at most `limit` voxels, the hole included.
+        let Some((fwd, fwd_value)) = walk(d, 1, limit - 1) else { continue };
+        let Some((rvs, rvs_value)) = walk(d, -1, limit - 1 - fwd) else { continue };
+        let total = (fwd + rvs + 1) as f64;
+        let w_fwd = (rvs + 1) as f64 / total;
+        let length = total * ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt();
+        scored.push((1.0 / length, (1.0 - w_fwd) * rvs_value + w_fwd * fwd_value));
+    }
+    // The best-scoring sticks (all of those tied), until enough are used.
+    let (mut used, mut sum, mut weight) = (0, 0.0, 0.0);
+    while used < sticks_to_use {
+        let best = scored.iter().map(|s| s.0).fold(0.0, f64::max);
+        if best == 0.0 {
+            break;
+        }
+        for s in scored.iter_mut().filter(|s| s.0 == best) {
+            sum += s.1 * s.0;
+            weight += s.0;
+            used += 1;
+            s.0 = 0.0;
+        }
+    }
+    (weight > 0.0).then(|| (sum / weight) as u8)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -930,169 +1095,4 @@ mod tests {
             assert_eq!(voxel[0] as u32, pm);
         }
     }
-}
-
-/// The 13 line directions a stick may take through a hole.
-const STICKS: [[i64; 3]; 13] = [
-    [1, 0, 0],
-    [0, 1, 0],
-    [0, 0, 1],
-    [1, 1, 0],
-    [1, 0, 1],
-    [0, 1, 1],
-    [1, -1, 0],
-    [1, 0, -1],
-    [0, 1, -1],
-    [1, 1, 1],
-    [-1, 1, 1],
-    [1, -1, 1],
-    [-1, -1, 1],
-];
-
-/// Fills the voxels no pixel reached, each from the volume as pasted (never from a voxel filled
-/// before it): the kernels are tried in order until one gives a value; a hole none can fill
-/// stays 0. Returns how many holes were filled. The kernels read reached voxels only, so a hole
-/// is filled in place, a few planes at a time, without a copy of the volume.
-pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
-    let [nx, ny, nz] = volume.grid.dims;
-    let plane = nx * ny;
-    let at = |x: i64, y: i64, z: i64| (z as usize * ny + y as usize) * nx + x as usize;
-    let inside = |x: i64, y: i64, z: i64| x >= 0 && y >= 0 && z >= 0 && x < nx as i64 && y < ny as i64 && z < nz as i64;
-    // Each Gaussian kernel's weights, as PLUS tabulates them (in single precision).
-    let weights: Vec<Vec<f32>> = kernels
-        .iter()
-        .map(|k| match *k {
-            HoleFilling::Gaussian { size, stdev, .. } => {
-                let range = (size - 1) as f32 / 2.0;
-                let divisor = stdev * stdev * 2.0;
-                let term = (2.0 * std::f32::consts::PI).powf(1.5) * stdev.powi(3);
-                let n = size as usize;
-                (0..n * n * n)
-                    .map(|i| {
-                        let (x, y, z) =
-                            ((i % n) as f64 - range as f64, ((i / n) % n) as f64 - range as f64, (i / (n * n)) as f64 - range as f64);
-                        let e = -(x * x / divisor as f64 + y * y / divisor as f64 + z * z / divisor as f64);
-                        (1.0f32 / term) * e.exp() as f32
-                    })
-                    .collect()
-            }
-            HoleFilling::Stick { .. } => Vec::new(),
-        })
-        .collect();
-    let batch = 8;
-    let mut filled_planes = vec![0u8; batch.min(nz) * plane];
-    let mut filled = 0;
-    for z0 in (0..nz).step_by(batch) {
-        let z1 = (z0 + batch).min(nz);
-        let out = &mut filled_planes[..(z1 - z0) * plane];
-        let pasted = &*volume;
-        out.par_chunks_mut(plane).enumerate().for_each(|(dz, plane)| {
-            let z = z0 + dz;
-            for y in 0..ny {
-                for x in 0..nx {
-                    let here = (x as i64, y as i64, z as i64);
-                    if pasted.hit.get(at(here.0, here.1, here.2)) {
-                        continue;
-                    }
-                    let mut value = None;
-                    for (k, kernel) in kernels.iter().enumerate() {
-                        value = match *kernel {
-                            HoleFilling::Stick { length_limit, sticks_to_use } => {
-                                stick(pasted, here, length_limit, sticks_to_use, &at, &inside)
-                            }
-                            HoleFilling::Gaussian { size, min_ratio, .. } => {
-                                gaussian(pasted, here, size, min_ratio, &weights[k], &at, &inside)
-                            }
-                        };
-                        if value.is_some() {
-                            break;
-                        }
-                    }
-                    plane[y * nx + x] = value.unwrap_or(0);
-                }
-            }
-        });
-        let base = z0 * plane;
-        for (i, &v) in out.iter().enumerate() {
-            if !volume.hit.get(base + i) && v > 0 {
-                volume.values[base + i] = v;
-                filled += 1;
-            }
-        }
-    }
-    filled
-}
-
-fn gaussian(
-    volume: &Volume,
-    (x, y, z): (i64, i64, i64),
-    size: i32,
-    min_ratio: f32,
-    kernel: &[f32],
-    at: &impl Fn(i64, i64, i64) -> usize,
-    inside: &impl Fn(i64, i64, i64) -> bool,
-) -> Option<u8> {
-    let r = ((size - 1) / 2) as i64;
-    let n = size as i64;
-    let (mut sum, mut weight, mut known) = (0.0f64, 0.0f64, 0usize);
-    for c in z - r..=z + r {
-        for b in y - r..=y + r {
-            for a in x - r..=x + r {
-                if !inside(a, b, c) || !volume.hit.get(at(a, b, c)) {
-                    continue;
-                }
-                let w = kernel[(n * n * (c - z + r) + n * (b - y + r) + (a - x + r)) as usize] as f64;
-                sum += volume.values[at(a, b, c)] as f64 * w;
-                weight += w;
-                known += 1;
-            }
-        }
-    }
-    (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| (sum / weight) as u8)
-}
-
-fn stick(
-    volume: &Volume,
-    (x, y, z): (i64, i64, i64),
-    limit: i32,
-    sticks_to_use: usize,
-    at: &impl Fn(i64, i64, i64) -> usize,
-    inside: &impl Fn(i64, i64, i64) -> bool,
-) -> Option<u8> {
-    // The nearest reached voxel along `d`, at most `max_steps` away: (steps, value).
-    let walk = |d: &[i64; 3], sign: i64, max_steps: i32| -> Option<(i32, f64)> {
-        (1..=max_steps).find_map(|j| {
-            let (a, b, c) = (x + sign * d[0] * j as i64, y + sign * d[1] * j as i64, z + sign * d[2] * j as i64);
-            if !inside(a, b, c) {
-                return Some(None);
-            }
-            let i = at(a, b, c);
-            volume.hit.get(i).then(|| Some((j, volume.values[i] as f64)))
-        })?
-    };
-    let mut scored: Vec<(f64, f64)> = Vec::with_capacity(STICKS.len());
-    for d in &STICKS {
-        // A stick spans at most `limit` voxels, the hole included.
-        let Some((fwd, fwd_value)) = walk(d, 1, limit - 1) else { continue };
-        let Some((rvs, rvs_value)) = walk(d, -1, limit - 1 - fwd) else { continue };
-        let total = (fwd + rvs + 1) as f64;
-        let w_fwd = (rvs + 1) as f64 / total;
-        let length = total * ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt();
-        scored.push((1.0 / length, (1.0 - w_fwd) * rvs_value + w_fwd * fwd_value));
-    }
-    // The best-scoring sticks (all of those tied), until enough are used.
-    let (mut used, mut sum, mut weight) = (0, 0.0, 0.0);
-    while used < sticks_to_use {
-        let best = scored.iter().map(|s| s.0).fold(0.0, f64::max);
-        if best == 0.0 {
-            break;
-        }
-        for s in scored.iter_mut().filter(|s| s.0 == best) {
-            sum += s.1 * s.0;
-            weight += s.0;
-            used += 1;
-            s.0 = 0.0;
-        }
-    }
-    (weight > 0.0).then(|| (sum / weight) as u8)
 }

@@ -582,7 +582,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
         println!("{}: {} triangles", path.display(), mesh.triangles.len());
     }
     println!(
-        "{}: {} frames ({} left out: no valid pose), {}x{}x{} voxels at {:?} mm, origin {:.4?}; {} voxels reached, {} holes filled; read {:.2} s, compounded {:.3} s",
+        "{}: {} frames ({} left out: no valid pose or image), {}x{}x{} voxels at {:?} mm, origin {:.4?}; {} voxels reached, {} holes filled; read {:.2} s, compounded {:.3} s",
         out.display(),
         r.frames_used,
         r.frames_skipped,

@@ -1,7 +1,9 @@
 //! MetaImage (`.mha`, `.mhd` with `.raw`/`.zraw`): the volume format PLUS and 3D Slicer share, and
 //! the container of PLUS's tracked sequences (`.igs.mha`, whose header also carries every frame's
 //! transforms). Reads 8-bit images, raw or zlib-compressed, header fields kept in order; writes
-//! 8-bit volumes. Bad input is an error naming the file and the field.
+//! 8-bit volumes. PLUS's other sequence container, NRRD (`.seq.nrrd`, or `.seq.nhdr` with a data
+//! file), is read into the same shape ([`read_sequence_nrrd`]). Bad input is an error naming the
+//! file and the field.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -156,6 +158,107 @@ pub fn write_nrrd(path: &Path, dims: [usize; 3], spacing: [f64; 3], origin: [f64
     let mut bytes = header.into_bytes();
     bytes.extend_from_slice(data);
     std::fs::write(path, bytes).map_err(|source| MetaImageError::Io { file: path.display().to_string(), source })
+}
+
+/// A PLUS tracked sequence in NRRD, as PLUS's sequence writer makes it: `field: value` lines and
+/// `key:=value` pairs (the frames' `Seq_FrameNNNN_...` among them) up to a blank line, then the
+/// frames' pixels (raw or gzip) or a `data file:` beside the header. The frames are the axis of
+/// kind `list` or `time`; the others are the image's (`domain`, a third of size 1 allowed), one
+/// 8-bit component. Read into the shape an `.igs.mha` gives: its fields (PLUS's `ultrasound image
+/// orientation` as `UltrasoundImageOrientation`), `dims` = width, height, frames.
+pub fn read_sequence_nrrd(path: &Path) -> Result<MetaImage, MetaImageError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| MetaImageError::Io { file: file.clone(), source })?;
+    let field_err = |field: &str, what: String| MetaImageError::Field { file: file.clone(), field: field.into(), what };
+    if !bytes.starts_with(b"NRRD") {
+        return Err(field_err("magic", "expected a NRRD file (its first line NRRD000N)".into()));
+    }
+    let mut header: Vec<(String, String)> = Vec::new();
+    let mut fields: Vec<(String, String)> = Vec::new();
+    let mut at = 0;
+    let mut data_at = None;
+    while at < bytes.len() {
+        let end = bytes[at..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |n| at + n);
+        let line = String::from_utf8_lossy(&bytes[at..end]).trim_end_matches('\r').to_string();
+        at = end + 1;
+        if line.is_empty() {
+            data_at = Some(at.min(bytes.len()));
+            break;
+        }
+        if line.starts_with('#') || line.starts_with("NRRD") {
+            continue;
+        }
+        if let Some((k, v)) = line.split_once(":=") {
+            let k = k.trim();
+            let k = if k.eq_ignore_ascii_case("ultrasound image orientation") { "UltrasoundImageOrientation" } else { k };
+            fields.push((k.to_string(), v.trim().to_string()));
+        } else if let Some((k, v)) = line.split_once(':') {
+            header.push((k.trim().to_ascii_lowercase(), v.trim().to_string()));
+        } else {
+            return Err(field_err(&line, "expected `field: value` or `key:=value` in the header".into()));
+        }
+    }
+    let get = |key: &str| header.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
+    let need = |key: &str| get(key).ok_or_else(|| field_err(key, "missing".into()));
+    let kind = need("type")?;
+    if !["unsigned char", "uchar", "uint8", "uint8_t"].contains(&kind) {
+        return Err(field_err("type", format!("{kind}: only 8-bit (unsigned char) frames are read")));
+    }
+    let kinds: Vec<String> = need("kinds")?.split_whitespace().map(|k| k.to_ascii_lowercase()).collect();
+    let sizes: Vec<usize> = need("sizes")?
+        .split_whitespace()
+        .map(|x| x.parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| field_err("sizes", format!("{e}")))?;
+    if sizes.len() != kinds.len() {
+        return Err(field_err("sizes", format!("{} sizes for {} kinds", sizes.len(), kinds.len())));
+    }
+    let (mut image, mut frames) = (Vec::new(), None);
+    for (k, &n) in kinds.iter().zip(&sizes) {
+        match k.as_str() {
+            "domain" | "space" => image.push(n),
+            "list" | "time" => frames = Some(n),
+            "vector" | "scalar" if n == 1 => {}
+            other => return Err(field_err("kinds", format!("{other} of size {n}: only single-component 8-bit frames are read"))),
+        }
+    }
+    let Some(count) = frames.filter(|_| kinds.last().is_some_and(|k| k == "list" || k == "time")) else {
+        return Err(field_err("kinds", format!("{:?}: the frames must be the last axis, of kind list or time", need("kinds")?)));
+    };
+    let dims = match image[..] {
+        [w, h] | [w, h, 1] => [w, h, count],
+        _ => return Err(field_err("sizes", format!("{image:?}: frames of 2 dimensions (a third of size 1) are read"))),
+    };
+    let raw: Vec<u8> = match get("data file").or_else(|| get("datafile")) {
+        Some(name) if name.starts_with("LIST") || name.contains('%') => {
+            return Err(field_err("data file", format!("{name}: one data file is read, not a list")));
+        }
+        Some(name) => {
+            let p: PathBuf = path.parent().unwrap_or(Path::new(".")).join(name);
+            std::fs::read(&p).map_err(|source| MetaImageError::Io { file: p.display().to_string(), source })?
+        }
+        None => bytes[data_at.ok_or_else(|| field_err("header", "no blank line ends it: the file is truncated".into()))?..].to_vec(),
+    };
+    let expected = dims[0] * dims[1] * dims[2];
+    let data = match need("encoding")? {
+        "raw" => raw,
+        "gz" | "gzip" => {
+            let mut out = Vec::with_capacity(expected);
+            // PLUS appends its frames to the stream, which may make several gzip members.
+            flate2::read::MultiGzDecoder::new(&raw[..])
+                .take(expected as u64 + 1)
+                .read_to_end(&mut out)
+                .map_err(|e| MetaImageError::Data { file: file.clone(), what: format!("gzip: {e} (a truncated file?)") })?;
+            out
+        }
+        other => return Err(field_err("encoding", format!("{other}: raw or gzip are read"))),
+    };
+    if data.len() < expected {
+        return Err(MetaImageError::Data { file, what: format!("{} bytes, sizes need {expected}: the file is truncated", data.len()) });
+    }
+    let mut data = data;
+    data.truncate(expected);
+    Ok(MetaImage { fields, dims, spacing: [1.0; 3], offset: [0.0; 3], data })
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
-//! PLUS's inputs: a tracked sequence (`.igs.mha` with per-frame `Seq_FrameNNNN_<From>To<To>Transform`,
-//! its `...TransformStatus` and `Timestamp`) and a device-set configuration (`CoordinateDefinitions`
-//! and the `VolumeReconstruction` element). Every attribute of the element we accept behaves as
+//! PLUS's inputs: a tracked sequence (`.igs.mha`, `.mhd`, or `.seq.nrrd` / `.nhdr`, with per-frame
+//! `Seq_FrameNNNN_<From>To<To>Transform`, its `...TransformStatus`, `Timestamp` and image status)
+//! and a device-set configuration (`CoordinateDefinitions` and the `VolumeReconstruction` element). Every attribute of the element we accept behaves as
 //! in PLUS; one we do not support is an error naming it, never ignored.
 
 use std::collections::HashMap;
@@ -8,7 +8,7 @@ use std::path::Path;
 
 use nalgebra::Matrix4;
 
-use crate::metaimage::{MetaImage, MetaImageError};
+use crate::metaimage::{read_sequence_nrrd, MetaImage, MetaImageError};
 
 /// Why PLUS input could not be taken.
 #[derive(Debug, thiserror::Error)]
@@ -27,6 +27,9 @@ pub struct TrackedFrame {
     pub transforms: HashMap<String, Matrix4<f64>>,
     /// Transforms present but not OK.
     pub invalid: Vec<String>,
+    /// False when the frame's image status (`ImageStatus` in MetaImage, `Status` in NRRD) is not
+    /// OK: PLUS keeps no image for it.
+    pub image_ok: bool,
 }
 
 /// A PLUS tracked sequence: frames of `width x height` 8-bit pixels, rows along y.
@@ -47,15 +50,17 @@ impl TrackedSequence {
 
     pub fn read(path: &Path) -> Result<TrackedSequence, PlusError> {
         let file = path.display().to_string();
-        let image = MetaImage::read(path)?;
+        let name = path.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+        let image = if name.ends_with(".nrrd") || name.ends_with(".nhdr") { read_sequence_nrrd(path)? } else { MetaImage::read(path)? };
         let bad = |what: String| PlusError::Content { file: file.clone(), what };
         match image.field("UltrasoundImageOrientation") {
             None | Some("MF") | Some("MFA") => {}
             Some(o) => return Err(bad(format!("UltrasoundImageOrientation {o}: only MF (MFA) frames are read; reorient with PLUS first"))),
         }
         let count = image.dims[2];
-        let mut frames: Vec<TrackedFrame> =
-            (0..count).map(|_| TrackedFrame { timestamp_s: f64::NAN, transforms: HashMap::new(), invalid: Vec::new() }).collect();
+        let mut frames: Vec<TrackedFrame> = (0..count)
+            .map(|_| TrackedFrame { timestamp_s: f64::NAN, transforms: HashMap::new(), invalid: Vec::new(), image_ok: true })
+            .collect();
         let mut status: HashMap<(usize, String), bool> = HashMap::new();
         let mut matrices: Vec<(usize, String, Matrix4<f64>)> = Vec::new();
         for (k, v) in &image.fields {
@@ -65,7 +70,9 @@ impl TrackedSequence {
             if index >= count {
                 return Err(bad(format!("{k}: frame {index} but DimSize has {count} frames")));
             }
-            if name == "Timestamp" {
+            if name == "ImageStatus" || name == "Status" {
+                frames[index].image_ok = v == "OK";
+            } else if name == "Timestamp" {
                 frames[index].timestamp_s = v.parse().map_err(|_| bad(format!("{k} = {v:?}: not a number")))?;
             } else if let Some(t) = name.strip_suffix("TransformStatus") {
                 status.insert((index, t.to_string()), v == "OK");

@@ -15,7 +15,8 @@ pub struct Reconstruction {
     /// Voxels a pixel reached.
     pub reached: VoxelMask,
     pub frames_used: usize,
-    /// Frames left out: no valid `ImageToReference` (a transform whose status is not OK).
+    /// Frames left out: no valid `ImageToReference` (a transform whose status is not OK), or an
+    /// image whose status is not OK.
     pub frames_skipped: usize,
     /// Voxels a pixel reached, and holes filled.
     pub voxels_hit: usize,
@@ -40,13 +41,13 @@ pub fn reconstruct(sequence: &TrackedSequence, config: &PlusConfig, threads: usi
             }
         }
         match resolve(&r.image_frame, &r.reference_frame, &config.transforms, &f.transforms) {
-            Some(m) => matrices.push((k, m)),
-            None => skipped += 1,
+            Some(m) if f.image_ok => matrices.push((k, m)),
+            _ => skipped += 1,
         }
     }
     if matrices.is_empty() {
         return Err(bad(format!(
-            "no frame has a valid {}To{} transform ({} frames; transforms not OK are skipped)",
+            "no frame has a valid {}To{} transform and image ({} frames; transforms and images not OK are skipped)",
             r.image_frame,
             r.reference_frame,
             sequence.frames.len()

@@ -108,3 +108,79 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
         assert!(!o.status.success() && err.contains(expected), "edit {k}: {err}");
     }
 }
+
+/// The spine phantom's sequence laid out as PLUS's NRRD sequence writer does (`key:=value` frame
+/// fields, image status as `Status`, gzip appended frame by frame, so several gzip members), or
+/// as a `.nhdr` header beside its raw data file.
+fn write_seq_nrrd(header_path: &Path, invalid_frame: Option<usize>, detached: bool) {
+    use std::io::Write;
+    let mha = sonotrack_host::metaimage::MetaImage::read(&data("SpinePhantomFreehand.igs.mha")).unwrap();
+    let [w, h, n] = mha.dims;
+    let mut header = format!(
+        "NRRD0004\n# Complete NRRD file format specification at:\n# http://teem.sourceforge.net/nrrd/format.html\n\
+         dimension: 3\nencoding: {}\nendian: little\nkinds: domain domain list\nsizes: {w} {h} {n}\n\
+         space dimension: 2\nspace directions: (1,0) (0,1) none\nspace origin: (0,0)\ntype: unsigned char\n",
+        if detached { "raw" } else { "gz" }
+    );
+    if detached {
+        header += "data file: pixels.raw\n";
+    }
+    header += "ultrasound image orientation:=MF\nultrasound image type:=BRIGHTNESS\n";
+    for (k, v) in mha.fields.iter().filter(|(k, _)| k.starts_with("Seq_Frame")) {
+        let k = k.replace("_ImageStatus", "_Status");
+        let v = match invalid_frame {
+            Some(f) if k == format!("Seq_Frame{f:04}_Status") => "INVALID",
+            _ => v.as_str(),
+        };
+        header += &format!("{k}:={v}\n");
+    }
+    let mut bytes = header.into_bytes();
+    if detached {
+        std::fs::write(header_path.with_file_name("pixels.raw"), &mha.data).unwrap();
+    } else {
+        bytes.push(b'\n');
+        let frame = w * h;
+        for part in [&mha.data[..10 * frame], &mha.data[10 * frame..]] {
+            let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+            gz.write_all(part).unwrap();
+            bytes.extend(gz.finish().unwrap());
+        }
+    }
+    std::fs::write(header_path, bytes).unwrap();
+}
+
+#[test]
+fn a_seq_nrrd_sequence_reconstructs_as_its_mha_does() {
+    let config = data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml");
+    let from_mha = temp("from_mha.mha");
+    let o = reconstruct(&config, &data("SpinePhantomFreehand.igs.mha"), &from_mha, 2);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = temp("nrrd");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (k, detached) in [false, true].into_iter().enumerate() {
+        let seq = dir.join(if detached { "spine.seq.nhdr" } else { "spine.seq.nrrd" });
+        write_seq_nrrd(&seq, None, detached);
+        let out = temp(&format!("from_nrrd_{k}.mha"));
+        let o = reconstruct(&config, &seq, &out, 2);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(std::fs::read(&out).unwrap() == std::fs::read(&from_mha).unwrap(), "{}: the .mha's volume", seq.display());
+    }
+    // A frame whose image status is not OK is left out and counted.
+    let seq = dir.join("invalid.seq.nrrd");
+    write_seq_nrrd(&seq, Some(4), false);
+    let o = reconstruct(&config, &seq, &temp("invalid.mha"), 2);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && said.contains("20 frames (1 left out"), "{said}");
+    // A truncated file, and frames that are not the last axis: errors naming the file and field.
+    let bytes = std::fs::read(dir.join("spine.seq.nrrd")).unwrap();
+    let cut = dir.join("cut.seq.nrrd");
+    std::fs::write(&cut, &bytes[..bytes.len() - 100_000]).unwrap();
+    let o = reconstruct(&config, &cut, &temp("never.mha"), 1);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("cut.seq.nrrd") && err.contains("truncated"), "{err}");
+    let text = String::from_utf8_lossy(&bytes).replace("kinds: domain domain list", "kinds: list domain domain");
+    let bad = dir.join("bad.seq.nrrd");
+    std::fs::write(&bad, text.as_bytes()).unwrap();
+    let err = String::from_utf8_lossy(&reconstruct(&config, &bad, &temp("never.mha"), 1).stderr).to_string();
+    assert!(err.contains("bad.seq.nrrd") && err.contains("kinds"), "{err}");
+}
