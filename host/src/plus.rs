@@ -53,9 +53,35 @@ impl TrackedSequence {
         let name = path.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
         let image = if name.ends_with(".nrrd") || name.ends_with(".nhdr") { read_sequence_nrrd(path)? } else { MetaImage::read(path)? };
         let bad = |what: String| PlusError::Content { file: file.clone(), what };
-        match image.field("UltrasoundImageOrientation") {
-            None | Some("MF") | Some("MFA") => {}
-            Some(o) => return Err(bad(format!("UltrasoundImageOrientation {o}: only MF (MFA) frames are read; reorient with PLUS first"))),
+        // Frames are brought to PLUS's MF orientation, the one its ImageToProbe calibrations are
+        // made for: M/U says whether the probe's marked side is at the image's left, F/N whether
+        // the first row is near the transducer or far (a third letter, A or D, concerns 3-D
+        // frames only). No field is MF, as PLUS takes it.
+        let orientation = image.field("UltrasoundImageOrientation").unwrap_or("MF");
+        let suffix_ok = matches!(orientation.get(2..), Some("" | "A" | "D"));
+        let (flip_x, flip_y) = match orientation.get(..2) {
+            Some("MF") if suffix_ok => (false, false),
+            Some("UF") if suffix_ok => (true, false),
+            Some("MN") if suffix_ok => (false, true),
+            Some("UN") if suffix_ok => (true, true),
+            _ => {
+                return Err(bad(format!(
+                    "UltrasoundImageOrientation {orientation:?}: expected MF, MN, UF or UN (A or D after it for 3-D frames)"
+                )))
+            }
+        };
+        let mut image = image;
+        let (w, h) = (image.dims[0], image.dims[1]);
+        for frame in image.data.chunks_exact_mut(w * h).filter(|_| flip_x || flip_y) {
+            if flip_y {
+                for y in 0..h / 2 {
+                    let (top, bottom) = frame.split_at_mut((h - 1 - y) * w);
+                    top[y * w..(y + 1) * w].swap_with_slice(&mut bottom[..w]);
+                }
+            }
+            if flip_x {
+                frame.chunks_exact_mut(w).for_each(|row| row.reverse());
+            }
         }
         let count = image.dims[2];
         let mut frames: Vec<TrackedFrame> = (0..count)

@@ -111,11 +111,25 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
 
 /// The spine phantom's sequence laid out as PLUS's NRRD sequence writer does (`key:=value` frame
 /// fields, image status as `Status`, gzip appended frame by frame, so several gzip members), or
-/// as a `.nhdr` header beside its raw data file.
-fn write_seq_nrrd(header_path: &Path, invalid_frame: Option<usize>, detached: bool) {
+/// as a `.nhdr` header beside its raw data file; its frames flipped into `orientation` (the file
+/// is MFA).
+fn write_seq_nrrd(header_path: &Path, invalid_frame: Option<usize>, detached: bool, orientation: &str) {
     use std::io::Write;
-    let mha = sonotrack_host::metaimage::MetaImage::read(&data("SpinePhantomFreehand.igs.mha")).unwrap();
+    let mut mha = sonotrack_host::metaimage::MetaImage::read(&data("SpinePhantomFreehand.igs.mha")).unwrap();
     let [w, h, n] = mha.dims;
+    for frame in mha.data.chunks_exact_mut(w * h) {
+        let copy = frame.to_vec();
+        for (i, p) in frame.iter_mut().enumerate() {
+            let (mut x, mut y) = (i % w, i / w);
+            if orientation.starts_with('U') {
+                x = w - 1 - x;
+            }
+            if orientation.as_bytes()[1] == b'N' {
+                y = h - 1 - y;
+            }
+            *p = copy[y * w + x];
+        }
+    }
     let mut header = format!(
         "NRRD0004\n# Complete NRRD file format specification at:\n# http://teem.sourceforge.net/nrrd/format.html\n\
          dimension: 3\nencoding: {}\nendian: little\nkinds: domain domain list\nsizes: {w} {h} {n}\n\
@@ -125,7 +139,7 @@ fn write_seq_nrrd(header_path: &Path, invalid_frame: Option<usize>, detached: bo
     if detached {
         header += "data file: pixels.raw\n";
     }
-    header += "ultrasound image orientation:=MF\nultrasound image type:=BRIGHTNESS\n";
+    header += &format!("ultrasound image orientation:={orientation}\nultrasound image type:=BRIGHTNESS\n");
     for (k, v) in mha.fields.iter().filter(|(k, _)| k.starts_with("Seq_Frame")) {
         let k = k.replace("_ImageStatus", "_Status");
         let v = match invalid_frame {
@@ -159,15 +173,33 @@ fn a_seq_nrrd_sequence_reconstructs_as_its_mha_does() {
     std::fs::create_dir_all(&dir).unwrap();
     for (k, detached) in [false, true].into_iter().enumerate() {
         let seq = dir.join(if detached { "spine.seq.nhdr" } else { "spine.seq.nrrd" });
-        write_seq_nrrd(&seq, None, detached);
+        write_seq_nrrd(&seq, None, detached, "MF");
         let out = temp(&format!("from_nrrd_{k}.mha"));
         let o = reconstruct(&config, &seq, &out, 2);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(std::fs::read(&out).unwrap() == std::fs::read(&from_mha).unwrap(), "{}: the .mha's volume", seq.display());
     }
+    // Frames stored in another orientation are brought to MF first.
+    for orientation in ["UF", "MN", "UNA"] {
+        let seq = dir.join(format!("{orientation}.seq.nrrd"));
+        write_seq_nrrd(&seq, None, false, orientation);
+        let out = temp(&format!("from_{orientation}.mha"));
+        let o = reconstruct(&config, &seq, &out, 2);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(std::fs::read(&out).unwrap() == std::fs::read(&from_mha).unwrap(), "{orientation}: the MF volume");
+    }
+    let seq = dir.join("XY.seq.nrrd");
+    write_seq_nrrd(&seq, None, false, "MF");
+    let text = String::from_utf8_lossy(&std::fs::read(&seq).unwrap()).replace("orientation:=MF", "orientation:=FM").into_bytes();
+    let header_end = text.windows(2).position(|w| w == b"\n\n").unwrap();
+    let mut edited = text[..header_end].to_vec();
+    edited.extend_from_slice(&std::fs::read(&seq).unwrap()[header_end..]);
+    std::fs::write(&seq, edited).unwrap();
+    let err = String::from_utf8_lossy(&reconstruct(&config, &seq, &temp("never.mha"), 1).stderr).to_string();
+    assert!(err.contains("XY.seq.nrrd") && err.contains("UltrasoundImageOrientation \"FM\""), "{err}");
     // A frame whose image status is not OK is left out and counted.
     let seq = dir.join("invalid.seq.nrrd");
-    write_seq_nrrd(&seq, Some(4), false);
+    write_seq_nrrd(&seq, Some(4), false, "MF");
     let o = reconstruct(&config, &seq, &temp("invalid.mha"), 2);
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success() && said.contains("20 frames (1 left out"), "{said}");
