@@ -123,23 +123,34 @@ pub struct BusQos {
     pub subscriber_buffer: usize,
     /// Frames a subscriber may hold in place at once.
     pub subscriber_borrowed: usize,
+    /// The same for the US frames, which the links hold until their pose comes.
+    pub us_subscriber_borrowed: usize,
     pub max_subscribers: usize,
 }
 
 impl Default for BusQos {
     fn default() -> Self {
-        // A stream has at most 6 readers (the US frames: fuser, links, recorder, a monitor),
-        // each at most 4 frames (133 ms) behind; the links hold a frame until its pose comes,
-        // which takes up to 6 camera periods while a tracker is being restarted.
-        BusQos { subscriber_buffer: 4, subscriber_borrowed: 8, max_subscribers: 6 }
+        // A stream has at most 6 readers (the US frames: fuser, links, recorder, refine, a
+        // monitor), each at most 4 frames (133 ms) behind. The links hold a US frame until its
+        // pose comes: up to 6 camera periods while a tracker is being restarted, and with the
+        // refinement its lag (8 frames at 30 fps) on top.
+        BusQos { subscriber_buffer: 4, subscriber_borrowed: 8, us_subscriber_borrowed: 16, max_subscribers: 6 }
     }
 }
 
 impl BusQos {
+    /// Frames of `stream` a subscriber may hold in place at once.
+    pub fn borrowed(&self, stream: Stream) -> usize {
+        match stream {
+            Stream::Us => self.us_subscriber_borrowed,
+            _ => self.subscriber_borrowed,
+        }
+    }
+
     /// Upper bound of one stream's shared-memory data segment: every frame slot a publisher may
     /// need at once (each subscriber's buffer and borrowed frames, plus the one being written).
     pub fn footprint_bytes(&self, stream: Stream) -> usize {
-        stream.max_frame_bytes() * (self.max_subscribers * (self.subscriber_buffer + self.subscriber_borrowed) + 2)
+        stream.max_frame_bytes() * (self.max_subscribers * (self.subscriber_buffer + self.borrowed(stream)) + 2)
     }
 }
 
@@ -223,7 +234,7 @@ fn open_service(node: &Node<ipc::Service>, stream: Stream, qos: &BusQos) -> Resu
         .user_header::<FrameHeader>()
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(qos.subscriber_buffer)
-        .subscriber_max_borrowed_samples(qos.subscriber_borrowed)
+        .subscriber_max_borrowed_samples(qos.borrowed(stream))
         .history_size(0)
         .max_subscribers(qos.max_subscribers)
         .max_publishers(1)
@@ -326,7 +337,7 @@ impl FrameSubscriber {
     }
 
     /// The next frame, kept in shared memory until the returned handle is dropped (at most
-    /// [`BusQos::subscriber_borrowed`] at once): for a consumer that must wait for something
+    /// [`BusQos::borrowed`] at once): for a consumer that must wait for something
     /// else (its pose) before it can use the frame.
     pub fn receive_held(&mut self) -> Result<Option<HeldFrame>, BusError> {
         let Some(sample) = self.subscriber.receive().map_err(|e| err(self.stream, e))? else { return Ok(None) };

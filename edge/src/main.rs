@@ -17,6 +17,7 @@ use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::quad::QuadDetector;
 use sonotrack_edge::detect::{TagDetection, TagDetector};
+use sonotrack_edge::nodes::links::LinksConfig;
 use sonotrack_edge::recording::{detect_session, refine_tracked, us_captures, write_tracked_refined, DetectedFrames, DetectorChoice};
 use sonotrack_edge::refine::dataset::{read_npy_f32, write_dataset, TruthSource};
 use sonotrack_edge::refine::inputs::refine_frames;
@@ -212,6 +213,9 @@ enum Command {
         serial: Option<PathBuf>,
         #[arg(long, default_value_t = 115_200)]
         baud: u32,
+        /// Send the refine node's poses (sonotrack/refined_image_pose) instead of the fuser's.
+        #[arg(long)]
+        refined: bool,
         #[command(flatten)]
         report: ReportArg,
     },
@@ -308,6 +312,10 @@ struct RunArgs {
     /// Serial port of the pose link (overrides the config).
     #[arg(long)]
     serial: Option<PathBuf>,
+    /// Run the learned refinement with the models in DIR (overrides the config's [refine]): the
+    /// links then send the refined poses, a fixed lag (at most 300 ms) later.
+    #[arg(long, value_name = "DIR")]
+    refine: Option<PathBuf>,
     /// Where the nodes' reports go (default: a folder under the system's temp dir).
     #[arg(long)]
     run_dir: Option<PathBuf>,
@@ -515,19 +523,12 @@ fn refine_node(
     finish_node(report, &r)
 }
 
-fn links_node(
-    calibration: &Path,
-    igtl: Option<std::net::SocketAddr>,
-    igtl_wait_clients: usize,
-    serial: Option<(PathBuf, u32)>,
-    report: &ReportArg,
-) -> Result<bool, String> {
-    use sonotrack_edge::nodes::links::{self, LinksConfig};
+fn links_node(calibration: &Path, config: LinksConfig, report: &ReportArg) -> Result<bool, String> {
+    use sonotrack_edge::nodes::links;
     use sonotrack_edge::nodes::{load_calibration, Stop};
     let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
-    let r = links::run(&cal, &LinksConfig { igtl, igtl_wait_clients, serial }, &sonotrack_edge::bus::BusQos::default(), &stop)
-        .map_err(|e| e.to_string())?;
+    let r = links::run(&cal, &config, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
     finish_node(report, &r)
 }
 
@@ -558,8 +559,8 @@ fn capture_node(device: &Path, stream: &str, calibration: &Path, report: &Report
 fn run_graph(args: &RunArgs) -> Result<bool, String> {
     use sonotrack_edge::bus::{clean_up_dead_nodes, BusQos, Stream};
     use sonotrack_edge::nodes::Stop;
-    use sonotrack_edge::supervisor::{graph, supervise, EdgeConfig, RecordConfig, SerialConfig, Source};
-    let RunArgs { config, replay, speed, record, igtl_port, igtl_wait_clients, serial, run_dir, report } = args;
+    use sonotrack_edge::supervisor::{graph, supervise, EdgeConfig, RecordConfig, RefineConfig, SerialConfig, Source};
+    let RunArgs { config, replay, speed, record, igtl_port, igtl_wait_clients, serial, refine, run_dir, report } = args;
     let (config, replay, record, serial, run_dir, report) =
         (config.as_deref(), replay.as_deref(), record.as_deref(), serial.as_deref(), run_dir.as_deref(), report.as_deref());
     let (igtl_port, igtl_wait_clients) = (*igtl_port, *igtl_wait_clients);
@@ -579,6 +580,10 @@ fn run_graph(args: &RunArgs) -> Result<bool, String> {
     }
     if let Some(port) = serial {
         cfg.serial = Some(SerialConfig { port: port.to_path_buf(), baud: cfg.serial.as_ref().map_or(115_200, |s| s.baud) });
+    }
+    if let Some(models) = refine {
+        let c = cfg.refine.take().unwrap_or_default();
+        cfg.refine = Some(RefineConfig { models: models.clone(), ..c });
     }
     let calibration: PathBuf = match (&cfg.calibration, replay) {
         (Some(c), _) => c.clone(),
@@ -1228,11 +1233,14 @@ fn main() -> ExitCode {
         Command::Refine { calibration, models, precision, us_fps, json, report } => {
             refine_node(calibration, models, *precision, *us_fps, *json, report)
         }
-        Command::Links { calibration, igtl_port, igtl_bind, no_igtl, igtl_wait_clients, serial, baud, report } => links_node(
+        Command::Links { calibration, igtl_port, igtl_bind, no_igtl, igtl_wait_clients, serial, baud, refined, report } => links_node(
             calibration,
-            (!*no_igtl).then(|| std::net::SocketAddr::new(*igtl_bind, *igtl_port)),
-            *igtl_wait_clients,
-            serial.clone().map(|p| (p, *baud)),
+            LinksConfig {
+                igtl: (!*no_igtl).then(|| std::net::SocketAddr::new(*igtl_bind, *igtl_port)),
+                igtl_wait_clients: *igtl_wait_clients,
+                serial: serial.clone().map(|p| (p, *baud)),
+                refined: *refined,
+            },
             report,
         ),
         Command::Recorder { calibration, dir, report } => recorder_node(calibration, dir, report),

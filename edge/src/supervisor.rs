@@ -204,6 +204,7 @@ pub struct EdgeConfig {
     pub igtl: IgtlConfig,
     pub serial: Option<SerialConfig>,
     pub record: Option<RecordConfig>,
+    pub refine: Option<RefineConfig>,
 }
 
 /// The V4L2 devices, by path or by stable id (/dev/v4l/by-id/...).
@@ -259,6 +260,32 @@ fn baud() -> u32 {
     115_200
 }
 
+/// The learned refinement in the graph: the refine node, and the links sending its poses.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefineConfig {
+    /// Folder of the models (us_encoder.<precision>.onnx, ...), relative to the config file.
+    pub models: PathBuf,
+    #[serde(default = "f32_precision")]
+    pub precision: String,
+    /// The scanner's nominal US frame rate (sets the lag).
+    #[serde(default = "us_fps")]
+    pub us_fps: f64,
+}
+
+fn f32_precision() -> String {
+    "f32".into()
+}
+fn us_fps() -> f64 {
+    30.0
+}
+
+impl Default for RefineConfig {
+    fn default() -> Self {
+        RefineConfig { models: PathBuf::from("models"), precision: f32_precision(), us_fps: us_fps() }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecordConfig {
@@ -283,6 +310,19 @@ impl EdgeConfig {
         if let Some(r) = c.record.as_mut() {
             rebase(&mut r.dir)
         }
+        if let Some(r) = c.refine.as_mut() {
+            rebase(&mut r.models);
+            if !["f32", "int8"].contains(&r.precision.as_str()) {
+                return Err(NodeError::Setup(format!(
+                    "{}: [refine] precision {:?}: expected \"f32\" or \"int8\"",
+                    path.display(),
+                    r.precision
+                )));
+            }
+            if !r.us_fps.is_finite() || r.us_fps <= 0.0 {
+                return Err(NodeError::Setup(format!("{}: [refine] us_fps {}: expected a positive frame rate", path.display(), r.us_fps)));
+            }
+        }
         Ok(c)
     }
 }
@@ -293,8 +333,8 @@ pub enum Source<'a> {
     Devices(&'a DevicesConfig),
 }
 
-/// The node graph: recorder (when recording), fuser, links, one tracker per camera, then the
-/// source (a replay waits until every stream's readers are subscribed).
+/// The node graph: recorder (when recording), fuser, links, refine (with the refinement), one
+/// tracker per camera, then the source (a replay waits until every stream's readers are subscribed).
 pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<NodeSpec> {
     let os = |v: &[&str]| v.iter().map(OsString::from).collect::<Vec<_>>();
     let cal = calibration.as_os_str().to_owned();
@@ -329,8 +369,19 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
     if let Some(s) = &config.serial {
         args.extend(["--serial".into(), s.port.as_os_str().to_owned(), "--baud".into(), s.baud.to_string().into()]);
     }
+    if config.refine.is_some() {
+        args.push("--refined".into());
+    }
     nodes.push(NodeSpec { name: "links".into(), args, is_replay_source: false });
     subscriptions += 1;
+    if let Some(r) = &config.refine {
+        let mut args = os(&["refine", "--calibration"]);
+        args.extend([cal.clone(), "--models".into(), r.models.as_os_str().to_owned()]);
+        args.extend(os(&["--precision", &r.precision, "--us-fps", &r.us_fps.to_string()]));
+        nodes.push(NodeSpec { name: "refine".into(), args, is_replay_source: false });
+        // The US frames.
+        subscriptions += 1;
+    }
     for cam in ["left", "right"] {
         let mut args = os(&["tracker", "--camera", cam, "--calibration"]);
         args.push(cal.clone());
@@ -382,6 +433,22 @@ mod tests {
         std::fs::write(&path, "[igtl]\nprot = 1\n").unwrap();
         let e = EdgeConfig::load(&path).unwrap_err().to_string();
         assert!(e.contains("edge.toml") && e.contains("prot"), "{e}");
+        // The refinement: its node in the graph, the links sending its poses.
+        std::fs::write(&path, "[refine]\nmodels = \"m\"\nprecision = \"int8\"\n").unwrap();
+        let c = EdgeConfig::load(&path).unwrap();
+        assert_eq!(c.refine.as_ref().unwrap().models, dir.join("m"));
+        let nodes = graph(Source::Replay { session: Path::new("s.mcap"), speed: "1.0" }, Path::new("s.mcap"), &c);
+        let args = |name: &str| -> Vec<String> {
+            nodes.iter().find(|n| n.name == name).unwrap().args.iter().map(|a| a.to_string_lossy().into_owned()).collect()
+        };
+        assert!(args("links").contains(&"--refined".to_string()));
+        let m = dir.join("m").display().to_string();
+        assert_eq!(args("refine"), ["refine", "--calibration", "s.mcap", "--models", m.as_str(), "--precision", "int8", "--us-fps", "30"]);
+        // Fuser 1, links 1, refine 1, trackers 2.
+        assert!(args("replay").ends_with(&["--wait-subscribers".to_string(), "5".to_string()]));
+        std::fs::write(&path, "[refine]\nmodels = \"m\"\nprecision = \"f16\"\n").unwrap();
+        let e = EdgeConfig::load(&path).unwrap_err().to_string();
+        assert!(e.contains("edge.toml") && e.contains("precision") && e.contains("f16"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 

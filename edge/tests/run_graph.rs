@@ -2,7 +2,8 @@
 //! bus, fed by a recording. Its poses are the ones `process` computes on the same file; its
 //! recording is a valid session (the Python readers) with the cameras' MJPEG passed through byte
 //! for byte; a pyigtl client receives the frames with their poses; a tracker or the recorder
-//! killed with SIGKILL is back within a second while capture and recording go on.
+//! killed with SIGKILL is back within a second while capture and recording go on; with the
+//! refinement in the graph the links send the poses `process --refine` computes.
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
@@ -94,7 +95,7 @@ fn restarts(summary: &serde_json::Value, node: &str) -> u64 {
 }
 
 fn poses(s: &Session, topic: &str) -> HashMap<i64, nalgebra::Isometry3<f64>> {
-    if topic == topics::IMAGE_POSE {
+    if topic == topics::IMAGE_POSE || topic == topics::CAMERA_IMAGE_POSE {
         s.decode::<PoseStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect()
     } else {
         s.decode::<PoseWithCovarianceStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect()
@@ -360,5 +361,65 @@ fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
     assert!(reports(&summary, "recorder").len() == 1, "the recorder ended cleanly and reported: {summary}");
     let s = Session::open(&rec.join("session-000.mcap")).expect("a whole file: the recorder finished it");
     assert!(s.decode::<Image>(topics::US_IMAGE).unwrap().len() > 20);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
+    use sonotrack_shared::wire::{FrameDecoder, Message};
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp_dir("refine");
+    let (input, refined, rec) = (dir.join("c.mcap"), dir.join("c_refined.mcap"), dir.join("rec"));
+    simulate(&SimConfig::new(Pattern::C, 47, 3.0), &input, None).unwrap();
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let out = Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&refined).arg("--refine").arg(&models).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    serialport::SerialPort::set_timeout(&mut holder, Duration::from_millis(20)).unwrap();
+    let port = serialport::SerialPort::name(&slave).expect("the pty's path");
+    let models = models.display().to_string();
+    let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--speed", "1.0", "--serial", &port, "--refine", &models]);
+    let rx = lines(run.stderr.take().unwrap());
+    let (mut decoder, mut received, mut buf) = (FrameDecoder::new(), Vec::new(), [0u8; 1024]);
+    let begun = Instant::now();
+    let mut links_done = false;
+    while begun.elapsed() < Duration::from_secs(40) {
+        match std::io::Read::read(&mut holder, &mut buf) {
+            Ok(n) if n > 0 => {
+                for &b in &buf[..n] {
+                    if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
+                        received.push(p);
+                    }
+                }
+            }
+            _ if links_done => break,
+            _ => links_done = rx.try_iter().any(|(_, l)| l.contains("serial_poses_sent")),
+        }
+    }
+    let summary = finish(run);
+    let refine = reports(&summary, "refine")[0];
+    let links = reports(&summary, "links")[0];
+    println!("refine {refine}\nlinks {links}");
+    assert!(refine["refined"].as_u64().unwrap() > 50 && refine["lag_frames"].as_u64() == Some(8), "{refine}");
+    // Every US frame's pose came over the line: the refined ones, as process --refine gives them.
+    let processed = Session::open(&refined).unwrap();
+    let image_poses = poses(&processed, topics::IMAGE_POSE);
+    let camera_poses = poses(&processed, topics::CAMERA_IMAGE_POSE);
+    assert_eq!(received.len(), processed.decode::<Image>(topics::US_IMAGE).unwrap().len());
+    let valid: Vec<_> = received.iter().filter(|p| p.valid).collect();
+    assert_eq!(valid.len(), image_poses.len());
+    let mut moved = 0;
+    for p in valid {
+        let (q, cam) = (image_poses[&p.capture_ns], camera_poses[&p.capture_ns]);
+        let t = p.t_board_image().unwrap().translation.vector;
+        assert!((t - q.translation.vector).norm() < 1e-3, "frame at {}: {t:?} against {:?}", p.capture_ns, q.translation.vector);
+        moved += usize::from((t - cam.translation.vector).norm() > 1e-3);
+    }
+    assert!(moved > 50, "the refined poses are not the camera's: {moved} differ");
+    // Every US frame was held until its refined pose came: only those without a valid one (no
+    // Dual-Cam pose to refine) are not sent.
+    let sent = refine["refined"].as_u64().unwrap() + refine["passed_through"].as_u64().unwrap();
+    assert_eq!(links["images_sent"].as_u64(), Some(sent), "{links}");
+    assert_eq!(links["images_without_pose"], refine["invalid"], "{links}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -2,7 +2,8 @@
 //! the fuser's pose for it arrives, then goes out over OpenIGTLink as PLUS streams tracked frames
 //! (`ImageToReference` TRANSFORM and the IMAGE placed by it; `ProbeToReference` at every fused
 //! pose; STATUS when tracking turns invalid or valid again), and the pose (valid or not) over the
-//! serial link when one is configured. Holder events from the serial link (the record button)
+//! serial link when one is configured. With the refinement in the graph the poses are the refine
+//! node's, a fixed lag later, frames it could not refine passed through with the camera pose. Holder events from the serial link (the record button)
 //! are published on `sonotrack/holder_event` for the recorder.
 
 use std::collections::{HashMap, VecDeque};
@@ -20,7 +21,7 @@ use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     node, pose_from_parts, BusQos, FrameSubscriber, HeldFrame, HolderEventSample, ImagePoseSample, ProbePoseSample, SamplePublisher,
     SampleSubscriber, Stream, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
-    PROBE_POSE_SERVICE,
+    PROBE_POSE_SERVICE, REFINED_IMAGE_POSE_SERVICE,
 };
 use crate::links::igtl::{IgtlServer, IgtlStats};
 use crate::links::serial::{open_port, SerialLink};
@@ -32,6 +33,8 @@ pub struct LinksConfig {
     /// Wait for this many OpenIGTLink clients before taking frames (a replay waits with it).
     pub igtl_wait_clients: usize,
     pub serial: Option<(PathBuf, u32)>,
+    /// Send the refine node's poses (`sonotrack/refined_image_pose`) instead of the fuser's.
+    pub refined: bool,
 }
 
 /// What the links sent.
@@ -60,7 +63,8 @@ pub const WRITTEN_NS_KEY: &str = "sonotrack_written_ns";
 pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -> Result<LinksReport, NodeError> {
     let node = node("sonotrack-links")?;
     let events_out = SamplePublisher::<HolderEventSample>::create(&node, HOLDER_EVENT_SERVICE, qos)?;
-    let image_poses = SampleSubscriber::<ImagePoseSample>::create(&node, IMAGE_POSE_SERVICE, qos)?;
+    let pose_service = if config.refined { REFINED_IMAGE_POSE_SERVICE } else { IMAGE_POSE_SERVICE };
+    let image_poses = SampleSubscriber::<ImagePoseSample>::create(&node, pose_service, qos)?;
     let probe_poses = SampleSubscriber::<ProbePoseSample>::create(&node, PROBE_POSE_SERVICE, qos)?;
     let server = match config.igtl {
         Some(addr) => Some(IgtlServer::bind(addr).map_err(|e| NodeError::Setup(e.to_string()))?),
@@ -73,7 +77,7 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         }
     }
     let mut us = FrameSubscriber::create(&node, Stream::Us, qos)?;
-    let wake = Wakeup::new(&node, &[IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE, Stream::Us.service_name()], qos)?;
+    let wake = Wakeup::new(&node, &[pose_service, PROBE_POSE_SERVICE, Stream::Us.service_name()], qos)?;
     let mut serial = match &config.serial {
         Some((path, baud)) => Some(SerialLink::new(
             open_port(path, *baud, Duration::from_millis(1)).map_err(|e| NodeError::Setup(e.to_string()))?,
@@ -134,7 +138,7 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         }
         loop {
             // A frame whose pose is this late gives its place to the next.
-            if held.len() >= qos.subscriber_borrowed {
+            if held.len() >= qos.borrowed(Stream::Us) {
                 held.pop_front();
                 report.images_without_pose += 1;
             }
