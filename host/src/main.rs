@@ -548,6 +548,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
                 compounding: Compounding::Mean,
                 fill_holes: if a.fill_holes { vec![HoleFilling::Stick { length_limit: 9, sticks_to_use: 1 }] } else { Vec::new() },
                 fixed_point: false,
+                skip_interval: 1,
                 pixel_rejection_threshold: None,
                 fan: None,
                 image_frame: "us_image".into(),

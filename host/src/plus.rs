@@ -164,6 +164,9 @@ pub struct ReconstructionConfig {
     pub fill_holes: Vec<HoleFilling>,
     /// `Optimization="FULL"` (PLUS's default): fixed-point pixel positions, as PLUS computes them.
     pub fixed_point: bool,
+    /// PLUS's `SkipInterval`: every n-th frame of the sequence is pasted (the grid still holds
+    /// them all).
+    pub skip_interval: usize,
     /// Pixels darker than this are not pasted.
     pub pixel_rejection_threshold: Option<f64>,
     /// A curvilinear probe's sector (pixels).
@@ -190,6 +193,7 @@ const ACCEPTED: &[&str] = &[
     "Calculation",
     "FillHoles",
     "NumberOfThreads",
+    "SkipInterval",
     "ImageCoordinateFrame",
     "ReferenceCoordinateFrame",
     "PixelRejectionThreshold",
@@ -333,7 +337,15 @@ impl PlusConfig {
                 }
             }
         }
+        let skip_interval = match attr("SkipInterval") {
+            None => 1,
+            Some(v) => match v.trim().parse::<usize>() {
+                Ok(n) if n >= 1 => n,
+                _ => return Err(bad(format!("VolumeReconstruction SkipInterval=\"{v}\": a whole number of frames, at least 1"))),
+            },
+        };
         let reconstruction = ReconstructionConfig {
+            skip_interval,
             spacing_mm: [spacing[0], spacing[1], spacing[2]],
             clip_origin: [clip_origin[0] as i64, clip_origin[1] as i64],
             clip_size: [clip_size[0] as i64, clip_size[1] as i64],

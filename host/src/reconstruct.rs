@@ -57,16 +57,26 @@ pub fn reconstruct(sequence: &TrackedSequence, config: &PlusConfig, threads: usi
         .iter()
         .map(|(k, m)| Frame { pixels: sequence.frame_pixels(*k), width: sequence.width, height: sequence.height, t_reference_pixel: *m })
         .collect();
-    let mut out = compound(&frames, r, threads).map_err(bad)?;
+    // As PLUS: the grid from every valid frame, then frames 0, n, 2n ... of the sequence pasted.
+    let pasted: Vec<Frame> = matrices.iter().zip(&frames).filter(|((k, _), _)| k % r.skip_interval == 0).map(|(_, f)| *f).collect();
+    if pasted.is_empty() {
+        return Err(bad(format!("SkipInterval {} leaves no valid frame to paste", r.skip_interval)));
+    }
+    let mut out = compound_into(&frames, &pasted, r, threads).map_err(bad)?;
     out.frames_skipped = skipped;
     Ok(out)
 }
 
 /// Compounds frames (all of one size) with the settings of a `VolumeReconstruction` element.
 pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> Result<Reconstruction, String> {
-    let Some(first) = frames.first() else { return Err("no frames to compound".into()) };
+    compound_into(frames, frames, r, threads)
+}
+
+/// Compounds `pasted` on the grid around `extent` (PLUS's grid from every frame).
+fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, threads: usize) -> Result<Reconstruction, String> {
+    let Some(first) = extent.first() else { return Err("no frames to compound".into()) };
     let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, first.width, first.height);
-    let grid = grid_around(frames, &clip, r.spacing_mm).expect("frames");
+    let grid = grid_around(extent, &clip, r.spacing_mm).expect("frames");
     let clip = match r.pixel_rejection_threshold {
         Some(t) => clip.rejecting_below(t),
         None => clip,
@@ -77,14 +87,14 @@ pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> R
     };
     check_memory(&grid, r, threads)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
-    let mut volume = compound_volume(&grid, frames, &clip, r.interpolation, r.compounding, positions, threads);
+    let mut volume = compound_volume(&grid, pasted, &clip, r.interpolation, r.compounding, positions, threads);
     let voxels_hit = volume.hit.count();
     let holes_filled = if r.fill_holes.is_empty() { 0 } else { fill_holes(&mut volume, &r.fill_holes) };
     Ok(Reconstruction {
         grid,
         values: volume.values,
         reached: volume.hit,
-        frames_used: frames.len(),
+        frames_used: pasted.len(),
         frames_skipped: 0,
         voxels_hit,
         holes_filled,

@@ -64,6 +64,7 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
         (original.replace("Type=\"STICK\"", "Type=\"DISTANCE_WEIGHT_INVERSE\""), "DISTANCE_WEIGHT_INVERSE"),
         (original.replace("Type=\"STICK\"", "Type=\"GAUSSIAN\""), "attribute StickLengthLimit is not supported"),
         (original.replace("Interpolation=\"NEAREST_NEIGHBOR\"", "Interpolation=\"CUBIC\""), "CUBIC"),
+        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" SkipInterval=\"0\""), "SkipInterval"),
         (original.replace("OutputSpacing=\"0.5 0.5 0.5\"", "OutputSpacing=\"0.5 0.5\""), "OutputSpacing"),
         // A grid that needs more memory than the machine has: refused before any work, saying how much.
         (original.replace("OutputSpacing=\"0.5 0.5 0.5\"", "OutputSpacing=\"0.002 0.002 0.002\""), "GiB are available"),
@@ -215,4 +216,23 @@ fn a_seq_nrrd_sequence_reconstructs_as_its_mha_does() {
     std::fs::write(&bad, text.as_bytes()).unwrap();
     let err = String::from_utf8_lossy(&reconstruct(&config, &bad, &temp("never.mha"), 1).stderr).to_string();
     assert!(err.contains("bad.seq.nrrd") && err.contains("kinds"), "{err}");
+}
+
+#[test]
+fn skip_interval_pastes_every_nth_frame_on_the_grid_of_all() {
+    let original = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
+    let config = temp("skip3.xml");
+    std::fs::write(&config, original.replace("FillHoles=\"ON\"", "FillHoles=\"OFF\" SkipInterval=\"3\"")).unwrap();
+    let out = temp("skip3.mha");
+    let o = reconstruct(&config, &data("SpinePhantomFreehand.igs.mha"), &out, 2);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Frames 0, 3, ..., 18 of 21, on PLUS's grid of all of them.
+    assert!(said.contains(": 7 frames (0 left out") && said.contains("147x106x105 voxels"), "{said}");
+    let all = temp("skip1.xml");
+    std::fs::write(&all, original.replace("FillHoles=\"ON\"", "FillHoles=\"OFF\"")).unwrap();
+    let o = reconstruct(&all, &data("SpinePhantomFreehand.igs.mha"), &temp("skip1.mha"), 2);
+    let reached = |s: &str| -> usize { s.split(" voxels reached").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap() };
+    let every = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(reached(&said) < reached(&every) * 3 / 4, "{said} against {every}");
 }
