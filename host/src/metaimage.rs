@@ -103,31 +103,10 @@ impl MetaImage {
             return Err(field_err("ElementNumberOfChannels", "only single-channel images are read".into()));
         }
         let compressed = get("CompressedData").is_some_and(|v| v.eq_ignore_ascii_case("true"));
-        let raw: Vec<u8> = if data_file == "LOCAL" {
-            bytes[at.min(bytes.len())..].to_vec()
-        } else {
-            let p: PathBuf = path.parent().unwrap_or(Path::new(".")).join(&data_file);
-            std::fs::read(&p).map_err(|source| MetaImageError::Io { file: p.display().to_string(), source })?
-        };
+        let raw: Vec<u8> = if data_file == "LOCAL" { bytes[at.min(bytes.len())..].to_vec() } else { beside(path, &data_file)? };
         let expected = dims[0] * dims[1] * dims[2];
-        let data = if compressed {
-            let mut out = Vec::with_capacity(expected);
-            flate2::read::ZlibDecoder::new(&raw[..])
-                .take(expected as u64 + 1)
-                .read_to_end(&mut out)
-                .map_err(|e| MetaImageError::Data { file: file.clone(), what: format!("zlib: {e} (a truncated file?)") })?;
-            out
-        } else {
-            raw
-        };
-        if data.len() < expected {
-            return Err(MetaImageError::Data {
-                file,
-                what: format!("{} bytes, DimSize needs {expected}: the file is truncated", data.len()),
-            });
-        }
-        let mut data = data;
-        data.truncate(expected);
+        let data = if compressed { inflate(flate2::read::ZlibDecoder::new(&raw[..]), expected, &file, "zlib")? } else { raw };
+        let data = exactly(data, expected, file, "DimSize")?;
         Ok(MetaImage { fields, dims, spacing, offset, data })
     }
 
@@ -158,6 +137,31 @@ pub fn write_nrrd(path: &Path, dims: [usize; 3], spacing: [f64; 3], origin: [f64
     let mut bytes = header.into_bytes();
     bytes.extend_from_slice(data);
     std::fs::write(path, bytes).map_err(|source| MetaImageError::Io { file: path.display().to_string(), source })
+}
+
+/// A data file named in a header, beside it.
+fn beside(header: &Path, name: &str) -> Result<Vec<u8>, MetaImageError> {
+    let p: PathBuf = header.parent().unwrap_or(Path::new(".")).join(name);
+    std::fs::read(&p).map_err(|source| MetaImageError::Io { file: p.display().to_string(), source })
+}
+
+/// Up to one byte more than `expected` out of a decompressor (a longer stream is cut there).
+fn inflate(decoder: impl Read, expected: usize, file: &str, format: &str) -> Result<Vec<u8>, MetaImageError> {
+    let mut out = Vec::with_capacity(expected);
+    decoder
+        .take(expected as u64 + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| MetaImageError::Data { file: file.into(), what: format!("{format}: {e} (a truncated file?)") })?;
+    Ok(out)
+}
+
+/// The first `expected` bytes, or an error saying the file is shorter than `field` says.
+fn exactly(mut data: Vec<u8>, expected: usize, file: String, field: &str) -> Result<Vec<u8>, MetaImageError> {
+    if data.len() < expected {
+        return Err(MetaImageError::Data { file, what: format!("{} bytes, {field} needs {expected}: the file is truncated", data.len()) });
+    }
+    data.truncate(expected);
+    Ok(data)
 }
 
 /// A PLUS tracked sequence in NRRD, as PLUS's sequence writer makes it: `field: value` lines and
@@ -233,31 +237,17 @@ pub fn read_sequence_nrrd(path: &Path) -> Result<MetaImage, MetaImageError> {
         Some(name) if name.starts_with("LIST") || name.contains('%') => {
             return Err(field_err("data file", format!("{name}: one data file is read, not a list")));
         }
-        Some(name) => {
-            let p: PathBuf = path.parent().unwrap_or(Path::new(".")).join(name);
-            std::fs::read(&p).map_err(|source| MetaImageError::Io { file: p.display().to_string(), source })?
-        }
+        Some(name) => beside(path, name)?,
         None => bytes[data_at.ok_or_else(|| field_err("header", "no blank line ends it: the file is truncated".into()))?..].to_vec(),
     };
     let expected = dims[0] * dims[1] * dims[2];
     let data = match need("encoding")? {
         "raw" => raw,
-        "gz" | "gzip" => {
-            let mut out = Vec::with_capacity(expected);
-            // PLUS appends its frames to the stream, which may make several gzip members.
-            flate2::read::MultiGzDecoder::new(&raw[..])
-                .take(expected as u64 + 1)
-                .read_to_end(&mut out)
-                .map_err(|e| MetaImageError::Data { file: file.clone(), what: format!("gzip: {e} (a truncated file?)") })?;
-            out
-        }
+        // PLUS appends its frames to the stream, which may make several gzip members.
+        "gz" | "gzip" => inflate(flate2::read::MultiGzDecoder::new(&raw[..]), expected, &file, "gzip")?,
         other => return Err(field_err("encoding", format!("{other}: raw or gzip are read"))),
     };
-    if data.len() < expected {
-        return Err(MetaImageError::Data { file, what: format!("{} bytes, sizes need {expected}: the file is truncated", data.len()) });
-    }
-    let mut data = data;
-    data.truncate(expected);
+    let data = exactly(data, expected, file, "sizes")?;
     Ok(MetaImage { fields, dims, spacing: [1.0; 3], offset: [0.0; 3], data })
 }
 

@@ -19,27 +19,44 @@ use sonotrack_host::session::{session_frames, PoseSource};
 use sonotrack_shared::igtl;
 use sonotrack_shared::session::Session;
 
-#[test]
-fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
-    let dir = std::env::temp_dir().join(format!("sonotrack-live-{}", std::process::id()));
+/// A simulated session's US frames with their true poses and pixel spacing, and `live` started
+/// with `args` (and `--out DIR/live`) against a server in the test, connected to it.
+struct Live {
+    dir: std::path::PathBuf,
+    out: std::path::PathBuf,
+    sf: sonotrack_host::session::SessionFrames,
+    spacing: [f64; 2],
+    client: std::process::Child,
+    socket: std::net::TcpStream,
+}
+
+fn start_live(name: &str, config: SimConfig, args: &[&str]) -> Live {
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let input = dir.join("c.mcap");
-    simulate(&SimConfig::new(Pattern::C, 7, 3.0), &input, None).unwrap();
+    let input = dir.join("session.mcap");
+    simulate(&config, &input, None).unwrap();
     let session = Session::open(&input).unwrap();
     let spacing = session.calibration().unwrap().ultrasound.pixel_spacing_mm;
     let sf = session_frames(&session, PoseSource::GroundTruth).unwrap();
-    assert!(sf.pixels.len() > 80);
-
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = listener.local_addr().unwrap().port();
     let out = dir.join("live");
-    let mut client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
-        .args(["live", "--connect", &format!("127.0.0.1:{port}"), "--spacing", "0.3", "--out"])
+    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &format!("127.0.0.1:{port}"), "--spacing", "0.3"])
+        .args(args)
+        .arg("--out")
         .arg(&out)
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
-    let (mut socket, _) = listener.accept().unwrap();
+    let (socket, _) = listener.accept().unwrap();
+    Live { dir, out, sf, spacing, client, socket }
+}
+
+#[test]
+fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
+    let Live { dir, out, sf, spacing, mut client, mut socket } = start_live("stream", SimConfig::new(Pattern::C, 7, 3.0), &[]);
+    assert!(sf.pixels.len() > 80);
     let begun = Instant::now();
     let mut id = 0;
     for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
@@ -100,23 +117,8 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
 
 #[test]
 fn live_can_place_frames_by_their_image_to_reference_transform() {
-    let dir = std::env::temp_dir().join(format!("sonotrack-live-tf-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let input = dir.join("l.mcap");
-    simulate(&SimConfig::new(Pattern::Linear, 9, 2.0), &input, None).unwrap();
-    let session = Session::open(&input).unwrap();
-    let spacing = session.calibration().unwrap().ultrasound.pixel_spacing_mm;
-    let sf = session_frames(&session, PoseSource::GroundTruth).unwrap();
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let port = listener.local_addr().unwrap().port();
-    let out = dir.join("live");
-    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
-        .args(["live", "--connect", &format!("127.0.0.1:{port}"), "--spacing", "0.3", "--placement", "transform", "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (mut socket, _) = listener.accept().unwrap();
+    let Live { dir, out, sf, spacing, client, mut socket } =
+        start_live("transform", SimConfig::new(Pattern::Linear, 9, 2.0), &["--placement", "transform"]);
     let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
     for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
         let t = k as i64 * 33_333_333;
@@ -154,28 +156,12 @@ fn live_can_place_frames_by_their_image_to_reference_transform() {
 fn live_can_place_frames_by_the_serial_pose_link() {
     use serialport::SerialPort;
     use sonotrack_shared::wire::{encode, ImagePose, Message};
-    let dir = std::env::temp_dir().join(format!("sonotrack-live-serial-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let input = dir.join("l.mcap");
-    simulate(&SimConfig::new(Pattern::Linear, 11, 2.0), &input, None).unwrap();
-    let session = Session::open(&input).unwrap();
-    let spacing = session.calibration().unwrap().ultrasound.pixel_spacing_mm;
-    let sf = session_frames(&session, PoseSource::GroundTruth).unwrap();
-    // The holder's end of the serial link is a real pseudo-terminal; `live` opens the other end.
+    // The holder's end of the serial link is a real pseudo-terminal; `live` opens the other end
+    // before it connects.
     let (mut line, other_end) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     let port = other_end.name().expect("the pty's path");
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let tcp_port = listener.local_addr().unwrap().port();
-    let out = dir.join("live");
-    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
-        .args(["live", "--connect", &format!("127.0.0.1:{tcp_port}"), "--spacing", "0.3", "--placement", "serial", "--serial", &port])
-        .arg("--out")
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // `live` opens the serial port before it connects.
-    let (mut socket, _) = listener.accept().unwrap();
+    let Live { dir, out, sf, spacing, client, mut socket } =
+        start_live("serial", SimConfig::new(Pattern::Linear, 11, 2.0), &["--placement", "serial", "--serial", &port]);
     let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
     let (mut invalid, mut missing) = (0, 0);
     for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
