@@ -585,6 +585,11 @@ fn run_graph(args: &RunArgs) -> Result<bool, String> {
         let c = cfg.refine.take().unwrap_or_default();
         cfg.refine = Some(RefineConfig { models: models.clone(), ..c });
     }
+    // A model that cannot load would only show as a refine node dying over and over.
+    if let Some(r) = &cfg.refine {
+        let precision = if r.precision == "int8" { Precision::Int8 } else { Precision::F32 };
+        RefineModel::load(&r.models, precision).map_err(|e| format!("run: the refinement: {e}"))?;
+    }
     let calibration: PathBuf = match (&cfg.calibration, replay) {
         (Some(c), _) => c.clone(),
         (None, Some(r)) => r.to_path_buf(),

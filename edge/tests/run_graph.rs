@@ -254,9 +254,13 @@ fn run_names_what_it_cannot_start() {
     let out = Command::new(bin()).arg("run").arg("--config").arg(&cfg).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("edge.toml") && err.contains("cam_right"), "{err}");
-    // A recording folder that cannot be written stops the recorder loudly, naming it.
+    // Refinement models that are not there: named before any node starts.
     let input = dir.join("x.mcap");
     simulate(&SimConfig::new(Pattern::Linear, 3, 0.5), &input, None).unwrap();
+    let out = Command::new(bin()).arg("run").arg("--replay").arg(&input).args(["--refine", "/nonexistent-models"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("/nonexistent-models"), "{err}");
+    // A recording folder that cannot be written stops the recorder loudly, naming it.
     let out = Command::new(bin()).args(["recorder", "--dir", "/proc/sonotrack-rec", "--calibration"]).arg(&input).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("/proc/sonotrack-rec"), "{err}");
