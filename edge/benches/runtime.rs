@@ -10,7 +10,10 @@
 //! - bytes copied per frame after the shared-memory write, and what is serialised into outputs;
 //! - frames dropped per stream; the shared-memory footprint (/dev/shm, apparent and resident).
 //!
-//! `cargo bench -p sonotrack-edge --bench runtime -- [--session S.mcap] [--duration-s 30]`
+//! With `--refine DIR` the learned refinement runs in the graph (`run --refine`): the latency then
+//! includes its declared lag, and the latency goals are those without it plus the lag.
+//!
+//! `cargo bench -p sonotrack-edge --bench runtime -- [--session S.mcap] [--duration-s 30] [--refine models]`
 //! (without --session, simulates an S-shaped scan, seed 3, into the target directory first).
 //! Writes a latency plot to `--plot` (default out/bench/runtime_latency.png).
 
@@ -37,6 +40,9 @@ struct Args {
     duration_s: f64,
     #[arg(long, default_value = "out/bench/runtime_latency.png")]
     plot: PathBuf,
+    /// Run the learned refinement in the graph with the models in DIR.
+    #[arg(long, value_name = "DIR")]
+    refine: Option<PathBuf>,
     #[arg(long, hide = true)]
     bench: bool,
 }
@@ -122,7 +128,15 @@ fn main() {
     // Anchors, in this run.
     let floor_ms = loopback_floor_ms(frame_bytes + 200);
     let cpu0 = sonotrack_edge::supervisor::cpu_seconds_with_children();
-    let out = Command::new(bin).arg("process").arg(&session).arg("--out").arg(work.join("tracked.mcap")).output().unwrap();
+    // With the refinement, `process --refine`: the same work offline.
+    let out = Command::new(bin)
+        .arg("process")
+        .arg(&session)
+        .arg("--out")
+        .arg(work.join("tracked.mcap"))
+        .args(args.refine.iter().flat_map(|m| [std::ffi::OsStr::new("--refine"), m.as_os_str()]))
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let process_cpu_per_s = (sonotrack_edge::supervisor::cpu_seconds_with_children() - cpu0) / session_s;
 
@@ -134,6 +148,7 @@ fn main() {
         .arg(work.join("rec"))
         .args(["--speed", "1.0", "--igtl-port", "0", "--igtl-wait-clients", "1", "--run-dir"])
         .arg(work.join("nodes"))
+        .args(args.refine.iter().flat_map(|m| [std::ffi::OsStr::new("--refine"), m.as_os_str()]))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -182,8 +197,16 @@ fn main() {
     println!("runtime benchmark: {} ({session_s:.1} s), replayed at the recorded pace through `run`", session.display());
     println!("| figure | value | anchor (same run) | ratio | goal |");
     println!("|---|---|---|---|---|");
-    println!("| capture-to-pose latency at the socket, p50 | {p50:.2} ms | loopback delivery of a {frame_bytes} B message {floor_ms:.3} ms | {:.1} | <= 10 ms |", p50 / floor_ms);
-    println!("| capture-to-pose latency at the socket, p99 | {p99:.2} ms | | {:.1} | <= 25 ms |", p99 / floor_ms);
+    // With the refinement its declared lag comes on top of the goals.
+    let lag_ms =
+        summary["reports"].as_array().unwrap().iter().find(|r| r[0] == "refine").map_or(0.0, |r| r[1]["lag_ms"].as_f64().unwrap_or(0.0));
+    let goal = |ms: f64| if lag_ms > 0.0 { format!("<= {ms} ms + the refinement's lag {lag_ms:.0} ms") } else { format!("<= {ms} ms") };
+    println!(
+        "| capture-to-pose latency at the socket, p50 | {p50:.2} ms | loopback delivery of a {frame_bytes} B message {floor_ms:.3} ms | {:.1} | {} |",
+        p50 / floor_ms,
+        goal(10.0)
+    );
+    println!("| capture-to-pose latency at the socket, p99 | {p99:.2} ms | | {:.1} | {} |", p99 / floor_ms, goal(25.0));
     println!(
         "| CPU, all edge processes | {:.1} % of one core | `process` offline: {:.1} % of one core per session second | {:.2} | <= 60 % |",
         100.0 * cpu,
