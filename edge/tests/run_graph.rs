@@ -102,14 +102,49 @@ fn poses(s: &Session, topic: &str) -> HashMap<i64, nalgebra::Isometry3<f64>> {
     }
 }
 
+/// A simulated session in `dir` and `process` run on it with `args`: (input, tracked, recording folder).
+fn simulated_and_processed(dir: &Path, config: SimConfig, args: &[&str]) -> (PathBuf, PathBuf, PathBuf) {
+    let (input, tracked, rec) = (dir.join("input.mcap"), dir.join("tracked.mcap"), dir.join("rec"));
+    simulate(&config, &input, None).unwrap();
+    let out = Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&tracked).args(args).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    (input, tracked, rec)
+}
+
+/// The holder's end of the serial link: decodes every image pose until the links node has reported
+/// (it does when it has sent everything) and the line is quiet, or 40 s. `each` sees the line and
+/// the poses so far after every read.
+fn holder_poses(
+    holder: &mut serialport::TTYPort,
+    rx: &std::sync::mpsc::Receiver<(Instant, String)>,
+    mut each: impl FnMut(&mut serialport::TTYPort, usize),
+) -> Vec<sonotrack_shared::wire::ImagePose> {
+    use sonotrack_shared::wire::{FrameDecoder, Message};
+    let (mut decoder, mut received, mut buf) = (FrameDecoder::new(), Vec::new(), [0u8; 1024]);
+    let begun = Instant::now();
+    let mut links_done = false;
+    while begun.elapsed() < Duration::from_secs(40) {
+        match std::io::Read::read(holder, &mut buf) {
+            Ok(n) if n > 0 => {
+                for &b in &buf[..n] {
+                    if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
+                        received.push(p);
+                    }
+                }
+            }
+            _ if links_done => break,
+            _ => links_done = rx.try_iter().any(|(_, l)| l.contains("serial_poses_sent")),
+        }
+        each(holder, received.len());
+    }
+    received
+}
+
 #[test]
 fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp_dir("same");
-    let (input, tracked, rec) = (dir.join("z.mcap"), dir.join("z_tracked.mcap"), dir.join("rec"));
-    simulate(&SimConfig::new(Pattern::Zigzag, 21, 3.0), &input, None).unwrap();
-    let out = Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&tracked).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (input, tracked, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::Zigzag, 21, 3.0), &[]);
 
     let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--igtl-wait-clients", "1", "--speed", "1.0"]);
     let rx = lines(run.stderr.take().unwrap());
@@ -270,52 +305,29 @@ fn run_names_what_it_cannot_start() {
 #[test]
 fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording() {
     use serialport::SerialPort;
-    use sonotrack_shared::wire::{encode, EventKind, FrameDecoder, HolderEvent, Message};
+    use sonotrack_shared::wire::{encode, EventKind, HolderEvent, Message};
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp_dir("serial");
-    let (input, tracked, rec) = (dir.join("l.mcap"), dir.join("l_tracked.mcap"), dir.join("rec"));
-    simulate(&SimConfig::new(Pattern::Linear, 23, 4.0), &input, None).unwrap();
-    assert!(Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&tracked).output().unwrap().status.success());
+    let (input, tracked, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::Linear, 23, 4.0), &[]);
     let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     holder.set_timeout(Duration::from_millis(20)).unwrap();
     let port = slave.name().expect("the pty's path");
 
     let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--speed", "1.0", "--serial", &port]);
     let rx = lines(run.stderr.take().unwrap());
-    // The holder: decodes every pose; presses the button after 30 poses (recording stops) and
-    // after 60 (a new recording starts); a burst of line noise in between.
-    let mut decoder = FrameDecoder::new();
-    let mut received = Vec::new();
-    let mut buf = [0u8; 1024];
-    let begun = Instant::now();
+    // The holder presses the button after 30 poses (recording stops) and after 60 (a new
+    // recording starts); a burst of line noise in between.
     let mut pressed = 0;
-    let mut links_done = false;
-    while begun.elapsed() < Duration::from_secs(40) {
-        match std::io::Read::read(&mut holder, &mut buf) {
-            Ok(n) if n > 0 => {
-                for &b in &buf[..n] {
-                    if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
-                        received.push(p);
-                    }
-                }
-            }
-            _ => {
-                // The links node prints its report when it has sent everything.
-                if links_done {
-                    break;
-                }
-                links_done = rx.try_iter().any(|(_, l)| l.contains("serial_poses_sent"));
-            }
-        }
-        if pressed < 2 && received.len() > 30 * (pressed + 1) {
+    let received = holder_poses(&mut holder, &rx, |line, poses| {
+        if pressed < 2 && poses > 30 * (pressed + 1) {
             pressed += 1;
             let e = Message::HolderEvent(HolderEvent { sequence: pressed as u32, kind: EventKind::RecordButton });
-            std::io::Write::write_all(&mut holder, &encode(&e)).unwrap();
+            std::io::Write::write_all(line, &encode(&e)).unwrap();
             if pressed == 1 {
-                std::io::Write::write_all(&mut holder, &[0x13, 0x37, 0x00, 0x99]).unwrap();
+                std::io::Write::write_all(line, &[0x13, 0x37, 0x00, 0x99]).unwrap();
             }
         }
-    }
+    });
     let summary = finish(run);
     let links = reports(&summary, "links")[0];
     assert_eq!(links["holder_events"].as_u64(), Some(2), "{links}");
@@ -370,36 +382,16 @@ fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
 
 #[test]
 fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
-    use sonotrack_shared::wire::{FrameDecoder, Message};
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp_dir("refine");
-    let (input, refined, rec) = (dir.join("c.mcap"), dir.join("c_refined.mcap"), dir.join("rec"));
-    simulate(&SimConfig::new(Pattern::C, 47, 3.0), &input, None).unwrap();
-    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
-    let out = Command::new(bin()).arg("process").arg(&input).arg("--out").arg(&refined).arg("--refine").arg(&models).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models").display().to_string();
+    let (input, refined, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::C, 47, 3.0), &["--refine", &models]);
     let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     serialport::SerialPort::set_timeout(&mut holder, Duration::from_millis(20)).unwrap();
     let port = serialport::SerialPort::name(&slave).expect("the pty's path");
-    let models = models.display().to_string();
     let mut run = start_run(&input, &rec, &dir, &["--igtl-port", "0", "--speed", "1.0", "--serial", &port, "--refine", &models]);
     let rx = lines(run.stderr.take().unwrap());
-    let (mut decoder, mut received, mut buf) = (FrameDecoder::new(), Vec::new(), [0u8; 1024]);
-    let begun = Instant::now();
-    let mut links_done = false;
-    while begun.elapsed() < Duration::from_secs(40) {
-        match std::io::Read::read(&mut holder, &mut buf) {
-            Ok(n) if n > 0 => {
-                for &b in &buf[..n] {
-                    if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
-                        received.push(p);
-                    }
-                }
-            }
-            _ if links_done => break,
-            _ => links_done = rx.try_iter().any(|(_, l)| l.contains("serial_poses_sent")),
-        }
-    }
+    let received = holder_poses(&mut holder, &rx, |_, _| {});
     let summary = finish(run);
     let refine = reports(&summary, "refine")[0];
     let links = reports(&summary, "links")[0];

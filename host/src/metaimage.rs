@@ -256,6 +256,40 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_nrrd_sequence_that_is_not_one_is_named() {
+        let dir = std::env::temp_dir().join(format!("sonotrack-nrrd-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let header = |fields: &str| format!("NRRD0004\n# a comment\n{fields}Seq_Frame0000_Status:=OK\n\n");
+        let good = "type: unsigned char\ndimension: 3\nsizes: 4 3 2\nkinds: domain domain list\nencoding: raw\n";
+        let read = |name: &str, bytes: Vec<u8>| {
+            let p = dir.join(name);
+            std::fs::write(&p, bytes).unwrap();
+            read_sequence_nrrd(&p)
+        };
+        let mut ok = header(good).into_bytes();
+        ok.extend(0..24u8);
+        let seq = read("ok.seq.nrrd", ok).unwrap();
+        assert_eq!((seq.dims, seq.data.len(), seq.field("Seq_Frame0000_Status")), ([4, 3, 2], 24, Some("OK")));
+        let cases: [(&str, Vec<u8>, &str); 6] = [
+            ("garbage.seq.nrrd", b"\x89PNG not a NRRD at all".to_vec(), "magic"),
+            ("short.seq.nrrd", [header(&good.replace("unsigned char", "short")).into_bytes(), vec![0; 48]].concat(), "type"),
+            ("sizes.seq.nrrd", [header(&good.replace("sizes: 4 3 2", "sizes: 4 3")).into_bytes(), vec![0; 24]].concat(), "sizes"),
+            ("noenc.seq.nrrd", [header(&good.replace("encoding: raw\n", "")).into_bytes(), vec![0; 24]].concat(), "encoding"),
+            ("cut.seq.nrrd", [header(good).into_bytes(), vec![0; 23]].concat(), "truncated"),
+            (
+                "vector.seq.nrrd",
+                [header(&good.replace("domain domain list", "vector domain list")).into_bytes(), vec![0; 24]].concat(),
+                "kinds",
+            ),
+        ];
+        for (name, bytes, field) in cases {
+            let e = read(name, bytes).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains(field), "{name}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
     fn a_volume_written_reads_back_and_a_truncated_one_is_named() {
         let dir = std::env::temp_dir().join(format!("sonotrack-mha-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

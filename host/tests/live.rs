@@ -221,3 +221,21 @@ fn live_can_place_frames_by_the_serial_pose_link() {
     drop(other_end);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn live_names_a_serial_placement_it_cannot_take() {
+    let bin = env!("CARGO_BIN_EXE_sonotrack-host");
+    let out = std::env::temp_dir().join(format!("sonotrack-live-bad-{}", std::process::id()));
+    let run = |args: &[&str]| {
+        let o = Command::new(bin).args(["live", "--connect", "127.0.0.1:1", "--out"]).arg(&out).args(args).output().unwrap();
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let e = run(&["--placement", "serial"]);
+    assert!(e.contains("--serial"), "{e}");
+    let e = run(&["--placement", "image", "--serial", "/dev/ttyACM0"]);
+    assert!(e.contains("--placement serial"), "{e}");
+    let e = run(&["--placement", "serial", "--serial", "/dev/sonotrack-no-such-port"]);
+    assert!(e.contains("serial port /dev/sonotrack-no-such-port"), "{e}");
+    std::fs::remove_dir_all(&out).ok();
+}
