@@ -19,9 +19,9 @@ if [ ${#missing[@]} -gt 0 ]; then
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
 fi
 # The reference readers the tests check our files and streams with: MCAP, pyigtl (with crcmod
-# and numpy) as a real OpenIGTLink client, SimpleITK for volumes, onnxruntime for the models.
-python_packages=(mcap mcap-ros2-support pyigtl crcmod numpy SimpleITK onnxruntime==1.32.0)
-if ! python3 -c "import mcap, mcap_ros2, pyigtl, crcmod, numpy, SimpleITK, onnxruntime" 2>/dev/null; then
+# and numpy) as a real OpenIGTLink client, SimpleITK for volumes, onnxruntime for the models and onnx for the exact int8 reference.
+python_packages=(mcap mcap-ros2-support pyigtl crcmod numpy SimpleITK onnxruntime==1.32.0 onnx==1.23.2)
+if ! python3 -c "import mcap, mcap_ros2, pyigtl, crcmod, numpy, SimpleITK, onnxruntime, onnx" 2>/dev/null; then
     python3 -m pip install -q "${python_packages[@]}" 2>/dev/null \
         || python3 -m pip install -q --break-system-packages "${python_packages[@]}"
 fi

@@ -1,5 +1,7 @@
-//! The learned refinement with the shipped models (models/): tract's outputs equal
-//! onnxruntime's on the stored input vectors, for f32 and int8; `process --refine` on a
+//! The learned refinement with the shipped models (models/): tract's outputs on the stored input
+//! vectors equal onnxruntime's for f32 and those of an exact numpy evaluation of the int8
+//! arithmetic (hil_tests/tools/qlinear_reference.py) for int8, where onnxruntime itself is off on
+//! some CPUs (its deviation is printed); `process --refine` on a
 //! simulated session refines every frame it can (the first ones and those after a dropped frame
 //! too), passes the others through flagged with the reason, declares its lag, and comes out closer to the truth than the camera poses (the small
 //! version of `bench-refine`); a missing model is named.
@@ -24,56 +26,112 @@ fn vector(name: &str) -> Vec<f32> {
     read_npy_f32(&models().join("testdata").join(format!("{name}.npy"))).unwrap().1
 }
 
-/// onnxruntime's outputs for a model on stored inputs, run now through its Python API.
-fn onnxruntime(model: &Path, inputs: &[&str], outputs: &[&str], prefix: &str, out: &Path) -> Vec<Vec<f32>> {
+/// What a model gives on stored inputs according to one of the Python tools, run now.
+struct Expected {
+    outputs: Vec<Vec<f32>>,
+    /// Per value, how far a correct engine may be from it: the reference's bound for roundings
+    /// too close to a tie to be decided in float32 (zero for onnxruntime).
+    ambiguity: Vec<Vec<f32>>,
+    /// The reference's JSON summary line (null for onnxruntime).
+    summary: serde_json::Value,
+}
+
+/// `tool` is onnxruntime_run.py or qlinear_reference.py; both take `run MODEL OUT_DIR name=file.npy ...`.
+fn expected(tool: &str, flags: &[&str], model: &Path, inputs: &[&str], outputs: &[&str], prefix: &str, out: &Path) -> Expected {
     let mut cmd = Command::new("python3");
-    cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/onnxruntime_run.py")).arg("run").arg(model).arg(out);
+    cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools").join(tool)).arg("run").arg(model).arg(out).args(flags);
     for i in inputs {
         cmd.arg(format!("{i}={}", models().join("testdata").join(format!("{prefix}.{i}.npy")).display()));
     }
     let o = cmd.output().unwrap();
-    assert!(o.status.success(), "onnxruntime: {}", String::from_utf8_lossy(&o.stderr));
-    outputs.iter().map(|n| read_npy_f32(&out.join(format!("{n}.npy"))).unwrap().1).collect()
+    assert!(o.status.success(), "{tool}: {}", String::from_utf8_lossy(&o.stderr));
+    let read = |file: String| read_npy_f32(&out.join(file)).unwrap().1;
+    let values: Vec<Vec<f32>> = outputs.iter().map(|n| read(format!("{n}.npy"))).collect();
+    let ambiguity = outputs
+        .iter()
+        .zip(&values)
+        .map(|(n, v)| if out.join(format!("{n}.ambiguity.npy")).exists() { read(format!("{n}.ambiguity.npy")) } else { vec![0.0; v.len()] })
+        .collect();
+    let summary = String::from_utf8_lossy(&o.stdout).lines().last().and_then(|l| serde_json::from_str(l).ok()).unwrap_or_default();
+    Expected { outputs: values, ambiguity, summary }
 }
 
-/// The largest difference, and the largest magnitude in the reference.
-fn max_abs_diff(a: &[f32], b: &[f32]) -> (f32, f32) {
-    assert_eq!(a.len(), b.len());
-    let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
-    (d, b.iter().map(|x| x.abs()).fold(0.0, f32::max))
+/// Relative to the largest output value: the same arithmetic up to float32 summation order.
+/// Measured 1.8e-7 at most, for tract against onnxruntime (f32) and against the numpy reference
+/// (int8, where every quantized tensor inside tract equals the reference's), and for
+/// onnxruntime with exact int8 products against the reference.
+const TOLERANCE: f32 = 1e-4;
+
+/// `got` against `want` with per-value slack `ambiguity`: the largest difference, the largest
+/// magnitude in `want`, the largest slack, and how many values are off by more than they may be.
+fn compare(got: &[f32], want: &[f32], ambiguity: &[f32]) -> (f32, f32, f32, usize) {
+    assert_eq!(got.len(), want.len());
+    let scale = want.iter().map(|x| x.abs()).fold(0.0, f32::max);
+    let d = got.iter().zip(want).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max);
+    let off = got.iter().zip(want).zip(ambiguity).filter(|((x, y), a)| (*x - *y).abs() > TOLERANCE * scale.max(1e-3) + 1e-6 + *a).count();
+    (d, scale, ambiguity.iter().copied().fold(0.0, f32::max), off)
+}
+
+/// The CPU's SIMD features that decide which integer kernels onnxruntime runs.
+fn cpu_class() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |name: &str| info.lines().find(|l| l.starts_with(name)).and_then(|l| l.split_once(':')).map_or("", |(_, v)| v.trim());
+    let flags: Vec<&str> = field("flags").split_whitespace().collect();
+    let has: Vec<&str> = ["avx2", "avx512bw", "avx_vnni", "avx512_vnni", "amx_int8"].into_iter().filter(|f| flags.contains(f)).collect();
+    format!("{} ({})", field("model name"), if has.is_empty() { "no avx2".to_string() } else { has.join(", ") })
 }
 
 #[test]
-fn tract_equals_onnxruntime_on_stored_vectors() {
+fn tract_equals_the_references_on_stored_vectors() {
     let dir = std::env::temp_dir().join(format!("sonotrack-refine-ort-{}", std::process::id()));
     let us = vector("us_encoder.us");
     let tokens3 = vector("us_frame.tokens");
     let features = vector("refine_window.us_features");
     let cam = |n: &str| -> [f32; 96] { vector(&format!("refine_window.{n}")).try_into().unwrap() };
     let inputs = WindowInputs { cam_left: cam("cam_left"), cam_right: cam("cam_right"), cam_global: cam("cam_global") };
-    // Relative to the largest output value: the same arithmetic up to summation order, in int8
-    // too (both run the same integer kernels, QLinearConv and QLinearMatMul, with the same
-    // rounding; measured 1e-7 in both).
-    for (precision, tolerance) in [(Precision::F32, 1e-4f32), (Precision::Int8, 1e-4)] {
+    println!("CPU: {}", cpu_class());
+    for precision in [Precision::F32, Precision::Int8] {
         let mut model = RefineModel::load(&models(), precision).unwrap();
         let [enc, frame, win] = model_files(&models(), precision);
         let out = dir.join(precision.name());
-        let check = |name: &str, tract: &[f32], ort: &[f32]| {
-            let (d, scale) = max_abs_diff(tract, ort);
-            println!("{}: {name} max |tract - onnxruntime| {d:.2e} (values up to {scale:.3})", precision.name());
-            assert!(d <= tolerance * scale.max(1e-3) + 1e-6, "{}: {name} differs by {d} (values up to {scale})", precision.name());
+        let p = precision.name();
+        // f32: tract against onnxruntime. int8: against the exact reference, since onnxruntime's
+        // u8 x s8 kernels on x86-64 without VNNI add pairs of products in saturating int16
+        // (models/MODEL_CARD.md). Its results, default and with session.x64quantprecision (exact
+        // on AVX2 without VNNI, measured; on other CPU classes only documented), are printed as
+        // information: the engine the edge ships is tract, and the reference decides.
+        let graph = |file: &Path, inputs: &[&str], outputs: &[&str], prefix: &str| -> Expected {
+            let run =
+                |tool: &str, flags: &[&str], sub: &str| expected(tool, flags, file, inputs, outputs, prefix, &out.join(prefix).join(sub));
+            if precision == Precision::F32 {
+                return run("onnxruntime_run.py", &[], "onnxruntime");
+            }
+            let reference = run("qlinear_reference.py", &[], "reference");
+            println!("{p}: {prefix} reference {}", reference.summary);
+            let u8s8 = reference.summary["u8s8_products"].as_u64().unwrap();
+            for (flags, what) in [(&[][..], "onnxruntime"), (&["--x64quantprecision"][..], "onnxruntime --x64quantprecision")] {
+                let ort = run("onnxruntime_run.py", flags, what);
+                for (k, name) in outputs.iter().enumerate() {
+                    let (d, scale, _, off) = compare(&ort.outputs[k], &reference.outputs[k], &reference.ambiguity[k]);
+                    let n = reference.outputs[k].len();
+                    println!("{p}: {prefix} {name} max |{what} - reference| {d:.2e}, {off} of {n} values off (values up to {scale:.3}; {u8s8} u8 x s8 products; information)");
+                }
+            }
+            reference
         };
-        let ort = onnxruntime(&enc, &["us"], &["tokens"], "us_encoder", &out);
-        check("us_encoder", &model.encode(&us).unwrap(), &ort[0]);
-        let ort = onnxruntime(&frame, &["tokens"], &["features"], "us_frame", &out);
-        check("us_frame", &model.frame_features(&tokens3).unwrap(), &ort[0]);
-        let ort = onnxruntime(
-            &win,
-            &["us_features", "cam_left", "cam_right", "cam_global"],
-            &["residual", "cam_motion", "us_motion"],
-            "refine_window",
-            &out,
-        );
+        let against = if precision == Precision::F32 { "onnxruntime" } else { "reference" };
+        let check = |name: &str, got: &[f32], want: &Expected, k: usize| {
+            let (d, scale, slack, off) = compare(got, &want.outputs[k], &want.ambiguity[k]);
+            println!("{p}: {name} max |tract - {against}| {d:.2e} (values up to {scale:.3}, rounding slack up to {slack:.1e})");
+            assert!(off == 0, "{p}: {name} differs from the {against} by {d} (values up to {scale}) at {off} values");
+        };
+
+        let want = graph(&enc, &["us"], &["tokens"], "us_encoder");
+        check("us_encoder", &model.encode(&us).unwrap(), &want, 0);
+        let want = graph(&frame, &["tokens"], &["features"], "us_frame");
+        check("us_frame", &model.frame_features(&tokens3).unwrap(), &want, 0);
+        let want =
+            graph(&win, &["us_features", "cam_left", "cam_right", "cam_global"], &["residual", "cam_motion", "us_motion"], "refine_window");
         let flat = |rows: &[[f32; 6]]| rows.iter().flatten().copied().collect::<Vec<f32>>();
         // Twice, with another window between: each window starts from fresh recurrent state,
         // as in training, however many windows the model ran before it.
@@ -81,9 +139,9 @@ fn tract_equals_onnxruntime_on_stored_vectors() {
         other.cam_global.iter_mut().for_each(|v| *v *= -2.0);
         for run in ["first run", "after another window"] {
             let w = model.window(&features, &inputs).unwrap();
-            check(&format!("residual, {run}"), &flat(&w.residual), &ort[0]);
-            check(&format!("cam_motion, {run}"), &flat(&w.cam_motion), &ort[1]);
-            check(&format!("us_motion, {run}"), &flat(&w.us_motion), &ort[2]);
+            check(&format!("residual, {run}"), &flat(&w.residual), &want, 0);
+            check(&format!("cam_motion, {run}"), &flat(&w.cam_motion), &want, 1);
+            check(&format!("us_motion, {run}"), &flat(&w.us_motion), &want, 2);
             model.window(&features, &other).unwrap();
         }
     }
