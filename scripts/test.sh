@@ -8,6 +8,13 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/sonotrack-target}"
 cargo build --release -q -p sonotrack-shared --no-default-features
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-cargo test --release --workspace 2>&1 | tee "$log"
+# Every test binary runs even when one fails, so one failure does not hide the others.
+status=0
+cargo test --release --workspace --no-fail-fast 2>&1 | tee "$log" || status=$?
 # One closing line over every test binary (cargo prints one per binary, doc-tests last).
 awk '/^test result:/ { p += $4; f += $6 } END { printf "tests: %d passed, %d failed\n", p, f }' "$log"
+if [ "$status" -ne 0 ]; then
+    echo "failed test binaries (rerun each with cargo test --release ...):"
+    grep -E '^\s+`-p [^`]+`|error: test failed, to rerun pass' "$log" | sed 's/^/  /' || true
+fi
+exit "$status"

@@ -96,6 +96,17 @@ enum Command {
         #[arg(long)]
         write: Option<PathBuf>,
     },
+    /// How far a calibration is from a simulated holder's truth: focal lengths, principal
+    /// points, hand-eye, the image plane's points and the latency offsets (relative to the left
+    /// camera), the figures the toolkit's goals are stated in.
+    Accuracy {
+        /// The calibration to judge (calibration.toml, or a session with one attached).
+        #[arg(long)]
+        calibration: PathBuf,
+        /// The truth: a simulated session (its true_calibration.toml attachment) or a TOML file.
+        #[arg(long)]
+        truth: PathBuf,
+    },
     /// Camera intrinsics from still views of the board (a board sweep session, or a folder of
     /// images), by OpenCV's calibrateCamera; reports coverage, per-view RMS and parameter
     /// standard deviations, writes the camera block and ROS camera_info YAML.
@@ -153,6 +164,35 @@ fn load(file: &Path) -> Result<Calibration, String> {
     } else {
         Calibration::load(file).map_err(|e| e.to_string())
     }
+}
+
+/// The simulator's truth: a session's `true_calibration.toml` attachment, or a TOML file.
+fn load_truth(file: &Path) -> Result<Calibration, String> {
+    if !file.extension().is_some_and(|e| e == "mcap") {
+        return Calibration::load(file).map_err(|e| e.to_string());
+    }
+    let s = Session::open(file).map_err(|e| e.to_string())?;
+    let a = s
+        .attachment("true_calibration.toml")
+        .ok_or_else(|| format!("{}: no true_calibration.toml attached (only simulated sessions have one)", file.display()))?;
+    let text = String::from_utf8_lossy(&a.data);
+    Calibration::from_toml_str(&text, &format!("{} (true_calibration.toml)", file.display())).map_err(|e| e.to_string())
+}
+
+fn accuracy_cmd(calibration: &Path, truth: &Path) -> Result<(), String> {
+    let a = sonotrack_calibration::accuracy::compare(&load(calibration)?, &load_truth(truth)?);
+    for (name, c) in &a.cameras {
+        println!(
+            "{name}: fx {:+.4} %, fy {:+.4} %, cx {:+.3} px, cy {:+.3} px; hand-eye {:.4} deg, {:.4} mm",
+            c.fx_pct, c.fy_pct, c.cx_px, c.cy_px, c.hand_eye_deg, c.hand_eye_mm
+        );
+    }
+    println!("image to probe: point error mean {:.4} mm, max {:.4} mm", a.image_plane_mean_mm, a.image_plane_max_mm);
+    println!(
+        "latency (relative to cam_left): cam_right {:+.3} ms, us {:+.3} ms, tracker {:+.3} ms",
+        a.latency_ms[0], a.latency_ms[1], a.latency_ms[2]
+    );
+    Ok(())
 }
 
 fn show(file: &Path, write: Option<&Path>) -> Result<(), String> {
@@ -563,6 +603,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Show { file, write } => show(file, write.as_deref()),
+        Command::Accuracy { calibration, truth } => accuracy_cmd(calibration, truth),
         Command::Intrinsics { common, camera, images, model, max_views } => {
             intrinsics_cmd(common, *camera, images.as_deref(), *model, *max_views)
         }

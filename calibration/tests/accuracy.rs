@@ -8,6 +8,7 @@ mod common;
 use std::process::Command;
 
 use sonotrack_hil_tests::motion::Pattern;
+use sonotrack_hil_tests::realism::Realism;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
 
@@ -22,7 +23,7 @@ fn temp(name: &str) -> std::path::PathBuf {
 #[test]
 fn the_four_calibrations_meet_their_goals_on_a_simulated_holder() {
     let dir = temp("chain");
-    let s = common::sessions(&dir, &common::Scale { board_s: 24.0, target_s: 20.0, motion_s: 20.0 }, 41, false);
+    let s = common::sessions(&dir, &common::Scale { board_s: 24.0, target_s: 20.0, motion_s: 20.0 }, 41, false, &Realism::ideal());
     let (est, truth, log) = common::chain(BIN, &s, &dir);
     let rms = common::intrinsics_rms(&log);
     let a = sonotrack_calibration::accuracy::compare(&est, &truth);

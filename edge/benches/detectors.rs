@@ -21,7 +21,7 @@ use sonotrack_shared::session::{topics, Session};
 
 #[derive(Parser)]
 struct Args {
-    #[arg(long, default_value = "hil_tests/bench/v1.toml")]
+    #[arg(long, default_value = "hil_tests/bench/v2.toml")]
     set: PathBuf,
     /// Sessions of the set to read frames from.
     #[arg(long, default_value_t = 2)]

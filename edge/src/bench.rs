@@ -10,6 +10,9 @@ use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_T
 use sonotrack_shared::session::msgs::{PoseStamped, TagCorners};
 use sonotrack_shared::session::{topics, Session};
 
+/// The attachment in which the simulator keeps a holder's true calibration.
+const TRUE_CALIBRATION_ATTACHMENT: &str = "true_calibration.toml";
+
 use crate::fuse::SampledTrajectory;
 use crate::recording::{detect_session, us_captures, DetectTiming, DetectedFrames, DetectorChoice, RecordingError};
 use crate::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
@@ -96,11 +99,19 @@ pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorCho
     let result = track(&cfg, &frames, &us);
     let fuse_ms = begun.elapsed().as_secs_f64() * 1e3 / result.fused.len().max(1) as f64;
 
-    let gt_images: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> = session
-        .decode::<PoseStamped>(topics::GT_IMAGE_POSE)?
-        .into_iter()
-        .map(|(m, p)| (m.sequence, p.pose * cfg.centre_offset()))
-        .collect();
+    // The image centre is the same pixel for both, placed by each side's own pixel spacing:
+    // the truth's where the simulator attached it (a holder calibrated as estimated is off).
+    let truth_centre = match session.attachment(TRUE_CALIBRATION_ATTACHMENT) {
+        Some(a) => {
+            let text = String::from_utf8_lossy(&a.data);
+            let truth = Calibration::from_toml_str(&text, &format!("{} ({TRUE_CALIBRATION_ATTACHMENT})", session.file))
+                .map_err(|e| RecordingError::Content { file: session.file.clone(), what: e.to_string() })?;
+            TrackingConfig::from_calibration(&truth, 30.0).centre_offset()
+        }
+        None => cfg.centre_offset(),
+    };
+    let gt_images: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> =
+        session.decode::<PoseStamped>(topics::GT_IMAGE_POSE)?.into_iter().map(|(m, p)| (m.sequence, p.pose * truth_centre)).collect();
     let estimators = [
         image_poses(&cfg, &view_trajectory(&result.views[0]), &us),
         image_poses(&cfg, &view_trajectory(&result.views[1]), &us),

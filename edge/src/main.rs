@@ -255,7 +255,8 @@ enum Command {
     /// graphs plus one window) beside onnxruntime's on the same models and stored inputs
     /// (models/testdata), measured in the same run.
     BenchRefine {
-        #[arg(long)]
+        /// The benchmark set (v2: realistic sessions; v1: the ideal-world floor).
+        #[arg(long, default_value = "hil_tests/bench/v2.toml")]
         set: PathBuf,
         /// Folder of the set's sessions (default: the set's out_dir).
         #[arg(long)]
@@ -276,7 +277,8 @@ enum Command {
     /// set of simulated sessions, with the fused pose's error against its Cramer-Rao bound and
     /// the time per frame.
     BenchTracking {
-        #[arg(long)]
+        /// The benchmark set (v2: realistic sessions; v1: the ideal-world floor).
+        #[arg(long, default_value = "hil_tests/bench/v2.toml")]
         set: PathBuf,
         /// Folder of the set's sessions (default: the set's out_dir).
         #[arg(long)]

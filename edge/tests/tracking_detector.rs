@@ -21,7 +21,7 @@ fn corner_errors(samples: usize, sensor: SensorOptions) -> (Vec<f64>, Vec<f64>, 
         let name = ["left", "right"][cam];
         let mut det = TrackingDetector::new(world.calibration.board(), world.calibration.cameras[name].pinhole()).unwrap();
         for e in sched.cameras[cam].iter().step_by(30).take(3) {
-            let (frame, truth) = world.render_camera(e, &sensor);
+            let (frame, truth) = world.render_camera(e, &sensor).unwrap();
             let view = GrayView::packed(frame.width, frame.height, &frame.pixels).unwrap();
             // A prediction 1.5 mm and 0.3 deg off, as carrying the last poses forward gives.
             let t_board_cam = world.probe_at(e.exposure_start) * world.t_probe_cam[cam];
@@ -88,7 +88,7 @@ fn full_frame_search_finds_what_apriltag_3_finds() {
         let name = ["left", "right"][cam];
         let mut det = TrackingDetector::new(world.calibration.board(), world.calibration.cameras[name].pinhole()).unwrap();
         for e in sched.cameras[cam].iter().step_by(20).take(4) {
-            let (frame, truth) = world.render_camera(e, &SensorOptions::default());
+            let (frame, truth) = world.render_camera(e, &SensorOptions::default()).unwrap();
             let view = GrayView::packed(frame.width, frame.height, &frame.pixels).unwrap();
             let (ours, mode) = det.detect_tracked(&view, None).unwrap();
             assert_eq!(mode, SearchMode::FullFrame);

@@ -211,8 +211,8 @@ pub fn corner_projection_error(world: &World, events: &[CameraEvent], frozen: bo
             exposure_s: e.exposure_ns as f64 / crate::NS as f64,
             gain: e.gain,
         };
-        let frame = render_frame(&world.cameras[i], &world.rays[i], &world.t_probe_cam[i], probe, &scene, &exposure, &sensor, 1);
-        let tags = crate::camera::project_tags(&world.cameras[i], &world.t_probe_cam[i], probe, &scene, &exposure);
+        let frame = render_frame(&world.cameras[i], &world.rays[i], &world.t_probe_cam[i], probe, &scene, &exposure, &sensor, 1)?;
+        let tags = crate::camera::project_tags(&world.cameras[i], &world.rays[i].lens, &world.t_probe_cam[i], probe, &scene, &exposure);
         for tag in tags.iter().filter(|t| t.visible.iter().all(|v| *v)) {
             let inside =
                 tag.corners.iter().all(|&(u, v)| u > 8.0 && v > 8.0 && u < frame.width as f64 - 9.0 && v < frame.height as f64 - 9.0);

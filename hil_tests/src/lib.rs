@@ -10,16 +10,21 @@
 //! - [`phantom`], [`ultrasound`]: a forearm phantom imaged as B-mode with 3-D-consistent speckle;
 //! - [`schedule`]: when every device captures, stamps, drops and delivers its frames;
 //! - [`session`]: all of it rendered in parallel and written as one MCAP session;
+//! - [`realism`]: the error sources of a real scan (board print, webcam optics, clocks,
+//!   scanner and grabber), off in the ideal profile and on in the realistic one;
 //! - [`sweeps`]: the calibration sweeps (board views, a bead scan) and a holder built to tolerance;
+//! - [`holder`]: a holder calibrated once from its own simulated calibration recordings;
 //! - [`checks`]: measurements of the renders that do not reuse the renderer's own code;
 //! - [`bench`]: benchmark-set files (`hil_tests/bench/v1.toml`).
 
 pub mod bench;
 pub mod camera;
 pub mod checks;
+pub mod holder;
 pub mod motion;
 pub mod phantom;
 pub mod preview;
+pub mod realism;
 pub mod rig;
 pub mod rng;
 pub mod schedule;

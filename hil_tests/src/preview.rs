@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use opencv::core::{Mat, Point, Scalar, Vector};
 use plotters::prelude::*;
 
-use crate::camera::SensorOptions;
 use crate::schedule::Schedule;
 use crate::session::{World, SESSION_T0_NS};
 use crate::ultrasound::render_us;
@@ -32,11 +31,11 @@ fn write_png(path: &Path, img: &Mat) -> Result<(), PreviewError> {
 pub fn write_preview(world: &World, sched: &Schedule, dir: &Path) -> Result<Vec<PathBuf>, PreviewError> {
     std::fs::create_dir_all(dir).map_err(|source| PreviewError::Io { path: dir.display().to_string(), source })?;
     let mut written = Vec::new();
-    let sensor = SensorOptions { noise: world.config.sensor_noise, ..Default::default() };
+    let sensor = world.sensor();
     for (i, name) in ["cam_left", "cam_right"].iter().enumerate() {
         let mid = sched.cameras[i].len() / 2;
         let Some(e) = sched.cameras[i].iter().skip(mid).find(|e| !e.dropped) else { continue };
-        let (frame, tags) = world.render_camera(e, &sensor);
+        let (frame, tags) = world.render_camera(e, &sensor)?;
         let grey = Mat::new_rows_cols_with_data(frame.height as i32, frame.width as i32, &frame.pixels)?;
         let mut bgr = Mat::default();
         opencv::imgproc::cvt_color_def(&grey, &mut bgr, opencv::imgproc::COLOR_GRAY2BGR)?;
@@ -59,7 +58,10 @@ pub fn write_preview(world: &World, sched: &Schedule, dir: &Path) -> Result<Vec<
         written.push(path);
     }
     if let Some(e) = sched.us.iter().skip(sched.us.len() / 2).find(|e| !e.dropped) {
-        let f = render_us(&world.us, &world.image_at(e.capture), &world.phantom, world.us_content(), 0);
+        let mut f = render_us(&world.us, &world.image_at(e.capture), &world.phantom, world.us_content(), 0);
+        if let Some(a) = world.us_artefacts_at(e.capture) {
+            crate::ultrasound::apply_artefacts(&mut f, &a, world.us.width, world.us.height, world.us.spacing, 0);
+        }
         let (w, h) = (world.us.width as i32, world.us.height as i32);
         let grey = Mat::new_rows_cols_with_data(h, w, &f.pixels)?;
         let mask = Mat::new_rows_cols_with_data(h, w, &f.mask)?;

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::motion::Pattern;
+use crate::realism::{burst_dropped, level_at, normal_at, stepped_level, Realism};
 use crate::rig::DeviceTiming;
 use crate::rng::{hash, unit, Rng};
 use crate::NS;
@@ -40,6 +41,16 @@ pub struct SimConfig {
     /// The board sweep's largest tilt each way, degrees.
     #[serde(default = "default_sweep_tilt")]
     pub sweep_tilt_deg: f64,
+    /// The calibration attached instead of the design's: a holder's calibration as
+    /// `sonotrack-calib` estimated it.
+    #[serde(skip)]
+    pub attach_calibration: Option<sonotrack_shared::calibration::Calibration>,
+    /// Attach the holder's true calibration (one calibrated perfectly) instead of the design's.
+    #[serde(default)]
+    pub attach_truth: bool,
+    /// The error sources of a real scan (`realism`): none in the ideal profile.
+    #[serde(default)]
+    pub realism: Realism,
 }
 
 fn default_sweep_tilt() -> f64 {
@@ -64,7 +75,17 @@ impl SimConfig {
             holder_seed: None,
             latency_error_ms: [0.0; 4],
             sweep_tilt_deg: default_sweep_tilt(),
+            attach_calibration: None,
+            attach_truth: false,
+            realism: Realism::ideal(),
         }
+    }
+
+    /// The same session with the error sources of `realism` (its MJPEG quality among them).
+    pub fn with_realism(mut self, realism: Realism) -> Self {
+        self.jpeg_quality = realism.optics.as_ref().map_or(85, |o| o.jpeg_quality);
+        self.realism = realism;
+        self
     }
 }
 
@@ -122,24 +143,37 @@ fn dropped(seed: u64, stream: u64, k: u64, rate: f64) -> bool {
 pub fn plan(cfg: &SimConfig, timing: &DeviceTiming, t0: i64, line_time_ns: i64, height: u32) -> Schedule {
     let mut r = Rng::new(cfg.seed, 0x5343_4845);
     let end = t0 + (cfg.duration_s * NS as f64) as i64;
+    let clocks = cfg.realism.clocks.as_ref();
+    let optics = cfg.realism.optics.as_ref();
+    let nominal_exposure_ns = optics.map_or(10.0e6, |o| o.exposure_ms * 1e6);
+    let bursts = |stream: u64, frames: usize, fps: f64| {
+        clocks.map_or(vec![false; frames], |c| burst_dropped(cfg.seed, stream, frames, fps, c.bursts_per_min, c.burst_frames))
+    };
     let cameras = [0usize, 1].map(|cam| {
         // Free-running cameras: each its own phase and a slightly different crystal.
         let phase = r.range(0.0, 1.0 / cfg.cam_fps) * NS as f64;
         let ppm = r.range(-40.0, 40.0);
         let drift_phase = r.range(0.0, std::f64::consts::TAU);
         let period = NS as f64 / cfg.cam_fps * (1.0 + ppm * 1e-6);
+        let steps = optics.map(|o| stepped_level(cfg.seed, 0x4145_0000 + cam as u64, o.exposure_step_s, o.exposure_step, cfg.duration_s));
+        let frames = (cfg.duration_s * cfg.cam_fps).ceil() as usize + 2;
+        let burst = bursts(cam as u64, frames, cfg.cam_fps);
         let mut out = Vec::new();
         for k in 0.. {
-            let start = t0 + (phase + k as f64 * period) as i64;
+            let irregular = clocks.map_or(0.0, |c| c.interval_jitter_ns as f64 * normal_at(&[cfg.seed, 0x4956, cam as u64, k]));
+            let start = t0 + (phase + k as f64 * period + irregular) as i64;
             if start >= end {
                 break;
             }
             let t = (start - t0) as f64 / NS as f64;
-            // Auto-exposure follows the light slowly.
-            let exposure_ns = (10.0e6 * (1.0 + 0.15 * (std::f64::consts::TAU * t / 17.0 + drift_phase).sin())) as i64;
+            // Auto-exposure follows the light slowly, and a webcam's steps now and then.
+            let ae = 1.0 + 0.15 * (std::f64::consts::TAU * t / 17.0 + drift_phase).sin();
+            let exposure_ns = (nominal_exposure_ns * ae) as i64;
             let light = 1.0 + 0.05 * (std::f64::consts::TAU * t / 41.0 + 2.0 * drift_phase).sin();
-            let gain = exposure_ns as f64 / 10.0e6 * light;
+            let step = steps.as_ref().map_or(1.0, |s| level_at(s, t));
+            let gain = exposure_ns as f64 / nominal_exposure_ns * light * step;
             let jitter = timing.cam_stamp_jitter_ns as f64 * r.normal();
+            let extra_jitter = clocks.map_or(0.0, |c| c.stamp_jitter_ns as f64 * normal_at(&[cfg.seed, 0x534a, cam as u64, k]));
             let readout_end = start + line_time_ns * (height as i64 - 1) + exposure_ns;
             out.push(CameraEvent {
                 camera: cam,
@@ -147,15 +181,16 @@ pub fn plan(cfg: &SimConfig, timing: &DeviceTiming, t0: i64, line_time_ns: i64, 
                 exposure_start: start,
                 exposure_ns,
                 gain,
-                stamp: start + timing.cam_stamp_offset_ns[cam] + jitter as i64,
+                stamp: start + timing.cam_stamp_offset_ns[cam] + jitter as i64 + extra_jitter as i64,
                 log_time: readout_end + timing.cam_delivery_ns + (1.0e6 * r.normal().abs()) as i64,
-                dropped: dropped(cfg.seed, cam as u64, k, cfg.drop_rate),
+                dropped: dropped(cfg.seed, cam as u64, k, cfg.drop_rate) || burst.get(k as usize).copied().unwrap_or(false),
             });
         }
         out
     });
     let us_phase = r.range(0.0, 1.0 / cfg.us_fps) * NS as f64;
     let us_period = NS as f64 / cfg.us_fps * (1.0 + r.range(-50.0, 50.0) * 1e-6);
+    let us_burst = bursts(2, (cfg.duration_s * cfg.us_fps).ceil() as usize + 2, cfg.us_fps);
     let mut us = Vec::new();
     for k in 0.. {
         let capture = t0 + (us_phase + k as f64 * us_period) as i64;
@@ -163,7 +198,8 @@ pub fn plan(cfg: &SimConfig, timing: &DeviceTiming, t0: i64, line_time_ns: i64, 
             break;
         }
         let stamp = capture + timing.us_latency_ns + (timing.us_jitter_ns as f64 * r.normal()) as i64;
-        us.push(UsEvent { sequence: k as u32, capture, stamp, log_time: stamp + 300_000, dropped: dropped(cfg.seed, 2, k, cfg.drop_rate) });
+        let lost = dropped(cfg.seed, 2, k, cfg.drop_rate) || us_burst.get(k as usize).copied().unwrap_or(false);
+        us.push(UsEvent { sequence: k as u32, capture, stamp, log_time: stamp + 300_000, dropped: lost });
     }
     let tr_phase = r.range(0.0, 1.0 / cfg.tracker_hz) * NS as f64;
     let mut tracker = Vec::new();

@@ -16,15 +16,16 @@ use sonotrack_shared::se3::from_report_vector;
 use sonotrack_shared::session::msgs::*;
 use sonotrack_shared::session::{topics, SessionError, SessionWriter, CALIBRATION_ATTACHMENT};
 
-use crate::camera::{project_tags, render_frame, Exposure, Hand, ProjectedTag, RayMap, Scene, SensorOptions};
+use crate::camera::{project_tags, render_frame, Exposure, Hand, Lens, Light, ProjectedTag, RayMap, Scene, SensorOptions};
 use crate::motion::{Pattern, Trajectory};
 use crate::phantom::Phantom;
+use crate::realism::{event_times, grabber_scale_of, level_at, prism_of, stepped_level, PrintedBoard, UsRealism};
 use crate::rig::{true_calibration, DeviceTiming};
 use crate::rng::{hash, normal_from};
 use crate::schedule::{plan, CameraEvent, Schedule, SimConfig, TrackerEvent, UsEvent};
 use crate::sweeps;
 use crate::tags::{TagBitmaps, TagError};
-use crate::ultrasound::{render_us, Content, UsModel};
+use crate::ultrasound::{apply_artefacts, render_us, Content, UsArtefacts, UsModel};
 use crate::NS;
 use sonotrack_shared::camera::PinholeCamera;
 
@@ -68,6 +69,24 @@ pub struct World {
     pub us: UsModel,
     /// Where the optical tracker stands.
     pub t_tracker_board: Isometry3<f64>,
+    /// The board as printed and laid down (exact in the ideal profile).
+    pub printed: PrintedBoard,
+    /// The room's lamp (realistic optics only).
+    pub light: Option<Light>,
+    /// The scanner's and grabber's artefacts over the session (realistic ultrasound only).
+    pub us_artefacts: Option<UsTimeline>,
+}
+
+/// When the realistic scanner's artefacts happen in one session.
+pub struct UsTimeline {
+    pub settings: UsRealism,
+    /// Contact losses: start, end (s since the session start), side, share of the array.
+    pub contact_losses: Vec<(f64, f64, bool, f64)>,
+    /// The operator's gain steps (level 1 at the start; `gain_change_db` per unit of 0.5).
+    pub gain_steps: Vec<(f64, f64)>,
+    /// The probe's pressure: two slow waves (period s, phase).
+    pub pressure: [(f64, f64); 2],
+    pub grabber_scale: (f64, f64),
 }
 
 impl World {
@@ -84,7 +103,11 @@ impl World {
         let timing = DeviceTiming::default();
         let design = true_calibration(&timing);
         let calibration = config.holder_seed.map_or_else(|| design.clone(), |s| sweeps::perturbed_holder(&design, s));
-        let mut attached = design;
+        let mut attached = match (&config.attach_calibration, config.attach_truth) {
+            (Some(c), _) => c.clone(),
+            (None, true) => calibration.clone(),
+            (None, false) => design,
+        };
         let late = config.latency_error_ms.map(|ms| (ms * 1e6).round() as i64);
         let l = &mut attached.latency_ns;
         (l.cam_left, l.cam_right, l.us, l.tracker) = (l.cam_left - late[0], l.cam_right - late[1], l.us - late[2], l.tracker - late[3]);
@@ -109,7 +132,56 @@ impl World {
         let cam = |n: &str| calibration.cameras[n].pinhole();
         let cameras = [cam("left"), cam("right")];
         let t_probe_cam = ["left", "right"].map(|n| calibration.cameras[n].t_probe_cam.to_pose());
-        let (rays_l, rays_r) = rayon::join(|| RayMap::new(&cameras[0], config.samples), || RayMap::new(&cameras[1], config.samples));
+        let realism = &config.realism;
+        // What belongs to the clinic (the holder, its board, its grabber) is drawn from the
+        // holder's seed; how the sheet lies today and the room, from the session's.
+        let clinic_seed = config.holder_seed.unwrap_or(config.seed);
+        let lenses = [0, 1].map(|i| {
+            realism.optics.as_ref().map_or_else(Lens::default, |o| Lens {
+                prism: prism_of(clinic_seed, i, o.prism),
+                focus_mm: o.focus_mm,
+                aperture_mm: o.aperture_mm,
+                blur_px: o.lens_blur_px,
+            })
+        });
+        let (rays_l, rays_r) =
+            rayon::join(|| RayMap::new(&cameras[0], config.samples, &lenses[0]), || RayMap::new(&cameras[1], config.samples, &lenses[1]));
+        let printed = realism.board.as_ref().map_or_else(
+            || PrintedBoard::exact(calibration.board()),
+            |p| PrintedBoard::new(calibration.board(), p, clinic_seed, config.seed),
+        );
+        let light = realism.optics.as_ref().map(|o| {
+            let mut r = crate::rng::Rng::new(config.seed, 0x4c41_4d50);
+            let (ex, ey) = calibration.board().extent_mm();
+            Light {
+                position: nalgebra::Point3::new(
+                    ex / 2.0 + r.range(-250.0, 250.0),
+                    ey / 2.0 + r.range(-250.0, 250.0),
+                    -r.range(1200.0, 1800.0),
+                ),
+                glare: o.glare,
+                lobe_rad: o.glare_lobe_deg.to_radians(),
+                shadow: o.shadow,
+                penumbra_mm: 12.0,
+            }
+        });
+        let us_artefacts = realism.ultrasound.as_ref().map(|u| {
+            let mut r = crate::rng::Rng::new(config.seed, 0x5553_4152);
+            let contact_losses = event_times(config.seed, 0x434f_4e54, u.contact_loss_s, config.duration_s)
+                .into_iter()
+                .map(|t| (t, t + r.range(0.4, 1.5), r.uniform() < 0.5, r.range(0.3, 1.0) * u.contact_loss_width))
+                .collect();
+            UsTimeline {
+                settings: u.clone(),
+                contact_losses,
+                gain_steps: stepped_level(config.seed, 0x4741_494e, u.gain_change_s, 0.5, config.duration_s),
+                pressure: [
+                    (r.range(5.0, 9.0), r.range(0.0, std::f64::consts::TAU)),
+                    (r.range(1.5, 3.0), r.range(0.0, std::f64::consts::TAU)),
+                ],
+                grabber_scale: grabber_scale_of(clinic_seed, u.grabber_scale),
+            }
+        });
         let u = &calibration.ultrasound;
         let us = UsModel::new(u.output_width as usize, u.output_height as usize, u.pixel_spacing_mm, phantom.texture_seed ^ 0x5553);
         Ok(World {
@@ -127,6 +199,9 @@ impl World {
             rays: [rays_l, rays_r],
             us,
             t_tracker_board: from_report_vector(&[150.0, -420.0, 1650.0, 165.0, 12.0, 35.0]),
+            printed,
+            light,
+            us_artefacts,
         })
     }
 
@@ -136,7 +211,44 @@ impl World {
     }
 
     pub fn scene(&self) -> Scene<'_> {
-        Scene { board: self.calibration.board(), tags: &self.tags, phantom: &self.phantom, hand: self.config.hand.then(Hand::default) }
+        Scene {
+            board: &self.printed,
+            tags: &self.tags,
+            phantom: &self.phantom,
+            hand: self.config.hand.then(Hand::default),
+            light: self.light.clone(),
+        }
+    }
+
+    /// The sensor as this session's light leaves it.
+    pub fn sensor(&self) -> SensorOptions {
+        let light = self.config.realism.optics.as_ref().map_or(1.0, |o| o.light);
+        SensorOptions { noise: self.config.sensor_noise, light, ..Default::default() }
+    }
+
+    /// The scanner's and grabber's artefacts on the B-mode frame captured at `t` (monotonic ns);
+    /// `None` in the ideal profile. A water bath has no tissue to press, no skin to lose nor a
+    /// reason to change gain: only the grabber's own (scale, interlace) apply there.
+    pub fn us_artefacts_at(&self, t: i64) -> Option<UsArtefacts> {
+        let tl = self.us_artefacts.as_ref()?;
+        let s = (t - SESSION_T0_NS) as f64 / NS as f64;
+        let interlace_shift_px = tl.settings.interlace.then(|| {
+            // Where the tissue at the odd field's image centre lies in the even field's image
+            // (in-plane part): the fields are 1/60 s apart, centred on the capture time.
+            let [sx, sy] = self.us.spacing;
+            let centre = nalgebra::Point3::new(self.us.width as f64 * sx / 2.0, self.us.height as f64 * sy / 2.0, 0.0);
+            let (odd, even) = (self.image_at(t - NS / 120), self.image_at(t + NS / 120));
+            let q = even.inverse() * (odd * centre);
+            ((q.x - centre.x) / sx, (q.y - centre.y) / sy)
+        });
+        let mut a = UsArtefacts { scale: tl.grabber_scale, interlace_shift_px, ..Default::default() };
+        if self.us_content() == Content::Anatomy {
+            let p = tl.pressure.iter().map(|(period, phase)| (std::f64::consts::TAU * s / period + phase).sin()).sum::<f64>();
+            a.compression = tl.settings.compression * (0.5 + 0.25 * p).clamp(0.0, 1.0);
+            a.contact_lost = tl.contact_losses.iter().find(|c| c.0 <= s && s < c.1).map(|c| (c.2, c.3));
+            a.gain_db = tl.settings.gain_change_db * (level_at(&tl.gain_steps, s) - 1.0) / 0.5;
+        }
+        Some(a)
     }
 
     fn exposure(&self, e: &CameraEvent) -> Exposure {
@@ -149,15 +261,19 @@ impl World {
     }
 
     /// Renders one camera frame (grey, before compression) and its true tag corners.
-    pub fn render_camera(&self, e: &CameraEvent, sensor: &SensorOptions) -> (crate::camera::Frame, Vec<ProjectedTag>) {
+    pub fn render_camera(
+        &self,
+        e: &CameraEvent,
+        sensor: &SensorOptions,
+    ) -> Result<(crate::camera::Frame, Vec<ProjectedTag>), opencv::Error> {
         let i = e.camera;
         let probe = |t: f64| self.trajectory.pose_at(t);
         let scene = self.scene();
         let exposure = self.exposure(e);
         let seed = hash(&[self.config.seed, 0xca, i as u64, e.sequence as u64]);
-        let frame = render_frame(&self.cameras[i], &self.rays[i], &self.t_probe_cam[i], &probe, &scene, &exposure, sensor, seed);
-        let tags = project_tags(&self.cameras[i], &self.t_probe_cam[i], &probe, &scene, &exposure);
-        (frame, tags)
+        let frame = render_frame(&self.cameras[i], &self.rays[i], &self.t_probe_cam[i], &probe, &scene, &exposure, sensor, seed)?;
+        let tags = project_tags(&self.cameras[i], &self.rays[i].lens, &self.t_probe_cam[i], &probe, &scene, &exposure);
+        Ok((frame, tags))
     }
 
     /// What the probe images: the arm in a scan, the water bath (and bead) in a calibration sweep.
@@ -274,7 +390,7 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
     let cal = &w.attached;
     Ok(match job {
         Job::Cam(e) => {
-            let (frame, tags) = w.render_camera(e, sensor);
+            let (frame, tags) = w.render_camera(e, sensor)?;
             let jpeg = encode_jpeg(&frame.pixels, frame.width, frame.height, w.config.jpeg_quality)?;
             let offset = [cal.latency_ns.cam_left, cal.latency_ns.cam_right][e.camera];
             let stamp = e.stamp - offset;
@@ -306,7 +422,10 @@ fn render_job(w: &World, job: &Job, sensor: &SensorOptions) -> Result<Vec<Timed>
         Job::Us(e) => {
             let t_board_image = w.image_at(e.capture);
             let seed = hash(&[w.config.seed, 0x05, e.sequence as u64]);
-            let f = render_us(&w.us, &t_board_image, &w.phantom, w.us_content(), seed);
+            let mut f = render_us(&w.us, &t_board_image, &w.phantom, w.us_content(), seed);
+            if let Some(a) = w.us_artefacts_at(e.capture) {
+                apply_artefacts(&mut f, &a, w.us.width, w.us.height, w.us.spacing, seed);
+            }
             let stamp = e.stamp - cal.latency_ns.us;
             let (width, height) = (w.us.width as u32, w.us.height as u32);
             let at = |out| Timed { log_time: e.log_time, publish_time: e.stamp, sequence: Some(e.sequence), out };
@@ -429,7 +548,7 @@ pub fn simulate(config: &SimConfig, out: &Path, progress: Option<&ProgressBar>) 
     let phantom_doc = TextDocument { header: Header::new(SESSION_T0_NS, "board"), format: "toml".into(), text: world.phantom.to_toml() };
     wr.write(topics::GT_PHANTOM, &phantom_doc, SESSION_T0_NS, SESSION_T0_NS, None)?;
 
-    let sensor = SensorOptions { noise: config.sensor_noise, ..Default::default() };
+    let sensor = world.sensor();
     // Ground truth is logged up to ~150 ms before the frame it belongs to arrives; hold written
     // messages back that long so the file stays in log-time order.
     const LEAD_NS: i64 = 200_000_000;

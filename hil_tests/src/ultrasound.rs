@@ -294,6 +294,83 @@ pub fn render_us(m: &UsModel, t_board_image: &Isometry3<f64>, phantom: &Phantom,
     UsFrame { pixels, mask, envelope }
 }
 
+/// What a real scanner, its operator and the frame grabber do to one B-mode frame after it is
+/// formed (the realistic profile): each field at its value for this frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct UsArtefacts {
+    /// Axial strain at the skin (fraction), fading with depth over 10 mm: tissue pressed by the probe.
+    pub compression: f64,
+    /// Lost skin contact: the side (`true` for the first columns) and the share of the array.
+    pub contact_lost: Option<(bool, f64)>,
+    /// The operator's gain relative to the start, dB.
+    pub gain_db: f64,
+    /// The grabber's rescaling per axis (1 exact).
+    pub scale: (f64, f64),
+    /// Interlaced capture: the two fields are 1/60 s apart, the even one half a field after the
+    /// frame's capture time and the odd one half a field before it (so the frame's content is,
+    /// on average, at its capture time). The shift of the image from the odd field to the even
+    /// one, px.
+    pub interlace_shift_px: Option<(f64, f64)>,
+}
+
+/// Applies `a` to a formed frame: the geometric ones (compression, grabber scale, interlace)
+/// resample the image bilinearly and the mask by nearest pixel; contact loss and gain act on
+/// the log-compressed levels, as they do on the scanner's display.
+pub fn apply_artefacts(f: &mut UsFrame, a: &UsArtefacts, width: usize, height: usize, spacing: [f64; 2], noise_seed: u64) {
+    let depth_l_mm = 10.0;
+    let warps = a.compression != 0.0 || a.scale != (1.0, 1.0) || a.interlace_shift_px.is_some();
+    if warps {
+        let src = std::mem::take(&mut f.pixels);
+        let src_mask = std::mem::take(&mut f.mask);
+        let mut pixels = vec![0u8; width * height];
+        let mut mask = vec![0u8; width * height];
+        for r in 0..height {
+            for c in 0..width {
+                let (mut x, mut y) = (c as f64 * a.scale.0, r as f64 * a.scale.1);
+                // Tissue at depth y' shows at y' - u(y'), u the compression's displacement; to
+                // first order the pixel at y shows the tissue at y + u(y).
+                let y_mm = y * spacing[1];
+                y += a.compression * depth_l_mm * (1.0 - (-y_mm / depth_l_mm).exp()) / spacing[1];
+                if let Some((dx, dy)) = a.interlace_shift_px {
+                    let half = if r % 2 == 1 { 0.5 } else { -0.5 };
+                    x += half * dx;
+                    y += half * dy;
+                }
+                let (x0, y0) = (x.floor(), y.floor());
+                let (tx, ty) = (x - x0, y - y0);
+                let at = |xx: f64, yy: f64| {
+                    let (xi, yi) = (xx.clamp(0.0, width as f64 - 1.0) as usize, yy.clamp(0.0, height as f64 - 1.0) as usize);
+                    src[yi * width + xi] as f64
+                };
+                let v = (at(x0, y0) * (1.0 - tx) + at(x0 + 1.0, y0) * tx) * (1.0 - ty)
+                    + (at(x0, y0 + 1.0) * (1.0 - tx) + at(x0 + 1.0, y0 + 1.0) * tx) * ty;
+                let inside = x >= -0.5 && y >= -0.5 && x <= width as f64 - 0.5 && y <= height as f64 - 0.5;
+                let i = r * width + c;
+                pixels[i] = if inside { v.round().clamp(0.0, 255.0) as u8 } else { 0 };
+                let (xn, yn) = (x.round().clamp(0.0, width as f64 - 1.0) as usize, y.round().clamp(0.0, height as f64 - 1.0) as usize);
+                mask[i] = if inside { src_mask[yn * width + xn] } else { 0 };
+            }
+        }
+        f.pixels = pixels;
+        f.mask = mask;
+    }
+    let offset = 255.0 * a.gain_db / 45.0;
+    for r in 0..height {
+        for c in 0..width {
+            let i = r * width + c;
+            let mut v = f.pixels[i] as f64 + offset;
+            if let Some((first, share)) = a.contact_lost {
+                // Columns off the skin see only a faint ringing near the face, over a soft edge.
+                let from_side = if first { c as f64 } else { (width - 1 - c) as f64 } / width as f64;
+                let lost = ((share - from_side) / 0.04).clamp(0.0, 1.0);
+                let ring = 18.0 * (-(r as f64 * spacing[1]) / 2.0).exp() * (1.0 + 0.3 * approx_normal(hash(&[noise_seed, i as u64, 7])));
+                v = v * (1.0 - lost) + ring.max(0.0) * lost;
+            }
+            f.pixels[i] = v.round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
 /// 45 dB of dynamic range onto 0..255, mean muscle at about 100.
 fn log_compress(env: f64) -> u8 {
     let db = 20.0 * env.max(1e-6).log10();

@@ -12,6 +12,20 @@ pub struct BenchSession {
     /// Scan pattern name (`linear`, `c`, `s`, `zigzag`, `backforth`).
     pub pattern: String,
     pub seed: u64,
+    /// The holder (by its seed, listed under `[[holder]]`) the session is scanned with; its
+    /// estimated calibration is attached. None: the design holder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holder: Option<u64>,
+    /// This session's length, s, when it differs from the set's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
+}
+
+/// A probe holder built to tolerance, calibrated once from its own calibration recordings.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BenchHolder {
+    pub seed: u64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -21,8 +35,17 @@ pub struct BenchSet {
     pub duration_s: f64,
     /// Where the sessions live, relative to the set file.
     pub out_dir: String,
+    /// The simulator's profile: `ideal` (the floor) or `realistic`.
+    #[serde(default = "ideal")]
+    pub profile: String,
+    #[serde(default, rename = "holder")]
+    pub holders: Vec<BenchHolder>,
     #[serde(rename = "session")]
     pub sessions: Vec<BenchSession>,
+}
+
+fn ideal() -> String {
+    "ideal".into()
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -36,6 +59,9 @@ pub enum BenchError {
 /// The scan patterns a set may name.
 pub const PATTERNS: [&str; 5] = ["linear", "c", "s", "zigzag", "backforth"];
 
+/// The simulator profiles a set may name.
+pub const PROFILES: [&str; 2] = ["ideal", "realistic"];
+
 impl BenchSet {
     pub fn load(path: &Path) -> Result<Self, BenchError> {
         let file = path.display().to_string();
@@ -48,8 +74,17 @@ impl BenchSet {
         if set.duration_s.is_nan() || set.duration_s <= 0.0 {
             return bad(format!("duration_s = {}: expected > 0", set.duration_s));
         }
+        if !PROFILES.contains(&set.profile.as_str()) {
+            return bad(format!("profile {:?}: expected one of {PROFILES:?}", set.profile));
+        }
         let mut seen = std::collections::HashSet::new();
         for s in &set.sessions {
+            if let Some(h) = s.holder.filter(|h| !set.holders.iter().any(|x| x.seed == *h)) {
+                return bad(format!("session {} seed {}: holder {h} is not listed under [[holder]]", s.pattern, s.seed));
+            }
+            if let Some(d) = s.duration_s.filter(|d| d.is_nan() || *d <= 0.0) {
+                return bad(format!("session {} seed {}: duration_s = {d}: expected > 0", s.pattern, s.seed));
+            }
             if !PATTERNS.contains(&s.pattern.as_str()) {
                 return bad(format!("session pattern {:?}: expected one of {PATTERNS:?}", s.pattern));
             }
@@ -58,6 +93,11 @@ impl BenchSet {
             }
         }
         Ok(set)
+    }
+
+    /// A session's length, s.
+    pub fn duration_of(&self, s: &BenchSession) -> f64 {
+        s.duration_s.unwrap_or(self.duration_s)
     }
 
     /// File name of a session of the set.

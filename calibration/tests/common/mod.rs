@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use sonotrack_calibration::accuracy::Accuracy;
-use sonotrack_hil_tests::motion::Pattern;
-use sonotrack_hil_tests::schedule::SimConfig;
+use sonotrack_hil_tests::holder::HolderPlan;
+use sonotrack_hil_tests::realism::{Realism, Source};
 use sonotrack_hil_tests::session::{simulate, TRUE_CALIBRATION_ATTACHMENT};
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::session::Session;
@@ -20,21 +20,17 @@ pub struct Scale {
 }
 
 pub const HOLDER_SEED: u64 = 5;
-pub const LATENCY_ERROR_MS: [f64; 4] = [0.0, 12.5, -23.0, 31.0];
 
-/// Writes the three sessions into `dir` (kept if they exist and `reuse`).
-pub fn sessions(dir: &Path, scale: &Scale, seed: u64, reuse: bool) -> [PathBuf; 3] {
+/// Writes the three sessions into `dir` (kept if they exist and `reuse`), rendered with the
+/// error sources of `realism` (its calibration source does not apply: this is the calibration).
+pub fn sessions(dir: &Path, scale: &Scale, seed: u64, reuse: bool, realism: &Realism) -> [PathBuf; 3] {
     std::fs::create_dir_all(dir).unwrap();
-    let mut board = SimConfig::new(Pattern::BoardSweep, seed, scale.board_s);
-    board.cam_fps = 15.0;
-    let mut target = SimConfig::new(Pattern::TargetScan, seed + 1, scale.target_s);
-    target.cam_fps = 15.0;
-    target.samples = 1;
-    let mut motion = SimConfig::new(Pattern::Backforth, seed + 2, scale.motion_s);
-    motion.latency_error_ms = LATENCY_ERROR_MS;
+    let mut realism = realism.clone();
+    realism.turn_off(Source::Calibration);
+    let plan =
+        HolderPlan { holder_seed: HOLDER_SEED, seed, board_s: scale.board_s, target_s: scale.target_s, motion_s: scale.motion_s, realism };
     let mut out = Vec::new();
-    for (name, mut cfg) in [("board_sweep", board), ("target_scan", target), ("motion", motion)] {
-        cfg.holder_seed = Some(HOLDER_SEED);
+    for (name, cfg) in plan.configs() {
         let path = dir.join(format!("{name}.mcap"));
         if !(reuse && path.exists()) {
             simulate(&cfg, &path, None).unwrap();

@@ -8,10 +8,13 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use sonotrack_hil_tests::bench::{pattern_of, BenchSet};
 use sonotrack_hil_tests::checks;
+use sonotrack_hil_tests::holder::{calibrate_holder, HolderPlan};
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::preview::{plot_speckle_curve, write_preview};
+use sonotrack_hil_tests::realism::{Profile, Realism, Source};
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::{schedule, simulate, SimSummary, World};
+use sonotrack_shared::calibration::Calibration;
 
 #[derive(Parser)]
 #[command(
@@ -78,6 +81,17 @@ struct SessionArgs {
     /// The board sweep's largest tilt each way, degrees.
     #[arg(long = "sweep-tilt-deg", default_value_t = 30.0)]
     sweep_tilt_deg: f64,
+    /// Error sources: `realistic` (board as printed, webcam optics, clocks, scanner and grabber,
+    /// the holder's estimated calibration) or `ideal` (none: the floor of every figure).
+    #[arg(long, value_enum, default_value = "realistic")]
+    profile: Profile,
+    /// Error sources of the profile to leave out (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    without: Vec<Source>,
+    /// The holder's calibration as estimated (`sonotrack-sim calibrate-holder` writes one):
+    /// attached as calibration.toml. Without it the calibration source attaches the truth.
+    #[arg(long)]
+    calibration: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -90,6 +104,24 @@ enum Command {
         #[arg(long = "out-dir")]
         out_dir: Option<PathBuf>,
         /// Regenerate sessions that already exist.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Calibrate a holder built to tolerance the way a clinic does, once: simulate its board
+    /// sweep, bead scan and motion scan and run `sonotrack-calib` (intrinsics, hand-eye,
+    /// image-to-probe, temporal) on them; writes DIR/calibration.toml.
+    CalibrateHolder {
+        #[arg(long = "holder-seed")]
+        holder_seed: u64,
+        #[arg(long = "out-dir")]
+        out_dir: PathBuf,
+        /// Error sources of the recordings (the calibration source itself does not apply).
+        #[arg(long, value_enum, default_value = "realistic")]
+        profile: Profile,
+        /// The sonotrack-calib binary (default: beside this one).
+        #[arg(long = "calib-bin")]
+        calib_bin: Option<PathBuf>,
+        /// Record again even where the recordings exist.
         #[arg(long)]
         force: bool,
     },
@@ -114,14 +146,25 @@ fn progress(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
+fn sources(r: &Realism) -> String {
+    let names: Vec<&str> = r.sources().iter().map(|s| s.name()).collect();
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(",")
+    }
+}
+
 fn report(cfg: &SimConfig, s: &SimSummary, out: &Path) {
     let real = cfg.duration_s;
     println!(
-        "{}: {} s of {} seed {}: {}+{} camera frames, {} US frames, {} tracker samples; dropped L {} R {} US {} tracker {}",
+        "{}: {} s of {} seed {} ({} profile; sources: {}): {}+{} camera frames, {} US frames, {} tracker samples; dropped L {} R {} US {} tracker {}",
         out.display(),
         real,
         cfg.pattern.name(),
         cfg.seed,
+        cfg.realism.profile.name(),
+        sources(&cfg.realism),
         s.camera_frames[0],
         s.camera_frames[1],
         s.us_frames,
@@ -157,6 +200,27 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
             .map_err(|_| format!("--latency-error-ms: expected 4 values (left,right,us,tracker), found {}", v.len()))?;
     }
     cfg.sweep_tilt_deg = a.sweep_tilt_deg;
+    let mut realism = Realism::of(a.profile);
+    for w in &a.without {
+        realism.turn_off(*w);
+    }
+    if realism.estimated_calibration {
+        match &a.calibration {
+            Some(p) => cfg.attach_calibration = Some(Calibration::load(p).map_err(|e| e.to_string())?),
+            None => {
+                tracing::warn!(
+                    "no --calibration given: the holder's true calibration is attached (sonotrack-sim calibrate-holder estimates one)"
+                );
+                realism.turn_off(Source::Calibration);
+                cfg.attach_truth = true;
+            }
+        }
+    } else if a.calibration.is_some() {
+        return Err("--calibration FILE needs the calibration source (it is in --without)".into());
+    } else if a.profile == Profile::Realistic {
+        cfg.attach_truth = true;
+    }
+    cfg = cfg.with_realism(realism);
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
@@ -174,17 +238,58 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The calibration tool beside this binary (they are built into one folder).
+fn calib_beside_me() -> Result<PathBuf, String> {
+    let me = std::env::current_exe().map_err(|e| format!("cannot find this binary's folder: {e}"))?;
+    let bin = me.with_file_name("sonotrack-calib");
+    if bin.exists() {
+        Ok(bin)
+    } else {
+        Err(format!("{}: missing; build it (cargo build --release -p sonotrack-calibration) or pass --calib-bin", bin.display()))
+    }
+}
+
+fn holder(seed: u64, dir: &Path, profile: Profile, calib_bin: Option<&Path>, force: bool) -> Result<Calibration, String> {
+    let bin = match calib_bin {
+        Some(b) => b.to_path_buf(),
+        None => calib_beside_me()?,
+    };
+    let mut realism = Realism::of(profile);
+    realism.turn_off(Source::Calibration);
+    let plan = HolderPlan::clinic(seed, realism);
+    let pb = progress(0, &format!("holder {seed}"));
+    let result = calibrate_holder(&plan, dir, &bin, force, Some(&pb)).map_err(|e| e.to_string());
+    pb.finish_and_clear();
+    let cal = result?;
+    println!("holder {seed}: {}", dir.join("calibration.toml").display());
+    Ok(cal)
+}
+
 fn generate_set(set_path: &Path, out_dir: Option<&Path>, force: bool) -> Result<(), String> {
     let set = BenchSet::load(set_path).map_err(|e| e.to_string())?;
     let dir = out_dir.map_or_else(|| set.default_dir(set_path), Path::to_path_buf);
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let total = std::time::Instant::now();
+    let profile = if set.profile == "realistic" { Profile::Realistic } else { Profile::Ideal };
+    let mut holders = std::collections::BTreeMap::new();
+    if profile == Profile::Realistic {
+        for h in &set.holders {
+            holders.insert(h.seed, holder(h.seed, &dir.join(format!("holders/h{}", h.seed)), profile, None, force)?);
+        }
+    }
     for (s, path) in set.sessions.iter().zip(set.paths(&dir)) {
         if path.exists() && !force {
             println!("{}: exists (use --force to regenerate)", path.display());
             continue;
         }
-        let cfg = SimConfig::new(pattern_of(s), s.seed, set.duration_s);
+        let mut cfg = SimConfig::new(pattern_of(s), s.seed, set.duration_of(s)).with_realism(Realism::of(profile));
+        cfg.holder_seed = s.holder;
+        if profile == Profile::Realistic {
+            match s.holder.and_then(|h| holders.get(&h)) {
+                Some(c) => cfg.attach_calibration = Some(c.clone()),
+                None => cfg.attach_truth = true,
+            }
+        }
         let pb = progress(0, &format!("{} {} seed {}", set.name, s.pattern, s.seed));
         // Write next to the target and rename, so an interrupted run leaves no half file behind.
         let tmp = path.with_extension("mcap.partial");
@@ -270,6 +375,9 @@ fn main() -> ExitCode {
         None => run_session(&cli.session),
         Some(Command::GenerateSet { set, out_dir, force }) => generate_set(set, out_dir.as_deref(), *force),
         Some(Command::SelfCheck { out, frames }) => self_check(out.as_deref(), *frames),
+        Some(Command::CalibrateHolder { holder_seed, out_dir, profile, calib_bin, force }) => {
+            holder(*holder_seed, out_dir, *profile, calib_bin.as_deref(), *force).map(|_| ())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
