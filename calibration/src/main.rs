@@ -180,7 +180,18 @@ fn load_truth(file: &Path) -> Result<Calibration, String> {
 }
 
 fn accuracy_cmd(calibration: &Path, truth: &Path) -> Result<(), String> {
-    let a = sonotrack_calibration::accuracy::compare(&load(calibration)?, &load_truth(truth)?);
+    let (est, t) = (load(calibration)?, load_truth(truth)?);
+    let names = |c: &Calibration| c.cameras.keys().cloned().collect::<Vec<_>>();
+    if names(&est) != names(&t) {
+        return Err(format!(
+            "{} has cameras {:?}, {} has {:?}: expected the same cameras",
+            calibration.display(),
+            names(&est),
+            truth.display(),
+            names(&t)
+        ));
+    }
+    let a = sonotrack_calibration::accuracy::compare(&est, &t);
     for (name, c) in &a.cameras {
         println!(
             "{name}: fx {:+.4} %, fy {:+.4} %, cx {:+.3} px, cy {:+.3} px; hand-eye {:.4} deg, {:.4} mm",

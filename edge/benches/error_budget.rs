@@ -6,8 +6,8 @@
 //!
 //! The calibration source attaches the holder's estimated calibration, made once by
 //! `sonotrack-sim calibrate-holder` (default: bench v2's holder 71, calibrated first if missing);
-//! every other row attaches the holder's truth. Seeds 3101-3501 are the budget's own: not v2's,
-//! not training's.
+//! every other row attaches the holder's truth. Seeds 3101, 3201, ... (100 apart) are the
+//! budget's own: not v2's, not tuning's, not training's.
 
 use std::path::{Path, PathBuf};
 
@@ -25,9 +25,10 @@ use sonotrack_shared::session::Session;
 #[derive(Parser)]
 #[command(about = "Dual-Cam AD/MD with each error source alone and all together")]
 struct Args {
-    /// A holder calibrated by `sonotrack-sim calibrate-holder` (its calibration.toml is reused).
-    #[arg(long = "holder-dir", default_value = "bench_out/v2/holders/h71")]
-    holder_dir: PathBuf,
+    /// A holder calibrated by `sonotrack-sim calibrate-holder` (its calibration.toml is
+    /// reused; default: bench v2's folder of the holder, bench_out/v2/holders/hSEED).
+    #[arg(long = "holder-dir")]
+    holder_dir: Option<PathBuf>,
     /// The holder's seed (its build and its calibration recordings).
     #[arg(long = "holder-seed", default_value_t = 71)]
     holder_seed: u64,
@@ -73,8 +74,8 @@ fn main() -> Result<(), String> {
     let args = Args::parse();
     let out = absolute(&args.out_dir);
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let holder_dir = absolute(&args.holder_dir);
-    // The binaries sit two folders above a bench's executable (target/release/deps/..).
+    let holder_dir = absolute(&args.holder_dir.clone().unwrap_or_else(|| format!("bench_out/v2/holders/h{}", args.holder_seed).into()));
+    // The binaries sit in the folder above a bench's executable (target/release/deps/..).
     let calib_bin = args.calib_bin.clone().unwrap_or_else(|| {
         std::env::current_exe().ok().and_then(|e| e.parent()?.parent().map(|d| d.join("sonotrack-calib"))).unwrap_or_default()
     });
@@ -150,7 +151,7 @@ fn chart(table: &[(String, f64, f64, f64)], path: &Path) -> Result<(), Box<dyn s
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(55)
-            .build_cartesian_2d((0..table.len() as i32).into_segmented(), 0.0..top.max(1e-3))?;
+            .build_cartesian_2d((0..table.len() as i32 - 1).into_segmented(), 0.0..top.max(1e-3))?;
         c.configure_mesh()
             .disable_x_mesh()
             .x_labels(table.len())

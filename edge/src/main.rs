@@ -1159,18 +1159,24 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         DetectorKind::Apriltag3 => "apriltag3 (decimate 2)",
         DetectorKind::Truth => "none: true corners",
     };
+    let seconds: f64 = set.sessions.iter().take(scores.len()).map(|s| set.duration_of(s)).sum();
     println!(
-        "benchmark set {} ({} sessions, {} s each), detector {name}, image-centre pose against ground truth",
+        "benchmark set {} ({} sessions, {:.0} s in all), detector {name}, image-centre pose against ground truth",
         set.name,
         scores.len(),
-        set.duration_s
+        seconds
     );
     println!(
         "{:<10} {:<9} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} | {:>6} {:>6} {:>6} {:>6} {:>6}",
         "pattern", "method", "x mm", "y mm", "z mm", "roll", "pitch", "yaw", "FDR%", "ADR%", "MD", "AD", "HD"
     );
-    let mut groups: Vec<String> = scores.iter().map(|s| s.0.clone()).collect();
-    groups.dedup();
+    // Each pattern once, in the set's order (a set may list a pattern again further down).
+    let mut groups: Vec<String> = Vec::new();
+    for (p, _) in &scores {
+        if !groups.contains(p) {
+            groups.push(p.clone());
+        }
+    }
     groups.push("overall".into());
     for g in &groups {
         let sel: Vec<&SessionScore> = scores.iter().filter(|(p, _)| g == "overall" || p == g).map(|(_, s)| s).collect();

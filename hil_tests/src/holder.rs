@@ -100,6 +100,31 @@ pub fn calibrate_holder(
         move |source| HolderError::Io { path, source }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
+    // What the folder holds is one holder's: a folder of another holder (or other recordings)
+    // is refused rather than silently reused.
+    let stamp = dir.join("holder.toml");
+    let mine = format!("holder_seed = {}\nseed = {}\nsources = {:?}\n", plan.holder_seed, plan.seed, plan.realism.sources());
+    match std::fs::read_to_string(&stamp) {
+        Ok(theirs) if theirs != mine && !force => {
+            return Err(HolderError::Calibration(format!(
+                "{}: the folder holds another holder's recordings ({}); expected {}: use another --out-dir or --force",
+                dir.display(),
+                theirs.trim().replace('\n', ", "),
+                mine.trim().replace('\n', ", ")
+            )))
+        }
+        Ok(_) => {}
+        Err(_) if !force && (dir.join("calibration.toml").exists() || dir.join("board_sweep.mcap").exists()) => {
+            return Err(HolderError::Calibration(format!(
+                "{}: holds recordings of an unnamed holder (no holder.toml): use another --out-dir or --force",
+                dir.display()
+            )))
+        }
+        Err(_) => std::fs::write(&stamp, &mine).map_err(io(&stamp))?,
+    }
+    if force {
+        std::fs::write(&stamp, &mine).map_err(io(&stamp))?;
+    }
     let done = dir.join("calibration.toml");
     if done.exists() && !force {
         return Calibration::load(&done).map_err(|e| HolderError::Calibration(e.to_string()));
@@ -135,4 +160,26 @@ pub fn calibrate_holder(
     std::fs::write(dir.join("calibration.log"), &log).map_err(io(&dir.join("calibration.log")))?;
     std::fs::copy(dir.join("4_temporal.toml"), &done).map_err(io(&done))?;
     Calibration::load(&done).map_err(|e| HolderError::Calibration(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_folder_of_another_holder_is_refused_not_reused() {
+        let dir = std::env::temp_dir().join(format!("sonotrack-holder-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let plan = |seed| HolderPlan::clinic(seed, Realism::ideal());
+        // No calibration tool is needed to refuse: nothing is recorded or run.
+        let bin = Path::new("/nonexistent/sonotrack-calib");
+        std::fs::write(dir.join("calibration.toml"), "").unwrap();
+        let e = calibrate_holder(&plan(71), &dir, bin, false, None).unwrap_err().to_string();
+        assert!(e.contains("unnamed holder"), "{e}");
+        std::fs::remove_file(dir.join("calibration.toml")).unwrap();
+        std::fs::write(dir.join("holder.toml"), "holder_seed = 71\nseed = 71017\nsources = []\n").unwrap();
+        let e = calibrate_holder(&plan(72), &dir, bin, false, None).unwrap_err().to_string();
+        assert!(e.contains("holder_seed = 71") && e.contains("expected holder_seed = 72"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -1,7 +1,7 @@
 //! The error sources of a real scan that an ideal simulation leaves out, as named settings.
 //!
-//! The ideal profile renders a perfect board through sharp optics with the true calibration
-//! attached; the realistic profile turns on, each with a magnitude taken from a datasheet, a
+//! The ideal profile renders a perfect board through sharp optics with the design calibration
+//! attached (the truth, unless the holder is one built to tolerance); the realistic profile turns on, each with a magnitude taken from a datasheet, a
 //! paper or a common webcam (the README cites them):
 //! - [`BoardPrint`]: the board as printed (scale off per axis, each tag a little off its place)
 //!   and laid down (a sheet on a table is not flat);
@@ -124,7 +124,8 @@ pub struct UsRealism {
     /// Mean seconds between losses of contact at one end of the array, and the widest (fraction of the array).
     pub contact_loss_s: f64,
     pub contact_loss_width: f64,
-    /// Mean seconds between the operator's gain changes, and the largest change, dB.
+    /// Mean seconds between the operator's gain changes, and the dB per step of half the
+    /// level: a step moves up to this much, and the gain stays within twice it either way.
     pub gain_change_s: f64,
     pub gain_change_db: f64,
     /// The grabber's rescaling error (fraction, per axis, uniform in +-).

@@ -31,7 +31,8 @@ pub struct SimConfig {
     /// 1-sigma position noise of the optical tracker, mm.
     pub tracker_noise_mm: f64,
     /// A holder built to tolerance (`sweeps::perturbed_holder` of this seed): rendered with its
-    /// true calibration and recorded with the design's attached, as an uncalibrated holder is.
+    /// true calibration; the design's is attached (an uncalibrated holder) unless
+    /// `attach_calibration` or `attach_truth` says otherwise.
     #[serde(default)]
     pub holder_seed: Option<u64>,
     /// How wrong the attached latency offsets are, ms (left, right, ultrasound, tracker): each

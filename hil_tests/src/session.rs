@@ -54,8 +54,9 @@ pub struct World {
     pub timing: DeviceTiming,
     /// The holder's true calibration: what the scene is rendered with.
     pub calibration: Calibration,
-    /// The calibration attached to the session and used for its stamps (the truth unless the
-    /// config asks for an uncalibrated holder or wrong latency offsets).
+    /// The calibration attached to the session and used for its stamps: the design's (the truth
+    /// for the design holder), a holder's estimate (`attach_calibration`) or its truth
+    /// (`attach_truth`), with the latency errors the config asks for.
     pub attached: Calibration,
     /// The target scan's bead (board frame, mm).
     pub target: Option<[f64; 3]>,

@@ -70,8 +70,9 @@ struct SessionArgs {
     #[arg(long = "cam-fps", default_value_t = 30.0)]
     cam_fps: f64,
     /// Simulate a holder built to tolerance (intrinsics, mounts and image plane off the design,
-    /// from this seed), recorded with the design calibration attached: what `sonotrack-calib`
-    /// must calibrate. The truth is attached as true_calibration.toml.
+    /// from this seed); its truth is attached as true_calibration.toml. What calibration.toml
+    /// holds: with the ideal profile the design (an uncalibrated holder, for `sonotrack-calib`
+    /// to calibrate); with the realistic profile the --calibration given, else the truth.
     #[arg(long = "holder-seed")]
     holder_seed: Option<u64>,
     /// Make the attached latency offsets wrong by these ms (left,right,us,tracker): each stream's
@@ -200,6 +201,9 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
             .map_err(|_| format!("--latency-error-ms: expected 4 values (left,right,us,tracker), found {}", v.len()))?;
     }
     cfg.sweep_tilt_deg = a.sweep_tilt_deg;
+    if a.calibration.is_some() && a.holder_seed.is_none() {
+        return Err("--calibration FILE is a holder's estimate: give that holder's --holder-seed too".into());
+    }
     let mut realism = Realism::of(a.profile);
     for w in &a.without {
         realism.turn_off(*w);
@@ -216,7 +220,10 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
             }
         }
     } else if a.calibration.is_some() {
-        return Err("--calibration FILE needs the calibration source (it is in --without)".into());
+        return Err(match a.profile {
+            Profile::Ideal => "--calibration FILE: the ideal profile attaches the design calibration; use --profile realistic".into(),
+            Profile::Realistic => "--calibration FILE needs the calibration source (it is in --without)".into(),
+        });
     } else if a.profile == Profile::Realistic {
         cfg.attach_truth = true;
     }
@@ -287,7 +294,13 @@ fn generate_set(set_path: &Path, out_dir: Option<&Path>, force: bool) -> Result<
         if profile == Profile::Realistic {
             match s.holder.and_then(|h| holders.get(&h)) {
                 Some(c) => cfg.attach_calibration = Some(c.clone()),
-                None => cfg.attach_truth = true,
+                None => {
+                    // The design holder has no calibration recordings: a perfect calibration.
+                    let mut r = cfg.realism.clone();
+                    r.turn_off(Source::Calibration);
+                    cfg = cfg.with_realism(r);
+                    cfg.attach_truth = true;
+                }
             }
         }
         let pb = progress(0, &format!("{} {} seed {}", set.name, s.pattern, s.seed));
