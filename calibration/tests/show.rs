@@ -31,3 +31,37 @@ fn show_extracts_validates_and_names_bad_fields() {
     assert!(err.contains("bad.toml") && err.contains("cameras.left.fy"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn accuracy_of_the_truth_is_zero_and_bad_input_is_named() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-calib-accuracy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = env!("CARGO_BIN_EXE_sonotrack-calib");
+    let truth = dir.join("truth.toml");
+    let text = true_calibration(&DeviceTiming::default()).to_toml_string().unwrap();
+    std::fs::write(&truth, &text).unwrap();
+    let run = |est: &std::path::Path, t: &std::path::Path| {
+        Command::new(bin).args(["accuracy", "--calibration"]).arg(est).arg("--truth").arg(t).output().unwrap()
+    };
+    let out = run(&truth, &truth);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{said}");
+    assert!(said.contains("left: fx +0.0000 %") && said.contains("point error mean 0.0000 mm"), "{said}");
+    // Garbage, a file cut short, and a calibration missing a camera: each an error naming it.
+    let garbage = dir.join("garbage.toml");
+    std::fs::write(&garbage, [0xffu8, 0x00, 0x13, 0x37]).unwrap();
+    let cut = dir.join("cut.toml");
+    std::fs::write(&cut, &text[..text.len() / 2]).unwrap();
+    let other = dir.join("other.toml");
+    std::fs::write(&other, text.replace("[cameras.right]", "[cameras.third]").replace("[cameras.right.", "[cameras.third.")).unwrap();
+    for (bad, named) in [(&garbage, "garbage.toml"), (&cut, "cut.toml"), (&other, "cameras.right")] {
+        let out = run(bad, &truth);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(named) && err.contains(&*bad.file_name().unwrap().to_string_lossy()),
+            "{}: {err}",
+            bad.display()
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
