@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's second command: the whole test suite (unit, integration, the simulator's physics
-# checks, and the session files through the reference Python readers in ../shared/tools).
+# checks, and the session files through the reference Python readers, which
+# hil_tests/tools/check_session.py drives; fixtures come from testdata/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/sonotrack-target}"

@@ -172,11 +172,9 @@ fn load_truth(file: &Path) -> Result<Calibration, String> {
         return Calibration::load(file).map_err(|e| e.to_string());
     }
     let s = Session::open(file).map_err(|e| e.to_string())?;
-    let a = s
-        .attachment("true_calibration.toml")
-        .ok_or_else(|| format!("{}: no true_calibration.toml attached (only simulated sessions have one)", file.display()))?;
-    let text = String::from_utf8_lossy(&a.data);
-    Calibration::from_toml_str(&text, &format!("{} (true_calibration.toml)", file.display())).map_err(|e| e.to_string())
+    s.true_calibration()
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| format!("{}: no true_calibration.toml attached (only simulated sessions have one)", file.display()))
 }
 
 fn accuracy_cmd(calibration: &Path, truth: &Path) -> Result<(), String> {

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use sonotrack_calibration::accuracy::compare;
-use sonotrack_edge::bench::score_session;
+use sonotrack_edge::bench::{covariance_coverage, score_session};
+use sonotrack_edge::fuse::FuseOptions;
 use sonotrack_edge::recording::DetectorChoice;
 use sonotrack_hil_tests::holder::{calibrate_holder, HolderPlan};
 use sonotrack_hil_tests::motion::Pattern;
@@ -56,6 +57,16 @@ fn a_realistic_scan_with_its_holder_s_estimated_calibration_tracks_refines_and_e
     let score = score_session(&session, &est, DetectorChoice::Tracking).unwrap();
     let dual = &score.metrics[2];
     println!("Dual-Cam on the realistic scan: AD {:.3} mm, MD {:.3} mm, recall {:.3}", dual.ad_mm, dual.md_mm, score.recall);
+    let coverage = covariance_coverage(&score.pose_errors, FuseOptions::default().model_sigma);
+    let fit_alone = covariance_coverage(&score.pose_errors, (0.0, 0.0));
+    println!(
+        "covariance on the realistic scan: of {} fused poses, inside the reported 95 % ellipsoid {:.3} (translation {:.3}, rotation {:.3}); the fit's alone {:.3}",
+        score.pose_errors.len(),
+        coverage[0],
+        coverage[1],
+        coverage[2],
+        fit_alone[0]
+    );
 
     let refined = dir.join("scan_refined.mcap");
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
@@ -80,9 +91,11 @@ fn a_realistic_scan_with_its_holder_s_estimated_calibration_tracks_refines_and_e
     let dice = v["reconstruction"]["dice"].as_f64().unwrap();
 
     // Measured on these seeds (README): fx/fy within 0.075 %, hand-eye 0.28/0.34 deg and
-    // 0.34/0.20 mm, image plane 0.11 mm, latency -1.9/+2.4/+5.2 ms; Dual-Cam AD 0.241 mm, MD
-    // 0.736 mm, recall 0.947; refined AD 0.200 mm (host eval), Dice 0.58, HD_surf 1.01 mm. The limits leave
-    // room for another CPU's float rounding, not for a change that makes the pipeline worse.
+    // 0.34/0.20 mm, image plane 0.11 mm, latency -1.9/+2.4/+5.2 ms; Dual-Cam AD 0.238 mm, MD
+    // 0.830 mm, recall 0.993; 1.000 of the 300 fused poses inside their reported 95 % ellipsoid
+    // (the fit's covariance alone: 0.000); refined AD 0.196 mm against the cameras' 0.236 mm
+    // (host eval), Dice 0.59, HD_surf 1.03 mm. The limits leave room for another CPU's float
+    // rounding, not for a change that makes the pipeline worse.
     for (name, c) in &a.cameras {
         assert!(c.fx_pct.abs() < 0.3 && c.fy_pct.abs() < 0.3, "{name}: {c:?}");
         assert!(c.hand_eye_deg < 0.6 && c.hand_eye_mm < 0.7, "{name}: {c:?}");
@@ -92,7 +105,8 @@ fn a_realistic_scan_with_its_holder_s_estimated_calibration_tracks_refines_and_e
         assert!(l.abs() < limit, "{a:?}");
     }
     assert!(dual.ad_mm < 0.5 && dual.md_mm < 1.5, "{dual:?}");
-    assert!(score.recall > 0.9, "recall {}", score.recall);
+    assert!(score.recall > 0.95, "recall {}", score.recall);
+    assert!(coverage[0] > 0.85 && fit_alone[0] < 0.2, "covariance coverage {coverage:?}, the fit's alone {fit_alone:?}");
     assert!(ad < cam_ad, "the refinement must win on the realistic scan: AD {ad} against the cameras' {cam_ad}");
     assert!(dice > 0.45 && v["reconstruction"]["hd_surf_mm"].as_f64().unwrap() < 1.5, "{v}");
     std::fs::remove_dir_all(&dir).ok();

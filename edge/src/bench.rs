@@ -5,16 +5,15 @@
 
 use std::time::Instant;
 
+use nalgebra::{Matrix6, SMatrix, SVector, Vector6};
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_TAU_MM};
 use sonotrack_shared::session::msgs::{PoseStamped, TagCorners};
 use sonotrack_shared::session::{topics, Session};
 
-/// The attachment in which the simulator keeps a holder's true calibration.
-const TRUE_CALIBRATION_ATTACHMENT: &str = "true_calibration.toml";
-
 use crate::fuse::SampledTrajectory;
 use crate::recording::{detect_session, us_captures, DetectTiming, DetectedFrames, DetectorChoice, RecordingError};
+use crate::refine::dataset::truth_centre;
 use crate::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
 
 /// The three estimators of Table 2 that the camera branch gives.
@@ -41,6 +40,61 @@ pub struct SessionScore {
     pub recall: f64,
     /// Corner error RMS against the truth (px), over detected tags.
     pub corner_rms_px: f64,
+    /// Every fused pose against the truth at its instant, for the covariance's calibration.
+    pub pose_errors: Vec<PoseError>,
+}
+
+/// One fused pose's true error beside the covariance its fit gave.
+#[derive(Clone, Copy, Debug)]
+pub struct PoseError {
+    /// `log(T_est^-1 T_true)`: the right perturbation of the covariance (probe axes), mm then rad.
+    pub error: Vector6<f64>,
+    pub fit_covariance: Matrix6<f64>,
+}
+
+/// The 95 % points of chi-square with 6 and 3 degrees of freedom.
+const CHI2_95_6: f64 = 12.5916;
+const CHI2_95_3: f64 = 7.8147;
+
+fn mahalanobis2<const N: usize>(e: &SVector<f64, N>, c: &SMatrix<f64, N, N>) -> f64 {
+    c.cholesky().map_or(f64::INFINITY, |ch| e.dot(&ch.solve(e)))
+}
+
+/// Of the poses, the fractions whose true error lies inside the reported 95 % ellipsoid (the
+/// fit's covariance plus `model` error, mm and rad per axis): of the whole pose (6-D), of its
+/// translation and of its rotation alone (3-D each).
+pub fn covariance_coverage(poses: &[PoseError], model: (f64, f64)) -> [f64; 3] {
+    let (mt, mr) = (model.0 * model.0, model.1 * model.1);
+    let mut inside = [0usize; 3];
+    for p in poses {
+        let c = p.fit_covariance + Matrix6::from_diagonal(&Vector6::new(mt, mt, mt, mr, mr, mr));
+        let (et, er) = (p.error.fixed_rows::<3>(0).into_owned(), p.error.fixed_rows::<3>(3).into_owned());
+        inside[0] += (mahalanobis2(&p.error, &c) <= CHI2_95_6) as usize;
+        inside[1] += (mahalanobis2(&et, &c.fixed_view::<3, 3>(0, 0).into_owned()) <= CHI2_95_3) as usize;
+        inside[2] += (mahalanobis2(&er, &c.fixed_view::<3, 3>(3, 3).into_owned()) <= CHI2_95_3) as usize;
+    }
+    inside.map(|k| k as f64 / poses.len().max(1) as f64)
+}
+
+/// The model error (mm, rad) that puts 95 % of the poses' translations, and of their rotations,
+/// inside their 95 % ellipsoids: what [`crate::fuse::FuseOptions::model_sigma`] is chosen by, on
+/// the tuning set.
+pub fn model_sigma_for_95(poses: &[PoseError]) -> (f64, f64) {
+    // Coverage only grows with the model error: bisect each part on its own.
+    let solve = |part: usize, hi: f64| {
+        let (mut lo, mut hi) = (0.0, hi);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            let model = if part == 1 { (mid, 0.0) } else { (0.0, mid) };
+            if covariance_coverage(poses, model)[part] < 0.95 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        hi
+    };
+    (solve(1, 50.0), solve(2, 0.5))
 }
 
 fn centre_poses(samples: &[ImageSample], cfg: &TrackingConfig) -> Vec<(u32, nalgebra::Isometry3<f64>)> {
@@ -99,17 +153,7 @@ pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorCho
     let result = track(&cfg, &frames, &us);
     let fuse_ms = begun.elapsed().as_secs_f64() * 1e3 / result.fused.len().max(1) as f64;
 
-    // The image centre is the same pixel for both, placed by each side's own pixel spacing:
-    // the truth's where the simulator attached it (a holder calibrated as estimated is off).
-    let truth_centre = match session.attachment(TRUE_CALIBRATION_ATTACHMENT) {
-        Some(a) => {
-            let text = String::from_utf8_lossy(&a.data);
-            let truth = Calibration::from_toml_str(&text, &format!("{} ({TRUE_CALIBRATION_ATTACHMENT})", session.file))
-                .map_err(|e| RecordingError::Content { file: session.file.clone(), what: e.to_string() })?;
-            TrackingConfig::from_calibration(&truth, 30.0).centre_offset()
-        }
-        None => cfg.centre_offset(),
-    };
+    let truth_centre = truth_centre(session, &cfg)?;
     let gt_images: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> =
         session.decode::<PoseStamped>(topics::GT_IMAGE_POSE)?.into_iter().map(|(m, p)| (m.sequence, p.pose * truth_centre)).collect();
     let estimators = [
@@ -133,9 +177,12 @@ pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorCho
     let gt_probe =
         SampledTrajectory::new(session.decode::<PoseStamped>(truth_topic)?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect());
     let (mut err2, mut crlb2, mut n) = (0.0, 0.0, 0usize);
+    let mut pose_errors = Vec::new();
     for f in &result.fused {
         let Some(e) = &f.estimate else { continue };
         let Some(g) = gt_probe.at(e.t_ref, 40_000_000, 0) else { continue };
+        pose_errors
+            .push(PoseError { error: sonotrack_shared::se3::log(&(e.t_board_probe.inverse() * g)), fit_covariance: e.fit_covariance });
         if !e.both_views() {
             continue;
         }
@@ -156,6 +203,7 @@ pub fn score_session(session: &Session, cal: &Calibration, detector: DetectorCho
         searched_frames: frames.iter().flatten().filter(|f| f.error.is_none()).count(),
         recall: corners.1,
         corner_rms_px: corners.0 * std::f64::consts::SQRT_2,
+        pose_errors,
     })
 }
 
@@ -205,11 +253,9 @@ pub fn score_refinement(
     let DetectedFrames { frames, .. } = detect_session(session, cal, detector, None)?;
     let us = us_captures(session)?;
     let tracked = track(&cfg, &frames, &us);
-    let gt: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> = session
-        .decode::<PoseStamped>(topics::GT_IMAGE_POSE)?
-        .into_iter()
-        .map(|(m, p)| (m.sequence, p.pose * cfg.centre_offset()))
-        .collect();
+    let truth_centre = truth_centre(session, &cfg)?;
+    let gt: std::collections::HashMap<u32, nalgebra::Isometry3<f64>> =
+        session.decode::<PoseStamped>(topics::GT_IMAGE_POSE)?.into_iter().map(|(m, p)| (m.sequence, p.pose * truth_centre)).collect();
     let mut out = Vec::new();
     for model in models.iter_mut() {
         let mut result = tracked.clone();
@@ -290,4 +336,41 @@ pub fn score_refinement(
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Poses whose errors are drawn from the fit's covariance plus a known model error.
+    fn drawn(n: usize, fit_sigma: (f64, f64), model: (f64, f64)) -> Vec<PoseError> {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut normal = move || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+        (0..n)
+            .map(|_| {
+                let t = fit_sigma.0.hypot(model.0);
+                let r = fit_sigma.1.hypot(model.1);
+                let error = Vector6::new(t * normal(), t * normal(), t * normal(), r * normal(), r * normal(), r * normal());
+                let (ft, fr) = (fit_sigma.0.powi(2), fit_sigma.1.powi(2));
+                PoseError { error, fit_covariance: Matrix6::from_diagonal(&Vector6::new(ft, ft, ft, fr, fr, fr)) }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_model_error_that_covers_95_percent_is_the_one_the_errors_were_drawn_with() {
+        let poses = drawn(8000, (0.05, 2e-4), (0.6, 2e-3));
+        let [c6, ct, cr] = covariance_coverage(&poses, (0.6, 2e-3));
+        for c in [c6, ct, cr] {
+            assert!((c - 0.95).abs() < 0.01, "coverage {c}");
+        }
+        // The fit alone is far too confident.
+        assert!(covariance_coverage(&poses, (0.0, 0.0))[1] < 0.1);
+        let (t, r) = model_sigma_for_95(&poses);
+        assert!((t / 0.6 - 1.0).abs() < 0.03 && (r / 2e-3 - 1.0).abs() < 0.03, "{t} mm {r} rad");
+    }
 }

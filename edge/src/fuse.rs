@@ -55,8 +55,12 @@ pub struct ProbeEstimate {
     pub t_board_probe: Isometry3<f64>,
     /// Body twist, mm/s then rad/s.
     pub velocity: Vector6<f64>,
-    /// Of the pose's right perturbation (probe axes), mm^2 / rad^2.
+    /// What is reported: of the pose's right perturbation (probe axes), mm^2 / rad^2, the fit's
+    /// own covariance plus the model error ([`FuseOptions::model_sigma`]).
     pub covariance: Matrix6<f64>,
+    /// The fit's own covariance: how well the corners pin this frame's pose down, blind to what
+    /// every frame shares (the holder's calibration as estimated, the board as printed).
+    pub fit_covariance: Matrix6<f64>,
     /// Tags each camera contributed (0 for a view that was missing or failed).
     pub tags_used: [usize; 2],
     pub reprojection_rms_px: f64,
@@ -69,9 +73,14 @@ impl ProbeEstimate {
     pub fn both_views(&self) -> bool {
         self.tags_used[0] > 0 && self.tags_used[1] > 0
     }
-    /// 1 sigma of the translation, mm (root of the covariance's translation trace).
+    /// 1 sigma of the translation, mm (root of the reported covariance's translation trace).
     pub fn translation_sigma_mm(&self) -> f64 {
         self.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt()
+    }
+    /// The same of the fit's own covariance: what tells a frame on a few blurred tags from a
+    /// good one (the model error is the same for both).
+    pub fn fit_translation_sigma_mm(&self) -> f64 {
+        self.fit_covariance.fixed_view::<3, 3>(0, 0).trace().sqrt()
     }
 }
 
@@ -89,11 +98,24 @@ pub struct FuseOptions {
     pub velocity_sigma: (f64, f64),
     /// Corner noise (px, 1 sigma per coordinate) for the Cramer-Rao bound; `None` to skip it.
     pub corner_sigma_px: Option<f64>,
+    /// Model error added to the fit's covariance, 1 sigma per probe axis: translation mm,
+    /// rotation rad. The fit's covariance only knows the corner noise, which averages away over
+    /// hundreds of corners; the holder's calibration as estimated and the board as printed do
+    /// not, and they dominate a real scan's error.
+    pub model_sigma: (f64, f64),
 }
+
+/// [`FuseOptions::model_sigma`]'s default, mm and rad: what puts 95 % of the translations, and
+/// of the rotations, of realistic scans inside their 95 % ellipsoids, chosen on sessions never
+/// scored (`sonotrack-edge bench-tracking --set training/sets/train_realistic.toml --limit 8`, holders 91
+/// and 92, prints it: 0.375 mm, 0.063 deg), never on bench v2.
+pub const MODEL_SIGMA: (f64, f64) = (MODEL_SIGMA_MM, MODEL_SIGMA_DEG * std::f64::consts::PI / 180.0);
+const MODEL_SIGMA_MM: f64 = 0.375;
+const MODEL_SIGMA_DEG: f64 = 0.063;
 
 impl Default for FuseOptions {
     fn default() -> Self {
-        FuseOptions { view: ViewPoseOptions::default(), velocity_sigma: (60.0, 0.6), corner_sigma_px: None }
+        FuseOptions { view: ViewPoseOptions::default(), velocity_sigma: (60.0, 0.6), corner_sigma_px: None, model_sigma: MODEL_SIGMA }
     }
 }
 
@@ -262,7 +284,9 @@ pub fn solve_joint(
     let corner_sq: f64 = (0..2 * n).map(|i| r[i] * r[i] * w[i]).sum();
     let sigma2 = corner_sq / ((2 * n) as f64 - 12.0).max(1.0);
     let inv = info.try_inverse().unwrap_or_else(|| SMatrix::from_element(f64::INFINITY));
-    let covariance: Matrix6<f64> = (inv * sigma2).fixed_view::<6, 6>(0, 0).into_owned();
+    let fit_covariance: Matrix6<f64> = (inv * sigma2).fixed_view::<6, 6>(0, 0).into_owned();
+    let (mt, mr) = (opts.model_sigma.0 * opts.model_sigma.0, opts.model_sigma.1 * opts.model_sigma.1);
+    let covariance = fit_covariance + Matrix6::from_diagonal(&Vector6::new(mt, mt, mt, mr, mr, mr));
     // The bound with the true corner noise: the information of unit-weight corners scaled by it
     // (the prior on the twist is data too, kept at its own scale).
     let crlb = opts.corner_sigma_px.map_or(f64::NAN, |s| {
@@ -280,6 +304,7 @@ pub fn solve_joint(
             t_board_probe: t_ref_pose,
             velocity: xi,
             covariance,
+            fit_covariance,
             tags_used,
             reprojection_rms_px: rms,
             crlb_translation_mm: crlb,

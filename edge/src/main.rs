@@ -12,7 +12,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use sonotrack_edge::bench::{median, score_session, SessionScore, METHODS};
+use sonotrack_edge::bench::{covariance_coverage, median, model_sigma_for_95, score_session, PoseError, SessionScore, METHODS};
 use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
 use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_edge::detect::quad::QuadDetector;
@@ -385,11 +385,7 @@ fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Result<bool, St
         DetectorKind::Opencv => Box::new(OpenCvArucoDetector::tag36h11().map_err(|e| e.to_string())?),
         // A single photo has no prediction: the full-frame search, and at full resolution,
         // where time matters less than the smallest tag.
-        DetectorKind::Ours => {
-            let mut quads = QuadDetector::tag36h11().map_err(|e| e.to_string())?;
-            quads.options.decimate = 1;
-            Box::new(quads)
-        }
+        DetectorKind::Ours => Box::new(QuadDetector::full_resolution().map_err(|e| e.to_string())?),
         DetectorKind::Apriltag3 => Box::new(AprilTag3Detector::tag36h11(1.0).map_err(|e| e.to_string())?),
         DetectorKind::Truth => {
             return Err("--detector truth reads a simulated session's true corners: use it with process or bench-tracking".into())
@@ -1108,9 +1104,9 @@ fn bench_refine(
     let r8 = ad[1][3] / ad[0][0];
     let d8 = ad[1][3] / ad[0][3] - 1.0;
     println!(
-        "goal US + Dual-Cam AD <= 0.85x Dual-Cam (global): f32 {r32:.3}x ({}), int8 {r8:.3}x ({})",
-        goal(r32 <= 0.85),
-        goal(r8 <= 0.85)
+        "goal US + Dual-Cam AD <= 0.80x Dual-Cam (global): f32 {r32:.3}x ({}), int8 {r8:.3}x ({})",
+        goal(r32 <= 0.80),
+        goal(r8 <= 0.80)
     );
     println!("goal int8 AD within 5 % of f32: {:+.1} % ({})", d8 * 100.0, goal(d8.abs() <= 0.05));
     println!("goal default (f32) model <= 3 ms per frame with tract on one core: {:.3} ms ({})", per_frame[0], goal(per_frame[0] <= 3.0));
@@ -1218,6 +1214,27 @@ fn bench_tracking(set_path: &Path, dir: Option<&Path>, limit: Option<usize>, kin
         println!(
             "{:<10} Dual-Cam worst session MD {:.3} mm; probe translation RMS {:.3} mm, CRLB {:.3} mm at corner noise {:.3} px: achieved/CRLB {:.2}; detection {:.2} ms median ({:.2} p90) per frame, joint solve {:.2} ms; {} US frames without a pose",
             g, worst_md, achieved, crlb, sigma, achieved / crlb, det, det90, fuse, invalid
+        );
+        let poses: Vec<PoseError> = sel.iter().flat_map(|s| s.pose_errors.iter().copied()).collect();
+        let model = sonotrack_edge::fuse::FuseOptions::default().model_sigma;
+        let [c6, ct, cr] = covariance_coverage(&poses, model);
+        let [f6, ft, fr] = covariance_coverage(&poses, (0.0, 0.0));
+        let tuned = model_sigma_for_95(&poses);
+        println!(
+            "{:<10} covariance: of {} fused poses, inside their reported 95 % ellipsoid: pose {:.3}, translation {:.3}, rotation {:.3} (goal 0.90-0.99: {}); the fit's alone: {:.3}, {:.3}, {:.3}; model error {:.3} mm, {:.3} deg (the edge's: {:.3} mm, {:.3} deg) would put 95 % of translations and of rotations inside",
+            g,
+            poses.len(),
+            c6,
+            ct,
+            cr,
+            if (0.90..=0.99).contains(&c6) { "met" } else { "NOT met" },
+            f6,
+            ft,
+            fr,
+            tuned.0,
+            tuned.1.to_degrees(),
+            model.0,
+            model.1.to_degrees()
         );
     }
     Ok(true)

@@ -26,7 +26,7 @@ pub struct TrackingConfig {
     pub image_centre_mm: [f64; 2],
     /// Nominal camera frame period.
     pub camera_period_ns: Nanos,
-    /// A fused pose less certain than this (1 sigma of its translation, mm) is not trusted: a
+    /// A fused pose whose fit is less certain than this (1 sigma of its translation, mm) is not trusted: a
     /// fast turn that blurred most tags away leaves a few, and a pose on a few is worse than
     /// interpolating across it.
     pub max_translation_sigma_mm: f64,
@@ -268,12 +268,12 @@ impl FusionStage {
             });
         }
         let fused = match result {
-            Some(Ok((est, _))) if est.translation_sigma_mm() > cfg.max_translation_sigma_mm => FusedSample {
+            Some(Ok((est, _))) if est.fit_translation_sigma_mm() > cfg.max_translation_sigma_mm => FusedSample {
                 t: est.t_ref,
                 estimate: None,
                 reason: format!(
                     "uncertain: translation sigma {:.2} mm > {} mm ({} + {} tags)",
-                    est.translation_sigma_mm(),
+                    est.fit_translation_sigma_mm(),
                     cfg.max_translation_sigma_mm,
                     est.tags_used[0],
                     est.tags_used[1]

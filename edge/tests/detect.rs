@@ -8,7 +8,7 @@ use sonotrack_edge::detect::TagDetector;
 use sonotrack_shared::image::GrayView;
 
 fn photo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/apriltag/34139872896_defdb2f8d9_c.jpg")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/apriltag/34139872896_defdb2f8d9_c.jpg")
 }
 
 /// AprilTag 3's detections of the photo, moved to our pixel convention (centres at integers).
@@ -147,4 +147,112 @@ fn the_command_line_prints_detections_and_names_bad_files() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("not an image"));
     std::fs::remove_file(&not_image).ok();
+}
+
+/// More real photos of tag36h11 tags: the other two NASA photos of AprilTag 3's test suite (799x533
+/// JPEG, every tag id 0, many seen almost edge-on on the sides of cubes) and two 640x480 frames
+/// from a Duckietown robot's camera (ids 22 to 387, some tags lying flat at a grazing angle).
+fn more_photos() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata");
+    [
+        "apriltag/33369213973_9d9bb4cc96_c.jpg",
+        "apriltag/34085369442_304b6bafd9_c.jpg",
+        "duckietown/test_image.png",
+        "duckietown/test_image_multiple_01.png",
+    ]
+    .iter()
+    .map(|p| dir.join(p))
+    .collect()
+}
+
+/// Tags ours finds that AprilTag 3 (the version linked here) does not, each checked by eye to be
+/// a real tag with that id: photo, id, centre. The one below is the front face of a cube, 20 px
+/// wide, read with a low margin (1.0), which AprilTag 3's own recorded detections upstream list
+/// too.
+const CHECKED_EXTRAS: [(&str, u32, [f64; 2]); 1] = [("34085369442_304b6bafd9_c.jpg", 0, [65.5, 385.2])];
+
+/// Every tag AprilTag 3 finds in each photo, ours finds too, with the same id and its corners
+/// close to AprilTag 3's, run on the image as OpenCV decodes it.
+#[test]
+fn our_full_frame_mode_finds_every_tag_apriltag_3_finds_on_more_real_photos() {
+    use opencv::prelude::*;
+    use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
+    use sonotrack_edge::detect::quad::QuadDetector;
+    use sonotrack_edge::detect::TagDetection;
+    // As `sonotrack-edge detect --detector ours` runs it: full frame, full resolution.
+    let mut ours = QuadDetector::full_resolution().unwrap();
+    let mut at3 = AprilTag3Detector::tag36h11(1.0).unwrap();
+    let centre_of = |d: &TagDetection| centre(&d.corners);
+    let near = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 5.0;
+    let side = |c: &[[f64; 2]; 4], k: usize| (c[k][0] - c[(k + 1) % 4][0]).hypot(c[k][1] - c[(k + 1) % 4][1]);
+    let mut missed = Vec::new();
+    let mut unchecked = Vec::new();
+    let mut all_errors = Vec::new();
+    for path in more_photos() {
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let img = opencv::imgcodecs::imread(&path, opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap();
+        assert!(!img.empty(), "{}", path.display());
+        let stride = img.mat_step().first().copied().unwrap() as u32;
+        let view = GrayView::new(img.cols() as u32, img.rows() as u32, stride, img.data_bytes().unwrap()).unwrap();
+        let reference = at3.detect(&view).unwrap();
+        let found = ours.detect(&view).unwrap();
+        let mut used = vec![false; found.len()];
+        let mut errors = Vec::new();
+        for r in &reference {
+            let hit = found.iter().enumerate().find(|(_, d)| d.id == r.id && near(centre_of(d), centre_of(r)));
+            let Some((k, d)) = hit else {
+                let rc = centre_of(r);
+                let sides: Vec<String> = (0..4).map(|k| format!("{:.1}", side(&r.corners, k))).collect();
+                missed.push(format!(
+                    "{name}: id {} at ({:.0}, {:.0}), sides {} px, AprilTag 3 margin {:.1}",
+                    r.id,
+                    rc[0],
+                    rc[1],
+                    sides.join("/"),
+                    r.decision_margin.unwrap_or(f64::NAN)
+                ));
+                continue;
+            };
+            used[k] = true;
+            // Both in our order and convention: corner k against corner k.
+            errors.extend(r.corners.iter().zip(&d.corners).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])));
+        }
+        errors.sort_by(|a, b| a.total_cmp(b));
+        println!(
+            "{name}: AprilTag 3 finds {}, ours {} ({} of AprilTag 3's); corner distance median {:.3} px, worst {:.3} px",
+            reference.len(),
+            found.len(),
+            errors.len() / 4,
+            errors.get(errors.len() / 2).copied().unwrap_or(f64::NAN),
+            errors.last().copied().unwrap_or(f64::NAN)
+        );
+        for (d, _) in found.iter().zip(&used).filter(|(_, u)| !**u) {
+            let c = centre_of(d);
+            let margin = d.decision_margin.unwrap_or(f64::NAN);
+            println!("  {name}: ours alone: id {} at ({:.1}, {:.1}), margin {margin:.1}", d.id, c[0], c[1]);
+            if !CHECKED_EXTRAS.iter().any(|(n, id, at)| *n == name && *id == d.id && near(*at, c)) {
+                unchecked.push(format!("{name}: id {} at ({:.1}, {:.1})", d.id, c[0], c[1]));
+            }
+        }
+        all_errors.extend(errors);
+    }
+    for m in &missed {
+        println!("  missed: {m}");
+    }
+    all_errors.sort_by(|a, b| a.total_cmp(b));
+    let (median, worst) = (all_errors[all_errors.len() / 2], all_errors[all_errors.len() - 1]);
+    println!("all photos: corner distance median {median:.3} px, worst {worst:.3} px");
+    // Measured on the tags both find: median 0.094 px, worst 0.247 px (0.096 / 0.293 px with the
+    // six small tags below found too). The limits leave about twice that.
+    assert!(median < 0.2 && worst < 0.5, "median {median:.3} px, worst {worst:.3} px");
+    assert!(
+        unchecked.is_empty(),
+        "tags only ours finds, not checked by eye (add them to CHECKED_EXTRAS once checked):\n{}",
+        unchecked.join("\n")
+    );
+    // Every one of AprilTag 3's 46 tags is found. Before `full_resolution` searched quads down to
+    // 8 px a side, ours missed 6 (2 of 12, 3 of 23, 0 of 5, 1 of 6), each seen at a slant with a
+    // shortest side of 9.9 to 12.3 px: the 12 px limit is checked on the quad fitted to the
+    // thresholded boundary, before its edges are refined, and that quad is smaller.
+    assert!(missed.is_empty(), "ours misses {} of AprilTag 3's tags:\n{}", missed.len(), missed.join("\n"));
 }

@@ -124,7 +124,7 @@ fn igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hol
 #[test]
 fn igtl_replay_names_what_it_cannot_serve() {
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
-    let talker = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/rosbag2/talker.mcap");
+    let talker = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/rosbag2/talker.mcap");
     let out = Command::new(bin).arg("igtl-replay").arg(&talker).args(["--port", "0"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("talker.mcap"), "{err}");

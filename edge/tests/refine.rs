@@ -165,7 +165,7 @@ fn process_refine_refines_flags_and_declares_its_lag() {
     assert!(text.contains("refined (f32):"), "{text}");
 
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
         .arg(&output)
         .arg("--require")
         .args([topics::IMAGE_POSE, topics::CAMERA_IMAGE_POSE, topics::TRACKING_QUALITY])

@@ -191,7 +191,7 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     assert!(us(&recorded) == us(&original), "US frames and their stamps");
     assert_eq!(recorded.calibration().unwrap(), original.calibration().unwrap());
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
         .arg(rec.join("session-000.mcap"))
         .output()
         .unwrap();

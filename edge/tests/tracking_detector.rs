@@ -117,3 +117,54 @@ fn full_frame_search_finds_what_apriltag_3_finds() {
     assert!(ours_found >= at3_found, "ours {ours_found}, AprilTag 3 {at3_found} of {visible}");
     assert!(rms(&errors) <= 0.25, "{}", rms(&errors));
 }
+
+/// Tracking from a prediction on realistic renders (defocus, glare, the hand's shadow, a warped
+/// and misprinted board): the tags that do not verify near their prediction are searched for
+/// afresh, so tracking finds at least what AprilTag 3 finds in the whole frame.
+#[test]
+fn tracking_on_realistic_frames_finds_what_apriltag_3_finds() {
+    use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
+    use sonotrack_edge::detect::TagDetector;
+    use sonotrack_hil_tests::realism::Realism;
+    let mut cfg = SimConfig::new(Pattern::C, 31, 4.0).with_realism(Realism::realistic());
+    cfg.samples = 4;
+    let world = World::new(&cfg).unwrap();
+    let sched = schedule(&world);
+    let sensor = world.sensor();
+    let mut at3 = AprilTag3Detector::tag36h11(2.0).unwrap();
+    let (mut visible, mut ours_found, mut at3_found, mut errors) = (0, 0, 0, Vec::new());
+    for cam in 0..2 {
+        let name = ["left", "right"][cam];
+        let mut det = TrackingDetector::new(world.calibration.board(), world.calibration.cameras[name].pinhole()).unwrap();
+        for e in sched.cameras[cam].iter().step_by(15).take(8) {
+            let (frame, truth) = world.render_camera(e, &sensor).unwrap();
+            let view = GrayView::packed(frame.width, frame.height, &frame.pixels).unwrap();
+            let t_board_cam = world.probe_at(e.exposure_start) * world.t_probe_cam[cam];
+            let off = Isometry3::from_parts(
+                Translation3::new(1.0, -1.0, 0.5),
+                UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.1).normalize() * 0.3f64.to_radians()),
+            );
+            let (ours, mode) = det.detect_tracked(&view, Some(&(t_board_cam * off))).unwrap();
+            assert_eq!(mode, SearchMode::Tracked);
+            let theirs = at3.detect(&view).unwrap();
+            for t in truth.iter().filter(|t| t.visible.iter().all(|v| *v)) {
+                let side = (0..4).map(|k| (t.corners[k].0 - t.corners[(k + 1) % 4].0).hypot(t.corners[k].1 - t.corners[(k + 1) % 4].1));
+                if side.fold(f64::MAX, f64::min) / 8.0 < 3.0 {
+                    continue;
+                }
+                visible += 1;
+                at3_found += theirs.iter().any(|d| d.id == t.id) as usize;
+                if let Some(d) = ours.iter().find(|d| d.id == t.id) {
+                    ours_found += 1;
+                    for (c, g) in d.corners.iter().zip(&t.corners) {
+                        errors.push((c[0] - g.0).hypot(c[1] - g.1));
+                    }
+                }
+            }
+        }
+    }
+    println!("realistic, tracked: ours {ours_found}, AprilTag 3 {at3_found} of {visible} tags; corner RMS {:.3} px", rms(&errors));
+    assert!(visible > 300);
+    assert!(ours_found >= at3_found, "ours {ours_found}, AprilTag 3 {at3_found} of {visible}");
+    assert!(rms(&errors) <= 0.35, "{}", rms(&errors));
+}

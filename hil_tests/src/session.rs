@@ -29,9 +29,7 @@ use crate::ultrasound::{apply_artefacts, render_us, Content, UsArtefacts, UsMode
 use crate::NS;
 use sonotrack_shared::camera::PinholeCamera;
 
-/// The holder's true calibration, attached to every simulated session beside the one the
-/// recording believes (`calibration.toml`); they differ for an uncalibrated holder.
-pub const TRUE_CALIBRATION_ATTACHMENT: &str = "true_calibration.toml";
+pub use sonotrack_shared::session::TRUE_CALIBRATION_ATTACHMENT;
 
 /// Monotonic time of every session's start: 1000 s after the edge booted.
 pub const SESSION_T0_NS: i64 = 1_000 * NS;

@@ -210,7 +210,7 @@ fn main() {
 }
 
 fn bench_plus(runs: usize) {
-    let plus = Path::new("../shared/data/plus");
+    let plus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/plus");
     let config = PlusConfig::read(&plus.join("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
     let seq = TrackedSequence::read(&plus.join("SpinePhantomFreehand.igs.mha")).unwrap();
     let r = &config.reconstruction;

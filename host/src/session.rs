@@ -1,8 +1,9 @@
 //! A sonotrack session as frames to compound: every US frame (`/us/image_raw`) with the pose of
 //! its image origin in the board, from the edge (`/sonotrack/image_pose`, written by `process` or
 //! the recorder; matched by stamp) or from the simulator's ground truth (`/gt/image_pose`, matched
-//! by the frame's sequence number), and the calibration's
-//! pixel spacing. A frame without a pose is left out and counted.
+//! by the frame's sequence number), and the calibration's pixel spacing (the true one for the
+//! truth's frames, where the simulator attached it). A frame without a pose is left out and
+//! counted.
 
 use nalgebra::Matrix4;
 use sonotrack_shared::session::msgs::{Image, PoseStamped};
@@ -57,7 +58,11 @@ pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFra
 /// `/gt/us_label`) with their poses.
 pub fn frames_of(session: &Session, image_topic: &str, poses: PoseSource) -> Result<SessionFrames, SessionError> {
     let bad = |topic: &str, what: String| SessionError::Topic { file: session.file.clone(), topic: topic.into(), what };
-    let cal = session.calibration()?;
+    // The truth's frames are placed by the true pixel spacing where the session carries it.
+    let cal = match poses {
+        PoseSource::GroundTruth => session.true_calibration()?.map_or_else(|| session.calibration(), Ok)?,
+        PoseSource::Edge => session.calibration()?,
+    };
     let [sx, sy] = cal.ultrasound.pixel_spacing_mm;
     if session.channel_by_topic(poses.topic()).is_none() {
         return Err(bad(

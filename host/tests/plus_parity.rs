@@ -1,13 +1,14 @@
-//! PLUS parity on PLUS's own test data (../shared/data/plus): the spine phantom's freehand
+//! PLUS parity on PLUS's own test data (copied into testdata/plus): the spine phantom's freehand
 //! sequence reconstructed with PLUS's NN_MEAN device set matches PLUS's own output volume, checked
-//! by SimpleITK (`compare_volumes.py`: same size and spacing, origin within 1e-3 mm, at least
-//! 99.9 % of voxels within 2 grey levels); any thread count gives the very same volume.
+//! by SimpleITK (`hil_tests/tools/compare_volumes.py`: same size and spacing, origin within
+//! 1e-3 mm, at least 99.9 % of voxels within 2 grey levels); any thread count gives the very same
+//! volume.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/plus").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/plus").join(name)
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -42,7 +43,7 @@ fn nn_mean_matches_plus_and_is_the_same_for_any_thread_count() {
     }
     assert!(std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(), "1 and 2 threads give the same bytes");
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/compare_volumes.py"))
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/compare_volumes.py"))
         .arg(&one)
         .arg(data("vtkVolumeReconstructorTestNNMEANvolumeRef.mha"))
         .output()

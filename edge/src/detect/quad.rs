@@ -239,6 +239,18 @@ impl QuadDetector {
         })
     }
 
+    /// The search for a single photo, where time matters less than the smallest tag: full
+    /// resolution, and quads down to 8 px a side. The side limit applies to the quad fitted on
+    /// the thresholded boundary, before its edges are refined, which is a pixel or two smaller
+    /// than the tag: at the default 12 px, real photos lose slanted tags of 10-12 px sides that
+    /// AprilTag 3 reads.
+    pub fn full_resolution() -> Result<Self, DetectError> {
+        let mut d = Self::tag36h11()?;
+        d.options.decimate = 1;
+        d.options.min_side_px = 8.0;
+        Ok(d)
+    }
+
     /// Averages `f`x`f` blocks into `self.small`; returns its size.
     fn decimate(&mut self, img: &GrayView) -> (usize, usize) {
         let f = self.options.decimate.max(1) as usize;

@@ -8,8 +8,10 @@
 //! blurred for that is found again by the quad search's gradient-centroid edges. Either way the
 //! tag is kept only if its 6x6 code, sampled through those corners, reads as the expected id (few
 //! bit errors, a clear margin) and its border is black: a tag half hidden by the hand fails here.
-//! When too few tags verify, or there is no prediction, our full-frame quad search
-//! ([`super::quad::QuadDetector`]) runs and its tags are refined and verified the same way.
+//! A predicted tag that neither way verifies is searched for afresh by the quad search in a
+//! window around its prediction. When too few tags verify, or there is no prediction, our
+//! full-frame quad search ([`super::quad::QuadDetector`]) runs and its tags are refined and
+//! verified the same way.
 
 use nalgebra::{Isometry3, Matrix3, Vector2, Vector3};
 use opencv::prelude::*;
@@ -419,6 +421,53 @@ impl TrackingDetector {
         Some(TagDetection { id, corners: corners.map(|p| [p.x, p.y]), decision_margin: Some(margin) })
     }
 
+    /// The quad search again around the predicted tags that did not verify, for those tags
+    /// only: what it reads is refined and verified as in the full-frame search, or kept with the
+    /// quad search's edges when `keep_unconfirmed` (the pose's geometric check judges it then).
+    /// Overlapping windows (a hand over neighbouring tags) are searched as one.
+    fn search_near(&mut self, img: &GrayView, missed: &[(u32, [Vector2<f64>; 4])]) -> Result<Vec<TagDetection>, DetectError> {
+        let mut windows: Vec<[u32; 4]> = Vec::new();
+        for (_, guess) in missed {
+            let side = (0..4).map(|k| (guess[k] - guess[(k + 1) % 4]).norm()).fold(0.0, f64::max);
+            let pad = 0.5 * side + self.options.search_px;
+            let (lo, hi) = guess.iter().fold((Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+            let mut w = [
+                (lo.x - pad).floor().max(0.0) as u32,
+                (lo.y - pad).floor().max(0.0) as u32,
+                ((hi.x + pad).ceil().max(0.0) as u32).min(img.width),
+                ((hi.y + pad).ceil().max(0.0) as u32).min(img.height),
+            ];
+            // Merge with every window it overlaps, until it overlaps none.
+            while let Some(k) = windows.iter().position(|o| o[0] < w[2] && w[0] < o[2] && o[1] < w[3] && w[1] < o[3]) {
+                let o = windows.swap_remove(k);
+                w = [w[0].min(o[0]), w[1].min(o[1]), w[2].max(o[2]), w[3].max(o[3])];
+            }
+            windows.push(w);
+        }
+        let reach = self.full_frame.options.decimate as f64 + 1.0;
+        let mut out = Vec::new();
+        for [x0, y0, x1, y1] in windows {
+            if x1 <= x0 + 8 || y1 <= y0 + 8 {
+                continue;
+            }
+            let start = (y0 * img.stride + x0) as usize;
+            let window = GrayView { width: x1 - x0, height: y1 - y0, stride: img.stride, data: &img.data[start..] };
+            let offset = Vector2::new(x0 as f64, y0 as f64);
+            for d in self.full_frame.detect(&window)? {
+                if !missed.iter().any(|(id, _)| *id == d.id) || out.iter().any(|o: &TagDetection| o.id == d.id) {
+                    continue;
+                }
+                let coarse = d.corners.map(|p| Vector2::new(p[0], p[1]) + offset);
+                let found = self.refine(img, d.id, &coarse).or_else(|| {
+                    let fine = refine_edges(img, &coarse, reach).unwrap_or(coarse);
+                    self.options.keep_unconfirmed.then(|| TagDetection { corners: fine.map(|p| [p.x, p.y]), ..d })
+                });
+                out.extend(found);
+            }
+        }
+        Ok(out)
+    }
+
     /// Detects the board's tags, tracking from `prediction` when given.
     pub fn detect_tracked(
         &mut self,
@@ -431,12 +480,18 @@ impl TrackingDetector {
             self.linear_gamma = g;
         }
         if let Some(t) = prediction {
-            let found: Vec<TagDetection> = self
-                .predict(t)
-                .iter()
-                .filter_map(|(id, guess)| self.refine(img, *id, guess).or_else(|| self.rescue(img, *id, guess)))
-                .collect();
+            let mut found = Vec::new();
+            let mut missed = Vec::new();
+            for (id, guess) in self.predict(t) {
+                match self.refine(img, id, &guess).or_else(|| self.rescue(img, id, &guess)) {
+                    Some(d) => found.push(d),
+                    None => missed.push((id, guess)),
+                }
+            }
             if found.len() >= self.options.min_verified {
+                // Defocus, glare or a fast turn can cost a tag the sides the refinement needs
+                // near where it should be; a fresh quad search around it still finds it.
+                found.extend(self.search_near(img, &missed)?);
                 return Ok((found, SearchMode::Tracked));
             }
         }

@@ -29,6 +29,7 @@ use crate::track::TrackingConfig;
 /// Where a session's ground truth comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TruthSource {
+    /// The simulator's truth, moved by the session's mean offset from the Dual-Cam poses.
     Simulator,
     Tracker,
 }
@@ -99,7 +100,19 @@ fn f32_bytes(v: &[f32]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
-/// The true image-centre pose of every frame (`None` where there is none).
+/// `T_image_centre` of the truth: the image centre is the same pixel for the truth and the
+/// estimate, each placing it by its own pixel spacing, the truth's from the true calibration
+/// where the simulator attached it (a holder calibrated as estimated is off).
+pub fn truth_centre(session: &Session, cfg: &TrackingConfig) -> Result<Isometry3<f64>, RecordingError> {
+    Ok(match session.true_calibration()? {
+        Some(truth) => TrackingConfig::from_calibration(&truth, 30.0).centre_offset(),
+        None => cfg.centre_offset(),
+    })
+}
+
+/// The image-centre pose of every frame to train towards (`None` where there is none): the
+/// simulator's truth moved by the session's mean calibration offset, or the tracker's poses
+/// registered to the board.
 pub fn truth_poses(
     session: &Session,
     cfg: &TrackingConfig,
@@ -107,9 +120,22 @@ pub fn truth_poses(
 ) -> Result<(Vec<Option<Isometry3<f64>>>, TruthSource), RecordingError> {
     let centre = cfg.centre_offset();
     if session.channel_by_topic(topics::GT_IMAGE_POSE).is_some() {
+        let true_centre = truth_centre(session, cfg)?;
         let gt: std::collections::HashMap<u32, Isometry3<f64>> =
-            session.decode::<PoseStamped>(topics::GT_IMAGE_POSE)?.into_iter().map(|(m, p)| (m.sequence, p.pose * centre)).collect();
-        return Ok((frames.iter().map(|f| gt.get(&f.sequence).copied()).collect(), TruthSource::Simulator));
+            session.decode::<PoseStamped>(topics::GT_IMAGE_POSE)?.into_iter().map(|(m, p)| (m.sequence, p.pose * true_centre)).collect();
+        let truth: Vec<Option<Isometry3<f64>>> = frames.iter().map(|f| gt.get(&f.sequence).copied()).collect();
+        // The truth as the holder's calibration sees it: an error of the estimated hand-eye or
+        // image-to-probe transform is one rigid offset in the probe's frame, the same in every
+        // frame of every scan with that holder, which nothing the refinement sees can reveal.
+        // Taught the true pose, the models learn the training holders' offsets (and make a new
+        // holder's trajectories worse); taught the truth moved by the session's mean offset, they
+        // learn what they can: the noise and the lag.
+        let offsets: Vec<Isometry3<f64>> = frames.iter().zip(&truth).filter_map(|(f, t)| Some(t.as_ref()?.inverse() * f.dual?)).collect();
+        if offsets.is_empty() {
+            return Ok((truth, TruthSource::Simulator));
+        }
+        let offset = mean_pose(&offsets);
+        return Ok((truth.into_iter().map(|t| t.map(|t| t * offset)).collect(), TruthSource::Simulator));
     }
     if session.channel_by_topic(topics::TRACKER_PROBE_POSE).is_none() {
         return Err(RecordingError::Content {

@@ -76,6 +76,10 @@ pub mod topics {
 /// Name of the attached calibration file.
 pub const CALIBRATION_ATTACHMENT: &str = "calibration.toml";
 
+/// The holder's true calibration, which the simulator attaches to every session beside the one
+/// the recording believes (`calibration.toml`); they differ for a holder calibrated as estimated.
+pub const TRUE_CALIBRATION_ATTACHMENT: &str = "true_calibration.toml";
+
 /// A session file that could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
@@ -423,6 +427,15 @@ impl Session {
         let text = std::str::from_utf8(&a.data)
             .map_err(|_| crate::calibration::CalibrationError::Syntax { file: origin.clone(), message: "not UTF-8".into() })?;
         Ok(crate::calibration::Calibration::from_toml_str(text, &origin)?)
+    }
+
+    /// The attached true calibration (simulated sessions only), validated; `None` without one.
+    pub fn true_calibration(&self) -> Result<Option<crate::calibration::Calibration>, SessionError> {
+        let Some(a) = self.attachment(TRUE_CALIBRATION_ATTACHMENT) else { return Ok(None) };
+        let origin = format!("{}:{TRUE_CALIBRATION_ATTACHMENT}", self.file);
+        let text = std::str::from_utf8(&a.data)
+            .map_err(|_| crate::calibration::CalibrationError::Syntax { file: origin.clone(), message: "not UTF-8".into() })?;
+        Ok(Some(crate::calibration::Calibration::from_toml_str(text, &origin)?))
     }
 }
 

@@ -1,8 +1,8 @@
 //! The ROS 2 message types a session carries, their `ros2msg` schemas and their CDR codecs.
 //!
-//! Field lists follow the published ROS 2 definitions (checked against ../shared/data/ros2msg in
-//! the tests); two small types of our own live in `sonotrack_msgs`. Poses are millimetres in code
-//! and metres on the wire, as every ROS tool expects (REP 103); the conversion happens here and
+//! Field lists follow the published ROS 2 definitions (checked in the tests against the copies in
+//! testdata/ros2msg); two small types of our own live in `sonotrack_msgs`. Poses are millimetres in
+//! code and metres on the wire, as every ROS tool expects (REP 103); the conversion happens here and
 //! nowhere else.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
@@ -592,7 +592,7 @@ mod tests {
 
     #[test]
     fn definitions_match_the_published_ros2_messages() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/ros2msg");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/ros2msg");
         let mut checked = 0;
         for d in DEFINITIONS.iter().filter(|d| !d.name.starts_with("sonotrack_msgs/")) {
             let (pkg, ty) = d.name.split_once('/').unwrap();

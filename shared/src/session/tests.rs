@@ -4,8 +4,9 @@ use crate::se3::from_report_vector;
 use std::io::Cursor;
 use std::path::PathBuf;
 
-fn shared_data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data").join(rel)
+/// A file of the repository's test data (testdata/, beside this crate).
+fn testdata(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata").join(rel)
 }
 
 /// A session of `seconds` seconds with a pose at 100 Hz and a small image at 10 Hz.
@@ -87,7 +88,7 @@ fn the_python_reference_readers_accept_our_files() {
     }
     w.finish().unwrap();
     let out = std::process::Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/tools/check_session.py"))
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
         .arg(&path)
         .args(["--require", "/a/pose", "/a/cov", "/a/img", "/a/jpg", "/a/info", "/tf_static", "/a/corners", "/a/text"])
         .output()
@@ -119,7 +120,7 @@ fn the_attached_calibration_is_read_and_checked() {
 
 #[test]
 fn reads_a_real_rosbag2_recording() {
-    let s = Session::open(&shared_data("rosbag2/talker.mcap")).unwrap();
+    let s = Session::open(&testdata("rosbag2/talker.mcap")).unwrap();
     assert_eq!(s.profile, "ros2");
     let counts = s.topic_counts();
     let with_data: Vec<_> = counts.iter().filter(|(_, n)| **n > 0).collect();
