@@ -78,7 +78,7 @@ pub fn covariance_coverage(poses: &[PoseError], model: (f64, f64)) -> [f64; 3] {
 
 /// The model error (mm, rad) that puts 95 % of the poses' translations, and of their rotations,
 /// inside their 95 % ellipsoids: what [`crate::fuse::FuseOptions::model_sigma`] is chosen by, on
-/// the tuning set.
+/// sessions never scored (never on bench v2).
 pub fn model_sigma_for_95(poses: &[PoseError]) -> (f64, f64) {
     // Coverage only grows with the model error: bisect each part on its own.
     let solve = |part: usize, hi: f64| {

@@ -47,21 +47,26 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
     if truth.pixels.is_empty() || edge.pixels.is_empty() {
         return Err(format!("{}: no US frame has both a vessel mask and a pose", session.file));
     }
-    // The trajectory of the image centre, frames paired by sequence.
+    // The trajectory of the image centre, frames paired by sequence: the same pixel, which each
+    // side places by its own pixel spacing (a holder calibrated as estimated has it slightly off).
+    let centre_of = |cal: &sonotrack_shared::calibration::Calibration| {
+        let u = &cal.ultrasound;
+        Isometry3::from_parts(
+            Translation3::new(
+                (u.output_width as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[0],
+                (u.output_height as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[1],
+                0.0,
+            ),
+            Default::default(),
+        )
+    };
     let cal = session.calibration().map_err(e)?;
-    let u = &cal.ultrasound;
-    let centre = Isometry3::from_parts(
-        Translation3::new(
-            (u.output_width as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[0],
-            (u.output_height as f64 - 1.0) / 2.0 * u.pixel_spacing_mm[1],
-            0.0,
-        ),
-        Default::default(),
-    );
+    let centre = centre_of(&cal);
+    let true_centre = session.true_calibration().map_err(e)?.map_or(centre, |t| centre_of(&t));
     let by_seq: std::collections::HashMap<u32, Isometry3<f64>> =
         truth.sequences.iter().copied().zip(truth.t_board_image.iter().copied()).collect();
     let (reference, estimate): (Vec<_>, Vec<_>) =
-        edge.sequences.iter().zip(&edge.t_board_image).filter_map(|(s, p)| by_seq.get(s).map(|t| (t * centre, p * centre))).unzip();
+        edge.sequences.iter().zip(&edge.t_board_image).filter_map(|(s, p)| by_seq.get(s).map(|t| (t * true_centre, p * centre))).unzip();
     let trajectory = trajectory_metrics(&reference, &estimate, DEFAULT_TAU_MM).map_err(|x| format!("{}: {x}", session.file))?;
     let xyz = |p: &Isometry3<f64>| [p.translation.x, p.translation.y, p.translation.z];
     let centres = reference.iter().zip(&estimate).map(|(r, e)| (xyz(r), xyz(e))).collect();

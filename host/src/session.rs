@@ -58,7 +58,8 @@ pub fn session_frames(session: &Session, poses: PoseSource) -> Result<SessionFra
 /// `/gt/us_label`) with their poses.
 pub fn frames_of(session: &Session, image_topic: &str, poses: PoseSource) -> Result<SessionFrames, SessionError> {
     let bad = |topic: &str, what: String| SessionError::Topic { file: session.file.clone(), topic: topic.into(), what };
-    // The truth's frames are placed by the true pixel spacing where the session carries it.
+    // The truth's frames are placed by the true pixel spacing where the session carries it: a
+    // holder calibrated as estimated has its spacing slightly off, and the truth must not be.
     let cal = match poses {
         PoseSource::GroundTruth => session.true_calibration()?.map_or_else(|| session.calibration(), Ok)?,
         PoseSource::Edge => session.calibration()?,

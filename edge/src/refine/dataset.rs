@@ -129,7 +129,7 @@ pub fn truth_poses(
         // frame of every scan with that holder, which nothing the refinement sees can reveal.
         // Taught the true pose, the models learn the training holders' offsets (and make a new
         // holder's trajectories worse); taught the truth moved by the session's mean offset, they
-        // learn what they can: the noise and the lag.
+        // learn what they can: the noise, and what of the lag varies within the session.
         let offsets: Vec<Isometry3<f64>> = frames.iter().zip(&truth).filter_map(|(f, t)| Some(t.as_ref()?.inverse() * f.dual?)).collect();
         if offsets.is_empty() {
             return Ok((truth, TruthSource::Simulator));
