@@ -20,8 +20,19 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 # The reference readers the tests check our files and streams with: MCAP, pyigtl (with crcmod
 # and numpy) as a real OpenIGTLink client, SimpleITK for volumes, onnxruntime for the models and onnx for the exact int8 reference.
-python_packages=(mcap mcap-ros2-support pyigtl crcmod numpy SimpleITK onnxruntime==1.32.0 onnx==1.23.2)
-if ! python3 -c "import mcap, mcap_ros2, pyigtl, crcmod, numpy, SimpleITK, onnxruntime, onnx" 2>/dev/null; then
+# Pinned, so that every machine checks against the same readers.
+python_packages=(mcap==1.6.0 mcap-ros2-support==0.6.0 pyigtl==0.3.4 crcmod==1.7 numpy==2.4.6 SimpleITK==2.5.8 onnxruntime==1.32.0 onnx==1.23.2)
+have_pinned() {
+    python3 - "$@" <<'PY'
+import sys
+from importlib.metadata import version, PackageNotFoundError
+try:
+    sys.exit(0 if all(version(n) == v for n, v in (a.split("==") for a in sys.argv[1:])) else 1)
+except PackageNotFoundError:
+    sys.exit(1)
+PY
+}
+if ! have_pinned "${python_packages[@]}"; then
     python3 -m pip install -q "${python_packages[@]}" 2>/dev/null \
         || python3 -m pip install -q --break-system-packages "${python_packages[@]}"
 fi

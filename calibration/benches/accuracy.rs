@@ -31,7 +31,7 @@ struct Args {
 fn main() {
     let args = Args::parse();
     let out_dir = args.out_dir.clone().unwrap_or_else(|| format!("bench_out/calibration_{}", args.profile.name()).into());
-    let dir = if out_dir.is_absolute() { out_dir } else { std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(&out_dir) };
+    let dir = if out_dir.is_absolute() { out_dir } else { std::env::current_dir().unwrap().join("..").join(&out_dir) };
     let s = common::sessions(
         &dir,
         &common::Scale { board_s: 42.0, target_s: 36.0, motion_s: 30.0 },

@@ -8,8 +8,8 @@
 //! smaller). Here each corner's two edges are located along their normals over a short stretch
 //! next to the corner, where the lens bends them little, after undoing the gamma curve.
 
-use sonotrack_edge::detect::TagDetection;
 use sonotrack_shared::image::GrayView;
+use sonotrack_vision::detect::TagDetection;
 
 /// Tuning of the refinement.
 #[derive(Clone, Copy, Debug)]

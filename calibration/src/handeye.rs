@@ -73,7 +73,7 @@ impl ResidualStats {
         if n == 0 {
             return ResidualStats::default();
         }
-        let pick = |q: f64| r[((n as f64 - 1.0) * q).round() as usize];
+        let pick = |q: f64| sonotrack_shared::stats::quantile_of_sorted(&r, q);
         ResidualStats {
             corners: n,
             rms_px: (r.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt(),

@@ -10,6 +10,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use opencv::core::{Mat, Point2f, Point3f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
 use sonotrack_shared::camera::PinholeCamera;
+use sonotrack_shared::stats::{median, median_in_place};
 
 use crate::views::BoardView;
 use crate::CalibError;
@@ -383,8 +384,7 @@ pub fn calibrate(
         };
         let mut all: Vec<f64> =
             subset.iter().zip(&f.poses).flat_map(|(v, pose)| (0..v.corner_count()).map(move |k| residual(v, pose, k))).collect();
-        all.sort_by(f64::total_cmp);
-        let limit = (opts.outlier_factor * all[all.len() / 2]).max(0.3);
+        let limit = (opts.outlier_factor * median_in_place(&mut all)).max(0.3);
         let mut dropped = 0;
         for (&i, pose) in chosen.iter().zip(&f.poses) {
             let v = &pruned[i];
@@ -400,9 +400,7 @@ pub fn calibrate(
     let result = loop {
         let subset: Vec<&BoardView> = chosen.iter().map(|&i| usable[i]).collect();
         let f = fit(&subset, width, height, current.as_ref().or(guess), opts.model)?;
-        let mut sorted = f.per_view_rms.clone();
-        sorted.sort_by(f64::total_cmp);
-        let limit = opts.outlier_factor * sorted[sorted.len() / 2];
+        let limit = opts.outlier_factor * median(&f.per_view_rms);
         let bad: Vec<usize> = chosen.iter().zip(&f.per_view_rms).filter(|(_, &r)| r > limit).map(|(&i, _)| i).collect();
         if bad.is_empty() || chosen.len() - bad.len() < opts.min_views {
             break (f, subset);

@@ -24,14 +24,14 @@ use sonotrack_calibration::temporal::{
     angular_velocity, check_motion, estimate_image_lag, estimate_lag, image_shifts, rolling_shutter_poses, LagEstimate,
 };
 use sonotrack_calibration::views::{board_views, still_runs, BoardView, Readout};
-use sonotrack_edge::detect::quad::QuadDetector;
-use sonotrack_edge::detect::TagDetector;
-use sonotrack_edge::track::CameraFrame;
 use sonotrack_shared::board::Board;
 use sonotrack_shared::calibration::{Calibration, TransformEntry};
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::se3::to_report_vector;
 use sonotrack_shared::session::Session;
+use sonotrack_vision::detect::quad::QuadDetector;
+use sonotrack_vision::detect::TagDetector;
+use sonotrack_vision::track::CameraFrame;
 
 #[derive(Parser)]
 #[command(

@@ -52,8 +52,10 @@ impl Signal {
     /// Percentile of the samples' magnitude.
     fn percentile(&self, q: f64) -> f64 {
         let mut v: Vec<f64> = self.v.iter().map(|x| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()).collect();
-        v.sort_by(f64::total_cmp);
-        v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0.0)
+        if v.is_empty() {
+            return 0.0;
+        }
+        sonotrack_shared::stats::quantile_in_place(&mut v, q)
     }
 }
 
@@ -240,9 +242,8 @@ fn search(name: &str, score: &Score, range_ms: f64) -> Result<LagEstimate, Calib
     let offset = if denom < 0.0 { (0.5 * (ym - yp) / denom).clamp(-0.5, 0.5) } else { 0.0 };
     let lag_ns = ((fine[best].0 as f64 + offset) * ms as f64).round() as Nanos;
     let (peak, pairs) = score(lag_ns);
-    let mut sorted: Vec<f64> = curve.iter().map(|c| c.1).filter(|c| c.is_finite()).collect();
-    sorted.sort_by(f64::total_cmp);
-    let half = (peak + sorted[sorted.len() / 2]) / 2.0;
+    let mut finite: Vec<f64> = curve.iter().map(|c| c.1).filter(|c| c.is_finite()).collect();
+    let half = (peak + sonotrack_shared::stats::median_in_place(&mut finite)) / 2.0;
     let width_ms = 5.0 * curve.iter().filter(|c| (c.0 - coarse).abs() < 200.0 && c.1 > half).count() as f64;
     if peak.is_nan() || peak <= 0.3 {
         return Err(CalibError::NoMotion {

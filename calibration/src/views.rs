@@ -7,9 +7,9 @@
 //! span is what the other streams (the tracker) are averaged over.
 
 use nalgebra::Point3;
-use sonotrack_edge::track::CameraFrame;
 use sonotrack_shared::board::Board;
 use sonotrack_shared::Nanos;
+use sonotrack_vision::track::CameraFrame;
 
 /// One frame's tags: corners on the board (z = 0) and in the image (pixel centres at integers).
 #[derive(Clone, Debug)]
@@ -102,8 +102,7 @@ fn shift_px(a: &BoardView, b: &BoardView) -> Option<f64> {
     if d.len() * 2 < 4 * a.tag_ids.len().max(b.tag_ids.len()) {
         return None;
     }
-    d.sort_by(f64::total_cmp);
-    Some(d[d.len() / 2])
+    Some(sonotrack_shared::stats::median_in_place(&mut d))
 }
 
 /// Runs of at least `min_frames` consecutive frames (a dropped frame or two allowed) in which

@@ -10,8 +10,6 @@ use std::process::Command;
 
 use sonotrack_calibration::accuracy::compare;
 use sonotrack_edge::bench::{covariance_coverage, score_session};
-use sonotrack_edge::fuse::FuseOptions;
-use sonotrack_edge::recording::DetectorChoice;
 use sonotrack_hil_tests::holder::{calibrate_holder, HolderPlan};
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::realism::{Realism, Source};
@@ -19,6 +17,8 @@ use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::{simulate, TRUE_CALIBRATION_ATTACHMENT};
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::session::Session;
+use sonotrack_vision::fuse::FuseOptions;
+use sonotrack_vision::recorded::DetectorChoice;
 
 /// Another package's binary: built into the same folder as this package's (cargo builds every
 /// workspace binary before it runs the workspace's tests).
@@ -69,7 +69,7 @@ fn a_realistic_scan_with_its_holder_s_estimated_calibration_tracks_refines_and_e
     );
 
     let refined = dir.join("scan_refined.mcap");
-    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let models = std::env::current_dir().unwrap().join("../models");
     let text = run(
         &sibling("sonotrack-edge"),
         &["process", &scan.to_string_lossy(), "--out", &refined.to_string_lossy(), "--refine", &models.to_string_lossy()],

@@ -14,13 +14,13 @@ use std::path::{Path, PathBuf};
 use clap::Parser;
 use plotters::prelude::*;
 use sonotrack_edge::bench::score_session;
-use sonotrack_edge::recording::DetectorChoice;
 use sonotrack_hil_tests::holder::{calibrate_holder, HolderPlan};
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::realism::{Realism, Source};
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
 use sonotrack_shared::session::Session;
+use sonotrack_vision::recorded::DetectorChoice;
 
 #[derive(Parser)]
 #[command(about = "Dual-Cam AD/MD with each error source alone and all together")]

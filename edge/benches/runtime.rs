@@ -29,6 +29,7 @@ use sonotrack_edge::nodes::links::WRITTEN_NS_KEY;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_shared::igtl;
+use sonotrack_shared::stats::quantile_in_place as quantile;
 
 #[derive(Parser)]
 struct Args {
@@ -45,11 +46,6 @@ struct Args {
     refine: Option<PathBuf>,
     #[arg(long, hide = true)]
     bench: bool,
-}
-
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
 }
 
 fn read_message(s: &mut impl Read) -> Option<([u8; igtl::HEADER_SIZE], Vec<u8>)> {
@@ -102,7 +98,7 @@ fn shm_bytes() -> (u64, u64) {
 
 fn main() {
     // Paths on the command line are the workspace's, as everywhere else.
-    std::env::set_current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
+    std::env::set_current_dir("..").unwrap();
     let args = Args::parse();
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
     let work = std::env::temp_dir().join(format!("sonotrack-bench-runtime-{}", std::process::id()));

@@ -10,11 +10,13 @@ use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_TAU_MM};
 use sonotrack_shared::session::msgs::{PoseStamped, TagCorners};
 use sonotrack_shared::session::{topics, Session};
+use sonotrack_shared::stats::median;
 
-use crate::fuse::SampledTrajectory;
-use crate::recording::{detect_session, us_captures, DetectTiming, DetectedFrames, DetectorChoice, RecordingError};
+use crate::recording::us_captures;
 use crate::refine::dataset::truth_centre;
-use crate::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
+use sonotrack_vision::fuse::SampledTrajectory;
+use sonotrack_vision::recorded::{detect_session, DetectTiming, DetectedFrames, DetectorChoice, RecordingError};
+use sonotrack_vision::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
 
 /// The three estimators of Table 2 that the camera branch gives.
 pub const METHODS: [&str; 3] = ["L-Cam", "R-Cam", "Dual-Cam"];
@@ -77,7 +79,7 @@ pub fn covariance_coverage(poses: &[PoseError], model: (f64, f64)) -> [f64; 3] {
 }
 
 /// The model error (mm, rad) that puts 95 % of the poses' translations, and of their rotations,
-/// inside their 95 % ellipsoids: what [`crate::fuse::FuseOptions::model_sigma`] is chosen by, on
+/// inside their 95 % ellipsoids: what [`sonotrack_vision::fuse::FuseOptions::model_sigma`] is chosen by, on
 /// sessions never scored (never on bench v2).
 pub fn model_sigma_for_95(poses: &[PoseError]) -> (f64, f64) {
     // Coverage only grows with the model error: bisect each part on its own.
@@ -231,13 +233,6 @@ pub struct RefineScore {
     pub refined: usize,
     pub passed_through: usize,
     pub motions_filled: usize,
-}
-
-/// The median of some timings (the upper one of an even count), NaN for none.
-pub fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// Tracks a recording once and scores the refinement with each model on it: the Dual-Cam poses,

@@ -575,15 +575,12 @@ impl ImagePoseSample {
 
 /// Pose in the samples' plain form, and back.
 pub fn pose_parts(p: &nalgebra::Isometry3<f64>) -> ([f64; 3], [f64; 4]) {
-    let q = p.rotation.quaternion();
-    ([p.translation.x, p.translation.y, p.translation.z], [q.i, q.j, q.k, q.w])
+    ([p.translation.x, p.translation.y, p.translation.z], sonotrack_shared::se3::xyzw(&p.rotation))
 }
 
-pub fn pose_from_parts(t: &[f64; 3], q: &[f64; 4]) -> nalgebra::Isometry3<f64> {
-    nalgebra::Isometry3::from_parts(
-        nalgebra::Translation3::new(t[0], t[1], t[2]),
-        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2])),
-    )
+/// `None` where the sample's rotation is not one (it came from another program on the bus).
+pub fn pose_from_parts(t: &[f64; 3], q: &[f64; 4]) -> Option<nalgebra::Isometry3<f64>> {
+    sonotrack_shared::se3::pose_from_xyzw(*t, *q).ok()
 }
 
 /// The pose service of a camera's tracker.

@@ -411,6 +411,41 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_packaged_edge_toml_loads_and_runs_the_whole_graph_on_the_udev_names() {
+        // What the Debian package installs as /etc/sonotrack/edge.toml; cargo runs tests in edge/.
+        let path = Path::new("../packaging/edge/edge.toml");
+        let c = EdgeConfig::load(path).unwrap();
+        assert_eq!(c.calibration.as_deref(), Some(Path::new("/etc/sonotrack/calibration.toml")));
+        let d = c.devices.as_ref().unwrap();
+        assert!([&d.cam_left, &d.cam_right, &d.us].iter().all(|p| p.starts_with("/dev/sonotrack")), "{d:?}");
+        assert_eq!(c.record.as_ref().unwrap().dir, Path::new("/var/lib/sonotrack/recordings"));
+        assert!(c.igtl.enabled);
+        let nodes = graph(Source::Devices(d), c.calibration.as_deref().unwrap(), &c);
+        assert_eq!(nodes.len(), 8, "recorder, fuser, links, two trackers, three captures");
+        // Its commented-out sections are valid too once a user turns them on.
+        let text = std::fs::read_to_string(path).unwrap();
+        // A section turned off is a "# [name]" line and its "# key = value" lines up to a blank line.
+        let mut off = false;
+        let all_on: String = text
+            .lines()
+            .map(|l| {
+                off = l.starts_with("# [") || (off && !l.is_empty());
+                if off {
+                    &l[2..]
+                } else {
+                    l
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let dir = std::env::temp_dir().join(format!("sonotrack-packaged-toml-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("edge.toml"), all_on).unwrap();
+        let c = EdgeConfig::load(&dir.join("edge.toml")).unwrap();
+        assert!(c.serial.is_some() && c.refine.is_some());
+    }
+
+    #[test]
     fn edge_toml_paths_are_relative_to_the_file_and_unknown_keys_are_refused() {
         let dir = std::env::temp_dir().join(format!("sonotrack-edge-toml-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -3,11 +3,12 @@
 
 use std::process::Command;
 
-use sonotrack_edge::recording::{detect_session, us_captures, DetectorChoice};
-use sonotrack_edge::track::{track, TrackingConfig};
+use sonotrack_edge::recording::us_captures;
 use sonotrack_hil_tests::rig::{true_calibration, DeviceTiming};
 use sonotrack_shared::session::msgs::{Header, Image, TrackingQuality};
 use sonotrack_shared::session::{topics, Session, SessionWriter, CALIBRATION_ATTACHMENT};
+use sonotrack_vision::recorded::{detect_session, DetectorChoice};
+use sonotrack_vision::track::{track, TrackingConfig};
 
 #[test]
 fn bad_frames_give_reasons_and_invalid_poses() {

@@ -1,14 +1,14 @@
 //! Detection on the real photo from AprilTag 3's test suite, through the library and the CLI.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
-use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
-use sonotrack_edge::detect::TagDetector;
 use sonotrack_shared::image::GrayView;
+use sonotrack_vision::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_vision::detect::TagDetector;
 
 fn photo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/apriltag/34139872896_defdb2f8d9_c.jpg")
+    std::env::current_dir().unwrap().join("../testdata/apriltag/34139872896_defdb2f8d9_c.jpg")
 }
 
 /// AprilTag 3's detections of the photo, moved to our pixel convention (centres at integers).
@@ -153,7 +153,7 @@ fn the_command_line_prints_detections_and_names_bad_files() {
 /// JPEG, every tag id 0, many seen almost edge-on on the sides of cubes) and two 640x480 frames
 /// from a Duckietown robot's camera (ids 22 to 387, some tags lying flat at a grazing angle).
 fn more_photos() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata");
+    let dir = std::env::current_dir().unwrap().join("../testdata");
     [
         "apriltag/33369213973_9d9bb4cc96_c.jpg",
         "apriltag/34085369442_304b6bafd9_c.jpg",
@@ -176,9 +176,9 @@ const CHECKED_EXTRAS: [(&str, u32, [f64; 2]); 1] = [("34085369442_304b6bafd9_c.j
 #[test]
 fn our_full_frame_mode_finds_every_tag_apriltag_3_finds_on_more_real_photos() {
     use opencv::prelude::*;
-    use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
-    use sonotrack_edge::detect::quad::QuadDetector;
-    use sonotrack_edge::detect::TagDetection;
+    use sonotrack_vision::detect::apriltag3::AprilTag3Detector;
+    use sonotrack_vision::detect::quad::QuadDetector;
+    use sonotrack_vision::detect::TagDetection;
     // As `sonotrack-edge detect --detector ours` runs it: full frame, full resolution.
     let mut ours = QuadDetector::full_resolution().unwrap();
     let mut at3 = AprilTag3Detector::tag36h11(1.0).unwrap();

@@ -4,7 +4,7 @@
 //! the other two whole, with the right matrices and pixels, and not wait for the third.
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 use sonotrack_hil_tests::motion::Pattern;
@@ -14,7 +14,7 @@ use sonotrack_shared::session::msgs::{Image, PoseStamped, PoseWithCovarianceStam
 use sonotrack_shared::session::{topics, Session};
 
 fn client_script() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/igtl_client.py")
+    std::env::current_dir().unwrap().join("tests/support/igtl_client.py")
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -124,7 +124,7 @@ fn igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hol
 #[test]
 fn igtl_replay_names_what_it_cannot_serve() {
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
-    let talker = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/rosbag2/talker.mcap");
+    let talker = std::env::current_dir().unwrap().join("../testdata/rosbag2/talker.mcap");
     let out = Command::new(bin).arg("igtl-replay").arg(&talker).args(["--port", "0"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("talker.mcap"), "{err}");

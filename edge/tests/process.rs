@@ -6,12 +6,12 @@ use std::path::Path;
 use std::process::Command;
 
 use sonotrack_edge::bench::score_session;
-use sonotrack_edge::recording::DetectorChoice;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
 use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
 use sonotrack_shared::session::{topics, Session};
+use sonotrack_vision::recorded::DetectorChoice;
 
 #[test]
 fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
@@ -28,7 +28,7 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
     assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
 
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
+        .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/check_session.py"))
         .arg(&output)
         .arg("--require")
         .args([
@@ -123,7 +123,7 @@ fn process_reports_a_session_without_cameras() {
     let dir = std::env::temp_dir().join(format!("sonotrack-process-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
-    let talker = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/rosbag2/talker.mcap");
+    let talker = std::env::current_dir().unwrap().join("../testdata/rosbag2/talker.mcap");
     let out = Command::new(bin).arg("process").arg(&talker).arg("--out").arg(dir.join("x.mcap")).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("calibration.toml"), "{}", String::from_utf8_lossy(&out.stderr));

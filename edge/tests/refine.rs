@@ -19,7 +19,7 @@ use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
 use sonotrack_shared::session::{topics, Session};
 
 fn models() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+    std::env::current_dir().unwrap().join("../models")
 }
 
 fn vector(name: &str) -> Vec<f32> {
@@ -39,7 +39,7 @@ struct Expected {
 /// `tool` is onnxruntime_run.py or qlinear_reference.py; both take `run MODEL OUT_DIR name=file.npy ...`.
 fn expected(tool: &str, flags: &[&str], model: &Path, inputs: &[&str], outputs: &[&str], prefix: &str, out: &Path) -> Expected {
     let mut cmd = Command::new("python3");
-    cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools").join(tool)).arg("run").arg(model).arg(out).args(flags);
+    cmd.arg(std::env::current_dir().unwrap().join("../hil_tests/tools").join(tool)).arg("run").arg(model).arg(out).args(flags);
     for i in inputs {
         cmd.arg(format!("{i}={}", models().join("testdata").join(format!("{prefix}.{i}.npy")).display()));
     }
@@ -165,7 +165,7 @@ fn process_refine_refines_flags_and_declares_its_lag() {
     assert!(text.contains("refined (f32):"), "{text}");
 
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
+        .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/check_session.py"))
         .arg(&output)
         .arg("--require")
         .args([topics::IMAGE_POSE, topics::CAMERA_IMAGE_POSE, topics::TRACKING_QUALITY])
@@ -207,7 +207,7 @@ fn process_refine_refines_flags_and_declares_its_lag() {
     // trained on and `bench-refine` scores) against /gt/image_pose, over the frames refined.
     // Measured 0.0649 -> 0.0500 mm here; over the benchmark set the shipped model gives 0.792x
     // per frame (`bench-refine`).
-    let centre = sonotrack_edge::track::TrackingConfig::from_calibration(&s.calibration().unwrap(), 30.0).centre_offset();
+    let centre = sonotrack_vision::track::TrackingConfig::from_calibration(&s.calibration().unwrap(), 30.0).centre_offset();
     let by_stamp = |topic: &str| -> std::collections::HashMap<i64, nalgebra::Isometry3<f64>> {
         s.decode::<PoseStamped>(topic).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose * centre)).collect()
     };

@@ -25,7 +25,7 @@ fn refine_node_gives_the_poses_process_refine_gives() {
     let (input, refined) = (dir.join("c.mcap"), dir.join("c_refined.mcap"));
     simulate(&SimConfig::new(Pattern::C, 45, 3.0), &input, None).unwrap();
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
-    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let models = std::env::current_dir().unwrap().join("../models");
     let out = Command::new(bin).arg("process").arg(&input).arg("--out").arg(&refined).arg("--refine").arg(&models).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 

@@ -151,7 +151,7 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     let mut seen = Vec::new();
     let (_, line) = wait_for(&rx, &mut seen, "OpenIGTLink on ");
     let port = line.rsplit(':').next().unwrap().to_string();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/igtl_client.py");
+    let script = std::env::current_dir().unwrap().join("tests/support/igtl_client.py");
     let client = Command::new("python3").arg(script).args(["raw", "127.0.0.1", &port]).stdout(Stdio::piped()).spawn().unwrap();
     let summary = finish(run);
     let client = client.wait_with_output().unwrap();
@@ -191,7 +191,7 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     assert!(us(&recorded) == us(&original), "US frames and their stamps");
     assert_eq!(recorded.calibration().unwrap(), original.calibration().unwrap());
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
+        .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/check_session.py"))
         .arg(rec.join("session-000.mcap"))
         .output()
         .unwrap();
@@ -384,7 +384,7 @@ fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
 fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp_dir("refine");
-    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models").display().to_string();
+    let models = std::env::current_dir().unwrap().join("../models").display().to_string();
     let (input, refined, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::C, 47, 3.0), &["--refine", &models]);
     let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     serialport::SerialPort::set_timeout(&mut holder, Duration::from_millis(20)).unwrap();

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serialport::SerialPort;
-use sonotrack_edge::links::serial::SerialLink;
+use sonotrack_edge::transport::serial::SerialLink;
 use sonotrack_shared::wire::{encode, EventKind, FrameDecoder, HolderEvent, ImagePose, Message};
 
 fn pose(seq: u32) -> ImagePose {
@@ -98,7 +98,7 @@ fn poses_out_and_events_in_through_noise_and_a_cut_cable() {
 
 #[test]
 fn a_port_that_does_not_exist_is_named() {
-    let err = sonotrack_edge::links::serial::open_port(std::path::Path::new("/dev/no-such-tty"), 115_200, Duration::from_millis(10))
+    let err = sonotrack_edge::transport::serial::open_port(std::path::Path::new("/dev/no-such-tty"), 115_200, Duration::from_millis(10))
         .err()
         .expect("no such port");
     assert!(err.to_string().contains("/dev/no-such-tty"), "{err}");

@@ -13,11 +13,10 @@ pub fn pattern_of(s: &BenchSession) -> Pattern {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     #[test]
     fn v1_covers_every_pattern_with_at_least_12_sessions_of_30_s() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/v1.toml");
+        let path = std::env::current_dir().unwrap().join("bench/v1.toml");
         let set = BenchSet::load(&path).unwrap();
         assert!(set.sessions.len() >= 12);
         assert_eq!(set.duration_s, 30.0);
@@ -28,7 +27,7 @@ mod tests {
 
     #[test]
     fn v2_is_realistic_with_every_pattern_a_few_holders_and_seeds_of_its_own() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dir = std::env::current_dir().unwrap();
         let v2 = BenchSet::load(&dir.join("bench/v2.toml")).unwrap();
         assert_eq!(v2.profile, "realistic");
         assert!(v2.holders.len() >= 3 && v2.sessions.iter().all(|s| s.holder.is_some()));

@@ -14,6 +14,7 @@ use crate::schedule::CameraEvent;
 use crate::session::World;
 use crate::ultrasound::{render_us, Content, UsModel};
 use sonotrack_shared::camera::PinholeCamera;
+use sonotrack_shared::stats::{median, median_in_place};
 
 /// Corner errors over a set of frames.
 #[derive(Clone, Debug, Default)]
@@ -127,12 +128,8 @@ fn measure_tag(
         }
         // A profile whose dark or bright end differs from the side's typical levels crosses
         // something else (the hand's or the arm's silhouette): leave it out.
-        let median = |mut v: Vec<f64>| {
-            v.sort_by(|a, b| a.total_cmp(b));
-            v.get(v.len() / 2).copied().unwrap_or(0.0)
-        };
-        let dark = median(profiles.iter().map(|p| p.1).collect());
-        let bright = median(profiles.iter().map(|p| p.2).collect());
+        let dark = median_in_place(&mut profiles.iter().map(|p| p.1).collect::<Vec<_>>());
+        let bright = median_in_place(&mut profiles.iter().map(|p| p.2).collect::<Vec<_>>());
         let tol = 0.05 * (bright - dark);
         let pts: Vec<(f64, f64)> =
             profiles.iter().filter(|p| (p.1 - dark).abs() < tol && (p.2 - bright).abs() < tol).map(|p| p.0).collect();
@@ -173,9 +170,7 @@ fn fit_line_robust(pts: &[(f64, f64)]) -> (Vector2<f64>, Vector2<f64>) {
     let first = fit_line(pts);
     let normal = Vector2::new(-first.1.y, first.1.x);
     let res: Vec<f64> = pts.iter().map(|p| (Vector2::new(p.0, p.1) - first.0).dot(&normal).abs()).collect();
-    let mut sorted = res.clone();
-    sorted.sort_by(|a, b| a.total_cmp(b));
-    let mad = sorted[sorted.len() / 2].max(1e-12);
+    let mad = median(&res).max(1e-12);
     let kept: Vec<(f64, f64)> = pts.iter().zip(&res).filter(|(_, r)| **r <= 3.0 * mad).map(|(p, _)| *p).collect();
     if kept.len() >= 6 {
         fit_line(&kept)

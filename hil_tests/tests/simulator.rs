@@ -36,7 +36,7 @@ fn session_file() -> &'static Path {
 #[test]
 fn every_topic_passes_the_reference_readers() {
     let out = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/check_session.py"))
+        .arg(std::env::current_dir().unwrap().join("tools/check_session.py"))
         .arg(session_file())
         .arg("--require")
         .args(topics::SIMULATED)

@@ -10,7 +10,7 @@
 //! `cargo bench -p sonotrack-host --bench compounding -- [--session S.mcap] [--runs 5] [--only plus|session]`
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
@@ -18,6 +18,7 @@ use clap::Parser;
 use nalgebra::{Matrix4, Vector4};
 use sonotrack_host::compound::{compound_volume, grid_around, Clip, Frame, Grid, Positions};
 use sonotrack_host::plus::{resolve, Compounding, Interpolation, PlusConfig, TrackedSequence};
+use sonotrack_shared::stats::median;
 
 #[derive(Parser)]
 struct Args {
@@ -79,11 +80,6 @@ fn peak_bytes<T>(work: impl FnOnce() -> T) -> (T, usize) {
 enum Only {
     Plus,
     Session,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// The anchor: per pixel a full matrix product, per voxel float sums, no stepping, one thread.
@@ -148,17 +144,17 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
     println!("|---|---|---|---|---|---|");
     for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
         let plain = median(
-            (0..runs)
+            &(0..runs)
                 .map(|_| {
                     let t = Instant::now();
                     std::hint::black_box(plain_loop(grid, frames, interpolation));
                     t.elapsed().as_secs_f64()
                 })
-                .collect(),
+                .collect::<Vec<f64>>(),
         );
         for threads in [1, 2] {
             let ours = median(
-                (0..runs)
+                &(0..runs)
                     .map(|_| {
                         let t = Instant::now();
                         std::hint::black_box(compound_volume(
@@ -172,7 +168,7 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
                         ));
                         t.elapsed().as_secs_f64()
                     })
-                    .collect(),
+                    .collect::<Vec<f64>>(),
             );
             println!(
                 "| {interpolation:?} | {threads} | {:.1} | {:.0} | {:.1} | {:.2} |",
@@ -199,7 +195,7 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
 }
 
 fn main() {
-    std::env::set_current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).unwrap();
+    std::env::set_current_dir("..").unwrap();
     let args = Args::parse();
     if args.only != Some(Only::Session) {
         bench_plus(args.runs);
@@ -210,7 +206,7 @@ fn main() {
 }
 
 fn bench_plus(runs: usize) {
-    let plus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/plus");
+    let plus = std::env::current_dir().unwrap().join("../testdata/plus");
     let config = PlusConfig::read(&plus.join("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
     let seq = TrackedSequence::read(&plus.join("SpinePhantomFreehand.igs.mha")).unwrap();
     let r = &config.reconstruction;

@@ -307,7 +307,7 @@ fn live(
     let final_path = out.join("volume.nrrd");
     let wrote = write(&final_path, &volume)?;
     lags_ms.sort_by(f64::total_cmp);
-    let q = |p: f64| lags_ms.get(((lags_ms.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN);
+    let q = |p: f64| sonotrack_shared::stats::quantile_of_sorted(&lags_ms, p);
     println!(
         "{}: {} frames compounded ({} skipped), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
         if wrote { final_path.display().to_string() } else { "no volume (no frame came)".into() },
@@ -425,9 +425,12 @@ fn eval_all(
     }
     if all.len() > 1 && !json {
         let stat = |f: &dyn Fn(&sonotrack_host::surface::ReconstructionMetrics) -> f64| {
-            let mut v: Vec<f64> = all.iter().map(f).collect();
-            v.sort_by(f64::total_cmp);
-            (v[v.len() / 2], v[0], v[v.len() - 1])
+            let v: Vec<f64> = all.iter().map(f).collect();
+            (
+                sonotrack_shared::stats::median(&v),
+                v.iter().copied().fold(f64::INFINITY, f64::min),
+                v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
         };
         println!("\nover {} sessions (median, min, max):", all.len());
         for (name, (m, lo, hi)) in [

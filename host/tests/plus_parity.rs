@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/plus").join(name)
+    std::env::current_dir().unwrap().join("../testdata/plus").join(name)
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -43,7 +43,7 @@ fn nn_mean_matches_plus_and_is_the_same_for_any_thread_count() {
     }
     assert!(std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(), "1 and 2 threads give the same bytes");
     let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/compare_volumes.py"))
+        .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/compare_volumes.py"))
         .arg(&one)
         .arg(data("vtkVolumeReconstructorTestNNMEANvolumeRef.mha"))
         .output()

@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::board::{Board, TagFamily};
@@ -37,16 +37,12 @@ pub struct TransformEntry {
 
 impl TransformEntry {
     pub fn from_pose(t: &Isometry3<f64>) -> Self {
-        let q = t.rotation.quaternion();
         let p = t.translation.vector;
-        TransformEntry { translation_mm: [p.x, p.y, p.z], rotation_xyzw: [q.i, q.j, q.k, q.w] }
+        TransformEntry { translation_mm: [p.x, p.y, p.z], rotation_xyzw: crate::se3::xyzw(&t.rotation) }
     }
 
     pub fn to_pose(&self) -> Isometry3<f64> {
-        let [x, y, z, w] = self.rotation_xyzw;
-        let q = UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z));
-        let [tx, ty, tz] = self.translation_mm;
-        Isometry3::from_parts(Translation3::new(tx, ty, tz), q)
+        crate::se3::pose_from_xyzw(self.translation_mm, self.rotation_xyzw).expect("calibration files are validated on load (`transform`)")
     }
 }
 
@@ -309,9 +305,8 @@ fn transform(t: &TransformEntry, field: &str, origin: &str) -> Result<(), Calibr
     if t.translation_mm.iter().any(|v| !v.is_finite() || v.abs() > 10_000.0) {
         return Err(bad("a translation within 10 m", format!("{:?}", t.translation_mm)));
     }
-    let n: f64 = t.rotation_xyzw.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if !n.is_finite() || (n - 1.0).abs() > 1e-6 {
-        return Err(bad("a unit quaternion (x, y, z, w) in rotation_xyzw", format!("norm {n}")));
+    if let Err(e) = crate::se3::rotation_from_xyzw(t.rotation_xyzw) {
+        return Err(bad("a unit quaternion (x, y, z, w) in rotation_xyzw", e.to_string()));
     }
     Ok(())
 }

@@ -4,7 +4,8 @@
 //! SE(3) math on `nalgebra::Isometry3<f64>`, the AprilTag board model and the serial pose link's
 //! wire format (COBS, CRC-32, fixed-size buffers). With the `std` feature
 //! come the parts that need an allocator or files: the calibration file, trajectory metrics and
-//! the session (MCAP) format and the OpenIGTLink messages.
+//! the session (MCAP) format and the OpenIGTLink messages. Order statistics ([`stats`]) are one
+//! definition for every report.
 //!
 //! Conventions (DESIGN.md): millimetres, radians in code, degrees only in reports; time in integer
 //! nanoseconds; `T_a_b` maps points in frame `b` to frame `a`.
@@ -14,6 +15,7 @@ pub mod board;
 pub mod camera;
 pub mod image;
 pub mod se3;
+pub mod stats;
 pub mod wire;
 
 #[cfg(feature = "std")]

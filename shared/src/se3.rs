@@ -10,6 +10,50 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 /// A rigid transform; `T_a_b` maps points in frame `b` into frame `a`.
 pub type Pose = Isometry3<f64>;
 
+/// How far from 1 the norm of a stored quaternion may be. Loose enough for a quaternion that went
+/// through f32 (the serial link) or was typed with four decimals, tight enough that a missing or
+/// swapped component is caught: those are off by far more.
+pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-3;
+
+/// Four numbers that are not a rotation: their norm is not 1 (or not finite).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotAUnitQuaternion {
+    pub norm: f64,
+}
+
+impl core::fmt::Display for NotAUnitQuaternion {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "quaternion norm {} is not 1", self.norm)
+    }
+}
+
+impl core::error::Error for NotAUnitQuaternion {}
+
+/// A rotation from a stored quaternion in ROS's order `x y z w`: checked to be of unit norm
+/// within [`UNIT_QUATERNION_TOLERANCE`], then normalised. Every file, message and sample a pose
+/// is read from decodes its rotation here.
+pub fn rotation_from_xyzw(xyzw: [f64; 4]) -> Result<UnitQuaternion<f64>, NotAUnitQuaternion> {
+    let [x, y, z, w] = xyzw;
+    let q = nalgebra::Quaternion::new(w, x, y, z);
+    let norm = sqrt(q.norm_squared());
+    if !norm.is_finite() || libm::fabs(norm - 1.0) > UNIT_QUATERNION_TOLERANCE {
+        return Err(NotAUnitQuaternion { norm });
+    }
+    Ok(UnitQuaternion::new_normalize(q))
+}
+
+/// A pose from a translation (mm) and a stored quaternion `x y z w` ([`rotation_from_xyzw`]).
+pub fn pose_from_xyzw(translation_mm: [f64; 3], xyzw: [f64; 4]) -> Result<Pose, NotAUnitQuaternion> {
+    let [tx, ty, tz] = translation_mm;
+    Ok(Isometry3::from_parts(Translation3::new(tx, ty, tz), rotation_from_xyzw(xyzw)?))
+}
+
+/// A rotation's quaternion in ROS's storage order `x y z w`.
+pub fn xyzw(rotation: &UnitQuaternion<f64>) -> [f64; 4] {
+    let q = rotation.quaternion();
+    [q.i, q.j, q.k, q.w]
+}
+
 fn hat(w: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -w.z, w.y, w.z, 0.0, -w.x, -w.y, w.x, 0.0)
 }

@@ -13,7 +13,7 @@
 //! All fields little-endian.
 
 use heapless::Vec;
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 
 use crate::Nanos;
 
@@ -60,9 +60,8 @@ impl ImagePose {
         if !self.valid {
             return None;
         }
-        let [x, y, z, w] = self.rotation_xyzw.map(f64::from);
-        let [tx, ty, tz] = self.translation_mm.map(f64::from);
-        Some(Isometry3::from_parts(Translation3::new(tx, ty, tz), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))))
+        // A rotation that is no rotation cannot be trusted: the pose is invalid.
+        crate::se3::pose_from_xyzw(self.translation_mm.map(f64::from), self.rotation_xyzw.map(f64::from)).ok()
     }
 }
 
@@ -314,6 +313,7 @@ impl FrameDecoder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
 
     fn decode_all(bytes: &[u8]) -> (FrameDecoder, [Option<Message>; 8], usize) {
         let mut d = FrameDecoder::new();

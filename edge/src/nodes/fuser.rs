@@ -1,6 +1,6 @@
 //! The fuser node: both trackers' detections and the US frames in, the fused probe pose of
 //! every group of camera frames and every US frame's pose out. It runs the streaming stages of
-//! [`crate::track`], the ones `process` runs over a recording, so the poses are the same. When a
+//! [`sonotrack_vision::track`], the ones `process` runs over a recording, so the poses are the same. When a
 //! tracker stops (it died and is being restarted), the other view carries the pose alone and
 //! the samples say so; when both stop, the US frames' poses turn invalid with the reason. Each
 //! view's own pose of every US frame goes out too, for the refine node's camera branch.
@@ -18,8 +18,8 @@ use crate::bus::{
     ProbePoseSample, SamplePublisher, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
-use crate::detect::TagDetection;
-use crate::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
+use sonotrack_vision::detect::TagDetection;
+use sonotrack_vision::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
 
 /// What the fuser did.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -207,7 +207,7 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
     image_out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     report.us_missed = us.stats.missed;
     latencies.sort_by(f64::total_cmp);
-    let q = |p: f64| latencies.get(((latencies.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN);
+    let q = |p: f64| sonotrack_shared::stats::quantile_of_sorted(&latencies, p);
     (report.pose_latency_ms_p50, report.pose_latency_ms_p99) = (q(0.5), q(0.99));
     Ok(report)
 }

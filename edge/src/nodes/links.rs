@@ -23,8 +23,8 @@ use crate::bus::{
     SampleSubscriber, Stream, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE, REFINED_IMAGE_POSE_SERVICE,
 };
-use crate::links::igtl::{IgtlServer, IgtlStats};
-use crate::links::serial::{open_port, SerialLink};
+use crate::transport::igtl::{IgtlServer, IgtlStats};
+use crate::transport::serial::{open_port, SerialLink};
 
 /// Where the links go.
 #[derive(Clone, Debug)]
@@ -102,15 +102,10 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         let mut idle = true;
         while let Some(p) = probe_poses.receive()? {
             idle = false;
-            if p.flags & FLAG_END_OF_STREAM == 0 && p.valid == 1 {
-                if let Some(s) = &server {
-                    s.broadcast(igtl::transform(
-                        "ProbeToReference",
-                        p.t_ns,
-                        next_id(),
-                        &pose_from_parts(&p.translation_mm, &p.rotation_xyzw),
-                    ));
-                }
+            let pose =
+                if p.flags & FLAG_END_OF_STREAM == 0 && p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None };
+            if let (Some(s), Some(pose)) = (&server, pose) {
+                s.broadcast(igtl::transform("ProbeToReference", p.t_ns, next_id(), &pose));
             }
         }
         while let Some(p) = image_poses.receive()? {
@@ -119,7 +114,8 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
                 poses_ended = true;
                 continue;
             }
-            let valid = p.valid == 1;
+            let pose = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None };
+            let valid = pose.is_some();
             if was_valid != Some(valid) {
                 if let Some(s) = &server {
                     let (code, name) = if valid { (1, "OK") } else { (13, "TrackingInvalid") };
@@ -129,7 +125,6 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
                 was_valid = Some(valid);
             }
             if let Some(link) = &mut serial {
-                let pose = valid.then(|| pose_from_parts(&p.translation_mm, &p.rotation_xyzw));
                 link.send_pose(&ImagePose::new(p.device_sequence as u32, p.capture_ns, pose.as_ref()))
                     .map_err(|e| NodeError::Setup(e.to_string()))?;
                 report.serial_poses_sent += 1;
@@ -152,9 +147,8 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         while let Some(frame) = held.front() {
             let h = *frame.header();
             let Some(p) = poses.remove(&h.capture_ns) else { break };
-            if p.valid == 1 {
+            if let Some(pose) = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None } {
                 if let (Some(s), true) = (&server, h.stride == h.width) {
-                    let pose = pose_from_parts(&p.translation_mm, &p.rotation_xyzw);
                     let image =
                         igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels: frame.pixels(), spacing_mm: spacing };
                     let written = h.written_ns.to_string();

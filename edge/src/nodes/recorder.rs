@@ -27,7 +27,7 @@ use crate::bus::{
     ProbePoseSample, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
-use crate::track::TrackingConfig;
+use sonotrack_vision::track::TrackingConfig;
 
 /// What the recorder wrote.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -179,15 +179,12 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
                 let topic = [topics::VIEW_POSE_LEFT, topics::VIEW_POSE_RIGHT][k];
                 let mut tags = [0u16; 2];
                 tags[k] = v.tags_used as u16;
-                if v.valid == 1 {
-                    let m = PoseWithCovarianceStamped {
-                        header: Header::new(v.t_ns, "board"),
-                        pose: pose_from_parts(&v.translation_mm, &v.rotation_xyzw),
-                        covariance: v.covariance,
-                    };
+                let pose = if v.valid == 1 { pose_from_parts(&v.translation_mm, &v.rotation_xyzw) } else { None };
+                if let Some(pose) = pose {
+                    let m = PoseWithCovarianceStamped { header: Header::new(v.t_ns, "board"), pose, covariance: v.covariance };
                     o.writer.write(topic, &m, log, log, None).map_err(|e| fail(&o.file, e))?;
                 }
-                let q = quality(v.t_ns, ["left", "right"][k], v.valid == 1, if v.valid == 1 { "" } else { "no view pose" }, tags);
+                let q = quality(v.t_ns, ["left", "right"][k], pose.is_some(), if pose.is_some() { "" } else { "no view pose" }, tags);
                 o.writer.write(topics::TRACKING_QUALITY, &q, log, log, None).map_err(|e| fail(&o.file, e))?;
                 report.poses += 1;
             }
@@ -195,16 +192,13 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
         while let Some(p) = probe.receive()? {
             idle = false;
             let (Some(o), true) = (out.as_mut(), p.flags & FLAG_END_OF_STREAM == 0) else { continue };
-            if p.valid == 1 {
-                let m = PoseWithCovarianceStamped {
-                    header: Header::new(p.t_ns, "board"),
-                    pose: pose_from_parts(&p.translation_mm, &p.rotation_xyzw),
-                    covariance: p.covariance,
-                };
+            let pose = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None };
+            if let Some(pose) = pose {
+                let m = PoseWithCovarianceStamped { header: Header::new(p.t_ns, "board"), pose, covariance: p.covariance };
                 o.writer.write(topics::PROBE_POSE, &m, log, log, None).map_err(|e| fail(&o.file, e))?;
             }
             let tags = [p.tags_used[0] as u16, p.tags_used[1] as u16];
-            let q = quality(p.t_ns, "dual", p.valid == 1, if p.valid == 1 { "" } else { "no fused pose" }, tags);
+            let q = quality(p.t_ns, "dual", pose.is_some(), if pose.is_some() { "" } else { "no fused pose" }, tags);
             o.writer.write(topics::TRACKING_QUALITY, &q, log, log, None).map_err(|e| fail(&o.file, e))?;
             report.poses += 1;
         }
@@ -215,14 +209,20 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
                 continue;
             }
             let Some(o) = out.as_mut() else { continue };
-            if p.valid == 1 {
-                let pose = pose_from_parts(&p.translation_mm, &p.rotation_xyzw);
+            let pose = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None };
+            if let Some(pose) = pose {
                 let origin = PoseStamped { header: Header::new(p.capture_ns, "board"), pose };
                 let centre = PoseStamped { header: Header::new(p.capture_ns, "board"), pose: pose * cfg.centre_offset() };
                 o.writer.write(topics::IMAGE_POSE, &origin, log, log, None).map_err(|e| fail(&o.file, e))?;
                 o.writer.write(topics::IMAGE_CENTRE_POSE, &centre, log, log, None).map_err(|e| fail(&o.file, e))?;
             }
-            let q = quality(p.capture_ns, "image", p.valid == 1, p.reason(), [0, 0]);
+            let q = quality(
+                p.capture_ns,
+                "image",
+                pose.is_some(),
+                if p.valid == 1 && pose.is_none() { "rotation is not a unit quaternion" } else { p.reason() },
+                [0, 0],
+            );
             o.writer.write(topics::TRACKING_QUALITY, &q, log, log, None).map_err(|e| fail(&o.file, e))?;
             report.poses += 1;
         }

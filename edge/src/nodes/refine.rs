@@ -22,7 +22,7 @@ use crate::refine::inputs::{us_input, RefineFrame, US_SIDE};
 use crate::refine::merge::lag_frames;
 use crate::refine::model::{Precision, RefineModel};
 use crate::refine::stage::{RefineStage, RefinedSample};
-use crate::track::TrackingConfig;
+use sonotrack_vision::track::TrackingConfig;
 
 /// What the refine node did.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -198,8 +198,8 @@ pub fn run(
     }
     out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     let (frame_ms, window_ms) = stage.timing();
-    report.frame_ms_p50 = crate::bench::median(&frame_ms);
-    report.window_ms_p50 = crate::bench::median(&window_ms);
+    report.frame_ms_p50 = sonotrack_shared::stats::median(&frame_ms);
+    report.window_ms_p50 = sonotrack_shared::stats::median(&window_ms);
     report.us_missed = us.stats.missed;
     Ok(report)
 }

@@ -1,5 +1,5 @@
 //! The tracker node of one camera: its grey frames in from the bus (read in place), the board
-//! tracked frame by frame ([`crate::recording::CameraTracker`], the same step `process` runs),
+//! tracked frame by frame ([`sonotrack_vision::recorded::CameraTracker`], the same step `process` runs),
 //! and for every frame a [`ViewPoseSample`] out: the view's own probe pose and the detections
 //! the fuser solves both views from.
 
@@ -12,9 +12,9 @@ use crate::bus::{
     node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, SamplePublisher, Stream, StreamStats, TagSample, ViewPoseSample,
     Wakeup, FLAG_END_OF_STREAM, FLAG_UNREADABLE, MAX_TAGS,
 };
-use crate::fuse::adjoint;
-use crate::recording::CameraTracker;
-use crate::track::TrackingConfig;
+use sonotrack_vision::fuse::adjoint;
+use sonotrack_vision::recorded::CameraTracker;
+use sonotrack_vision::track::TrackingConfig;
 
 /// What a tracker saw.
 #[derive(Clone, Debug, Default, Serialize)]

@@ -22,9 +22,9 @@ use sonotrack_shared::session::msgs::PoseStamped;
 use sonotrack_shared::session::{topics, Session};
 
 use super::inputs::{net_vector, window_inputs, RefineFrame, US_SIDE, WINDOW};
-use crate::fuse::SampledTrajectory;
 use crate::recording::{us_inputs, RecordingError};
-use crate::track::TrackingConfig;
+use sonotrack_vision::fuse::SampledTrajectory;
+use sonotrack_vision::track::TrackingConfig;
 
 /// Where a session's ground truth comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -9,7 +9,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use sonotrack_shared::Nanos;
 
-use crate::track::{image_poses, view_trajectory, TrackResult, TrackingConfig};
+use sonotrack_vision::track::{image_poses, view_trajectory, TrackResult, TrackingConfig};
 
 /// Frames per window (the paper's 16, stride 1).
 pub const WINDOW: usize = 16;
@@ -49,7 +49,8 @@ pub fn refine_frames(cfg: &TrackingConfig, result: &TrackResult, us: &[(u32, Nan
     us.sort_by_key(|u| u.1);
     let left = image_poses(cfg, &view_trajectory(&result.views[0]), &us);
     let right = image_poses(cfg, &view_trajectory(&result.views[1]), &us);
-    let dual: std::collections::HashMap<u32, &crate::track::ImageSample> = result.images.iter().map(|i| (i.sequence, i)).collect();
+    let dual: std::collections::HashMap<u32, &sonotrack_vision::track::ImageSample> =
+        result.images.iter().map(|i| (i.sequence, i)).collect();
     us.iter()
         .zip(left.iter().zip(&right))
         .map(|(&(sequence, capture), (l, r))| {

@@ -5,7 +5,7 @@
 //! code and metres on the wire, as every ROS tool expects (REP 103); the conversion happens here and
 //! nowhere else.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 use super::cdr::{CdrError, CdrReader, CdrWriter};
 use crate::Nanos;
@@ -169,13 +169,8 @@ fn write_quat(w: &mut CdrWriter, q: &UnitQuaternion<f64>) {
 }
 
 fn read_quat(r: &mut CdrReader) -> Result<UnitQuaternion<f64>, CdrError> {
-    let (x, y, z, w) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
-    let q = Quaternion::new(w, x, y, z);
-    let n = q.norm();
-    if !n.is_finite() || (n - 1.0).abs() > 1e-3 {
-        return Err(CdrError::Field { field: "orientation", reason: format!("quaternion norm {n} is not 1") });
-    }
-    Ok(UnitQuaternion::new_normalize(q))
+    let xyzw = [r.f64()?, r.f64()?, r.f64()?, r.f64()?];
+    crate::se3::rotation_from_xyzw(xyzw).map_err(|e| CdrError::Field { field: "orientation", reason: e.to_string() })
 }
 
 fn read_pose(r: &mut CdrReader) -> Result<Isometry3<f64>, CdrError> {
@@ -568,7 +563,6 @@ impl RosMessage for TextDocument {
 mod tests {
     use super::*;
     use crate::se3::from_report_vector;
-    use std::path::Path;
 
     /// Field lines of a published .msg file: comments and blank lines dropped, same-package
     /// types written out in full, spacing normalised.
@@ -592,7 +586,7 @@ mod tests {
 
     #[test]
     fn definitions_match_the_published_ros2_messages() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/ros2msg");
+        let root = std::env::current_dir().unwrap().join("../testdata/ros2msg");
         let mut checked = 0;
         for d in DEFINITIONS.iter().filter(|d| !d.name.starts_with("sonotrack_msgs/")) {
             let (pkg, ty) = d.name.split_once('/').unwrap();

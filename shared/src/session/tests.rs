@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 /// A file of the repository's test data (testdata/, beside this crate).
 fn testdata(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata").join(rel)
+    std::env::current_dir().unwrap().join("../testdata").join(rel)
 }
 
 /// A session of `seconds` seconds with a pose at 100 Hz and a small image at 10 Hz.
@@ -88,7 +88,7 @@ fn the_python_reference_readers_accept_our_files() {
     }
     w.finish().unwrap();
     let out = std::process::Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../hil_tests/tools/check_session.py"))
+        .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/check_session.py"))
         .arg(&path)
         .args(["--require", "/a/pose", "/a/cov", "/a/img", "/a/jpg", "/a/info", "/tf_static", "/a/corners", "/a/text"])
         .output()

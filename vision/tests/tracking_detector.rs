@@ -2,12 +2,12 @@
 //! noise-free renders and at the default noise and blur, and half-hidden tags kept out.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use sonotrack_edge::detect::tracking::{SearchMode, TrackingDetector};
 use sonotrack_hil_tests::camera::SensorOptions;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::{schedule, World};
 use sonotrack_shared::image::GrayView;
+use sonotrack_vision::detect::tracking::{SearchMode, TrackingDetector};
 
 /// Corner errors (px) of the tracking detector over some frames of both cameras: of fully
 /// visible tags, and of the reported tags that were partly hidden.
@@ -76,8 +76,8 @@ fn default_noise_and_blur_corners_within_a_quarter_pixel_and_half_hidden_tags_ha
 /// and blur, at least as often as AprilTag 3 does on the same frames, with sub-pixel corners.
 #[test]
 fn full_frame_search_finds_what_apriltag_3_finds() {
-    use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
-    use sonotrack_edge::detect::TagDetector;
+    use sonotrack_vision::detect::apriltag3::AprilTag3Detector;
+    use sonotrack_vision::detect::TagDetector;
     let mut cfg = SimConfig::new(Pattern::S, 23, 3.0);
     cfg.samples = 4;
     let world = World::new(&cfg).unwrap();
@@ -123,9 +123,9 @@ fn full_frame_search_finds_what_apriltag_3_finds() {
 /// afresh, so tracking finds at least what AprilTag 3 finds in the whole frame.
 #[test]
 fn tracking_on_realistic_frames_finds_what_apriltag_3_finds() {
-    use sonotrack_edge::detect::apriltag3::AprilTag3Detector;
-    use sonotrack_edge::detect::TagDetector;
     use sonotrack_hil_tests::realism::Realism;
+    use sonotrack_vision::detect::apriltag3::AprilTag3Detector;
+    use sonotrack_vision::detect::TagDetector;
     let mut cfg = SimConfig::new(Pattern::C, 31, 4.0).with_realism(Realism::realistic());
     cfg.samples = 4;
     let world = World::new(&cfg).unwrap();

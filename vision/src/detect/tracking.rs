@@ -18,6 +18,7 @@ use opencv::prelude::*;
 use sonotrack_shared::board::Board;
 use sonotrack_shared::camera::PinholeCamera;
 use sonotrack_shared::image::GrayView;
+use sonotrack_shared::stats::{median, median_in_place};
 
 use super::quad::{refine_edges, QuadDetector};
 use super::{DetectError, TagDetection, TagDetector};
@@ -163,9 +164,7 @@ fn fit_line(pts: &[Vector2<f64>]) -> Option<(Vector2<f64>, Vector2<f64>)> {
     let first = fit(pts);
     let n = Vector2::new(-first.1.y, first.1.x);
     let res: Vec<f64> = pts.iter().map(|p| (p - first.0).dot(&n).abs()).collect();
-    let mut sorted = res.clone();
-    sorted.sort_by(|a, b| a.total_cmp(b));
-    let mad = sorted[sorted.len() / 2].max(1e-9);
+    let mad = median(&res).max(1e-9);
     let kept: Vec<Vector2<f64>> = pts.iter().zip(&res).filter(|(_, r)| **r <= 3.0 * mad).map(|(p, _)| *p).collect();
     Some(if kept.len() >= 4 { fit(&kept) } else { first })
 }
@@ -276,12 +275,8 @@ impl TrackingDetector {
             }
             // Every edge point of a clean side sees the same black and the same white; where the
             // hand or the arm covers part of the side or the gap beside it, they differ.
-            let median = |mut v: Vec<f64>| {
-                v.sort_by(|a, b| a.total_cmp(b));
-                v.get(v.len() / 2).copied().unwrap_or(0.0)
-            };
-            let dark = median(pts.iter().map(|e| e.1).collect());
-            let bright = median(pts.iter().map(|e| e.2).collect());
+            let dark = median_in_place(&mut pts.iter().map(|e| e.1).collect::<Vec<_>>());
+            let bright = median_in_place(&mut pts.iter().map(|e| e.2).collect::<Vec<_>>());
             let tol = 0.35 * (bright - dark);
             let good: Vec<Vector2<f64>> =
                 pts.iter().filter(|e| (e.1 - dark).abs() <= tol && (e.2 - bright).abs() <= tol).map(|e| self.undistort(&e.0)).collect();

@@ -10,14 +10,14 @@ use std::time::Instant;
 use clap::Parser;
 use opencv::core::Vector;
 use opencv::prelude::*;
-use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
-use sonotrack_edge::detect::tracking::{PosePredictor, TrackingDetector};
-use sonotrack_edge::detect::{TagDetection, TagDetector};
-use sonotrack_edge::pose::{solve_view, ViewPoseOptions};
 use sonotrack_shared::bench::BenchSet;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::msgs::{CompressedImage, TagCorners};
 use sonotrack_shared::session::{topics, Session};
+use sonotrack_vision::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_vision::detect::tracking::{PosePredictor, TrackingDetector};
+use sonotrack_vision::detect::{TagDetection, TagDetector};
+use sonotrack_vision::pose::{solve_view, ViewPoseOptions};
 
 #[derive(Parser)]
 struct Args {
@@ -69,9 +69,7 @@ impl Score {
         }
     }
     fn quantile(&self, q: f64) -> f64 {
-        let mut v = self.ms.clone();
-        v.sort_by(|a, b| a.total_cmp(b));
-        v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN)
+        sonotrack_shared::stats::quantile(&self.ms, q)
     }
     fn recall(&self) -> f64 {
         self.found as f64 / self.visible.max(1) as f64
@@ -87,7 +85,7 @@ fn corners_of(d: &[TagDetection]) -> Vec<[[f64; 2]; 4]> {
 
 fn main() {
     let args = Args::parse();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = std::env::current_dir().unwrap().join("..");
     let set_path = if args.set.is_absolute() { args.set.clone() } else { root.join(&args.set) };
     let set = BenchSet::load(&set_path).unwrap_or_else(|e| panic!("{e}"));
     let dir = set.default_dir(&set_path);

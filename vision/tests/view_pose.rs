@@ -3,9 +3,6 @@
 
 use opencv::core::Vector;
 use opencv::prelude::*;
-use sonotrack_edge::detect::opencv_aruco::OpenCvArucoDetector;
-use sonotrack_edge::detect::TagDetector;
-use sonotrack_edge::pose::{solve_view, ViewPoseOptions};
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
@@ -13,6 +10,9 @@ use sonotrack_shared::image::GrayView;
 use sonotrack_shared::se3::rotation_angle;
 use sonotrack_shared::session::msgs::{CompressedImage, PoseStamped};
 use sonotrack_shared::session::{topics, Session};
+use sonotrack_vision::detect::opencv_aruco::OpenCvArucoDetector;
+use sonotrack_vision::detect::TagDetector;
+use sonotrack_vision::pose::{solve_view, ViewPoseOptions};
 
 #[test]
 fn view_poses_match_ground_truth_on_simulated_frames() {

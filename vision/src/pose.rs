@@ -220,8 +220,7 @@ pub fn solve_view(
     // "far" relative to how well the detector's corners fit in general.
     let before = tags.len();
     let mut corner_res: Vec<f64> = first.residuals.chunks(2).map(|r| r[0].hypot(r[1])).collect();
-    corner_res.sort_by(|a, b| a.total_cmp(b));
-    let reject = (4.0 * corner_res[corner_res.len() / 2]).clamp(opts.reject_floor_px, opts.reject_px);
+    let reject = (4.0 * sonotrack_shared::stats::median_in_place(&mut corner_res)).clamp(opts.reject_floor_px, opts.reject_px);
     let kept: Vec<_> = tags
         .iter()
         .enumerate()
