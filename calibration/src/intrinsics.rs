@@ -27,12 +27,6 @@ pub enum DistortionModel {
 }
 
 impl DistortionModel {
-    pub fn ros_name(self) -> &'static str {
-        match self {
-            DistortionModel::PlumbBob => "plumb_bob",
-            DistortionModel::Rational => "rational_polynomial",
-        }
-    }
     fn coefficient_count(self) -> usize {
         match self {
             DistortionModel::PlumbBob => 5,
@@ -57,64 +51,6 @@ pub struct IntrinsicsOptions {
 impl Default for IntrinsicsOptions {
     fn default() -> Self {
         IntrinsicsOptions { model: DistortionModel::PlumbBob, max_views: 40, min_views: 10, min_tags: 6, outlier_factor: 3.0 }
-    }
-}
-
-/// Fitted intrinsics.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct Intrinsics {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    pub model: DistortionModel,
-    /// OpenCV's order: k1 k2 p1 p2 k3 (k4 k5 k6).
-    pub distortion: Vec<f64>,
-}
-
-impl Intrinsics {
-    /// The intrinsics a calibration file holds for one camera.
-    pub fn of_camera(c: &sonotrack_shared::calibration::CameraCalibration) -> Self {
-        Intrinsics {
-            width: c.width,
-            height: c.height,
-            fx: c.fx,
-            fy: c.fy,
-            cx: c.cx,
-            cy: c.cy,
-            model: DistortionModel::PlumbBob,
-            distortion: c.distortion.to_vec(),
-        }
-    }
-
-    /// Projects a point in the camera frame (OpenCV's model, plumb_bob or rational).
-    pub fn project(&self, p: &nalgebra::Point3<f64>) -> Option<(f64, f64)> {
-        if p.z <= 1e-9 {
-            return None;
-        }
-        let (x, y) = (p.x / p.z, p.y / p.z);
-        let d = &self.distortion;
-        let k = |i: usize| d.get(i).copied().unwrap_or(0.0);
-        let r2 = x * x + y * y;
-        let radial = (1.0 + r2 * (k(0) + r2 * (k(1) + r2 * k(4)))) / (1.0 + r2 * (k(5) + r2 * (k(6) + r2 * k(7))));
-        let xd = x * radial + 2.0 * k(2) * x * y + k(3) * (r2 + 2.0 * x * x);
-        let yd = y * radial + k(2) * (r2 + 2.0 * y * y) + 2.0 * k(3) * x * y;
-        Some((self.fx * xd + self.cx, self.fy * yd + self.cy))
-    }
-
-    /// The plumb_bob camera (`None` for the rational model, which the edge cannot use).
-    pub fn pinhole(&self) -> Option<PinholeCamera> {
-        (self.model == DistortionModel::PlumbBob).then(|| PinholeCamera {
-            width: self.width,
-            height: self.height,
-            fx: self.fx,
-            fy: self.fy,
-            cx: self.cx,
-            cy: self.cy,
-            d: [self.distortion[0], self.distortion[1], self.distortion[2], self.distortion[3], self.distortion[4]],
-        })
     }
 }
 
@@ -144,7 +80,7 @@ pub struct Coverage {
 
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct IntrinsicsResult {
-    pub intrinsics: Intrinsics,
+    pub intrinsics: PinholeCamera,
     /// Standard deviations of fx fy cx cy and the distortion coefficients (OpenCV's order).
     pub std_dev: Vec<f64>,
     /// Corner reprojection RMS over the views used, px.
@@ -177,7 +113,7 @@ fn normal(t_cam_board: &Isometry3<f64>) -> Vector3<f64> {
 }
 
 struct Fit {
-    intrinsics: Intrinsics,
+    intrinsics: PinholeCamera,
     std_dev: Vec<f64>,
     rms_px: f64,
     per_view_rms: Vec<f64>,
@@ -227,15 +163,15 @@ fn fit(views: &[&BoardView], width: u32, height: u32, guess: Option<&PinholeCame
     let per_view_rms = (0..per_view.rows()).map(|i| per_view.at::<f64>(i).copied()).collect::<Result<_, _>>()?;
     let poses = rvecs.iter().zip(tvecs.iter()).map(|(r, t)| pose_of(&r, &t)).collect::<Result<_, _>>()?;
     Ok(Fit {
-        intrinsics: Intrinsics {
+        intrinsics: PinholeCamera {
             width,
             height,
             fx: *k.at_2d::<f64>(0, 0)?,
             fy: *k.at_2d::<f64>(1, 1)?,
             cx: *k.at_2d::<f64>(0, 2)?,
             cy: *k.at_2d::<f64>(1, 2)?,
-            model,
-            distortion: dist,
+            d: [dist[0], dist[1], dist[2], dist[3], dist[4]],
+            rational: (model == DistortionModel::Rational).then(|| [dist[5], dist[6], dist[7]]),
         },
         std_dev,
         rms_px: rms,
@@ -245,14 +181,15 @@ fn fit(views: &[&BoardView], width: u32, height: u32, guess: Option<&PinholeCame
 }
 
 /// `T_cam_board` of a view through known intrinsics (OpenCV's iterative PnP).
-pub fn solve_pnp(view: &BoardView, k: &Intrinsics) -> Result<Isometry3<f64>, CalibError> {
+pub fn solve_pnp(view: &BoardView, k: &PinholeCamera) -> Result<Isometry3<f64>, CalibError> {
     let (obj, img) = to_cv(&[view]);
     let mut km = Mat::eye(3, 3, opencv::core::CV_64F)?.to_mat()?;
     *km.at_2d_mut::<f64>(0, 0)? = k.fx;
     *km.at_2d_mut::<f64>(1, 1)? = k.fy;
     *km.at_2d_mut::<f64>(0, 2)? = k.cx;
     *km.at_2d_mut::<f64>(1, 2)? = k.cy;
-    let d = Mat::from_slice(&k.distortion)?.try_clone()?;
+    let (coefficients, n) = k.coefficients();
+    let d = Mat::from_slice(&coefficients[..n])?.try_clone()?;
     let (mut r, mut t) = (Mat::default(), Mat::default());
     opencv::calib3d::solve_pnp(&obj.get(0)?, &img.get(0)?, &km, &d, &mut r, &mut t, false, opencv::calib3d::SOLVEPNP_ITERATIVE)?;
     pose_of(&r, &t)
@@ -337,6 +274,12 @@ fn select(views: &[&BoardView], normals: &[Vector3<f64>], width: u32, height: u3
     chosen
 }
 
+/// A fit as the next fit's start: OpenCV takes a guess of plumb_bob's coefficients only, so a
+/// rational fit starts afresh each time.
+fn plumb_bob_guess(k: &PinholeCamera) -> Option<PinholeCamera> {
+    k.rational.is_none().then(|| k.clone())
+}
+
 /// Calibrates one camera from its still board views. `guess` (the holder's design values, say)
 /// starts the fit; without it OpenCV starts from the views' homographies.
 pub fn calibrate(
@@ -371,7 +314,7 @@ pub fn calibrate(
     }
     let mut chosen: Vec<usize> = select(&usable, &normals, width, height, opts.max_views);
     let mut rejected: Vec<usize> = Vec::new();
-    let mut current = first.intrinsics.pinhole();
+    let mut current = plumb_bob_guess(&first.intrinsics);
     // Tags whose corners the detector placed badly (half hidden, blurred, at a grazing angle)
     // are dropped from their views after a first fit of the chosen views.
     let mut pruned: Vec<BoardView> = usable.iter().map(|v| (*v).clone()).collect();
@@ -394,7 +337,7 @@ pub fn calibrate(
         }
         tracing::info!(camera, dropped, limit_px = limit, "tags with a corner off the fit dropped");
         chosen.retain(|&i| pruned[i].tag_ids.len() >= opts.min_tags);
-        current = f.intrinsics.pinhole();
+        current = plumb_bob_guess(&f.intrinsics);
     }
     let usable: Vec<&BoardView> = pruned.iter().collect();
     let result = loop {
@@ -408,7 +351,7 @@ pub fn calibrate(
         tracing::info!(camera, rejected = bad.len(), limit_px = limit, "views fit badly; refitting without them");
         rejected.extend(&bad);
         chosen.retain(|i| !bad.contains(i));
-        current = f.intrinsics.pinhole();
+        current = plumb_bob_guess(&f.intrinsics);
     };
     let (f, subset) = result;
     let mut residuals = Vec::new();

@@ -17,7 +17,7 @@ use sonotrack_calibration::corners::{refine_corners, CornerOptions};
 use sonotrack_calibration::handeye::{camera_to_camera, solve_hand_eye, tracker_between, StillPose};
 use sonotrack_calibration::image_plane::{find_target, solve_image_plane, still_targets, TargetSighting};
 use sonotrack_calibration::input::{camera_views, tracker_poses, us_frames};
-use sonotrack_calibration::intrinsics::{calibrate, solve_pnp, DistortionModel, Intrinsics, IntrinsicsOptions, IntrinsicsResult};
+use sonotrack_calibration::intrinsics::{calibrate, solve_pnp, DistortionModel, IntrinsicsOptions, IntrinsicsResult};
 use sonotrack_calibration::output::{camera_info_yaml, set_intrinsics, set_t_probe_cam, write_calibration};
 use sonotrack_calibration::plots;
 use sonotrack_calibration::temporal::{
@@ -307,6 +307,7 @@ fn image_views(dir: &Path, board: &Board, opts: &CornerOptions) -> Result<(Vec<B
 
 fn print_intrinsics(name: &str, r: &IntrinsicsResult) {
     let k = &r.intrinsics;
+    let (coefficients, n) = k.coefficients();
     let s = &r.std_dev;
     let used = r.views.iter().filter(|v| v.used).count();
     println!(
@@ -319,8 +320,8 @@ fn print_intrinsics(name: &str, r: &IntrinsicsResult) {
         s[2],
         k.cy,
         s[3],
-        k.model.ros_name(),
-        k.distortion.iter().map(|d| format!("{d:.5}")).collect::<Vec<_>>()
+        k.distortion_model(),
+        coefficients[..n].iter().map(|d| format!("{d:.5}")).collect::<Vec<_>>()
     );
     let worst = r.views.iter().filter(|v| v.used).map(|v| v.rms_px).fold(0.0, f64::max);
     println!(
@@ -418,7 +419,7 @@ fn write_outputs(common: &Common, dir: Option<&Path>, name: &str, r: &Intrinsics
 fn still_poses(views: &[Vec<BoardView>; 2], cal: &Calibration) -> Result<[Vec<StillPose>; 2], String> {
     let mut out: [Vec<StillPose>; 2] = [Vec::new(), Vec::new()];
     for (i, name) in ["left", "right"].iter().enumerate() {
-        let k = Intrinsics::of_camera(&cal.cameras[*name]);
+        let k = cal.cameras[*name].pinhole();
         for (view, start, end) in still_views(&views[i]) {
             if view.tag_ids.len() < 6 {
                 continue;
@@ -535,7 +536,7 @@ fn temporal_cmd(common: &Common) -> Result<(), String> {
     let mut cam_poses: [Vec<(i64, Isometry3<f64>)>; 2] = [Vec::new(), Vec::new()];
     for (i, name) in ["left", "right"].iter().enumerate() {
         let c = &cal.cameras[*name];
-        let k = Intrinsics::of_camera(c);
+        let k = c.pinhole();
         let used: Vec<BoardView> = views[i].iter().filter(|v| v.tag_ids.len() >= 6).cloned().collect();
         let at_once: Vec<Isometry3<f64>> =
             used.iter().map(|v| solve_pnp(v, &k).map(|p| p.inverse())).collect::<Result<_, _>>().map_err(|e| e.to_string())?;

@@ -4,12 +4,13 @@
 use nalgebra::Isometry3;
 use sonotrack_shared::calibration::{Calibration, TransformEntry};
 
-use crate::intrinsics::{DistortionModel, Intrinsics};
+use sonotrack_shared::camera::PinholeCamera;
+
 use crate::CalibError;
 
 /// Puts fitted intrinsics into the camera block `name` of `cal`. Only plumb_bob fits the file.
-pub fn set_intrinsics(cal: &mut Calibration, name: &str, k: &Intrinsics) -> Result<(), CalibError> {
-    if k.model != DistortionModel::PlumbBob {
+pub fn set_intrinsics(cal: &mut Calibration, name: &str, k: &PinholeCamera) -> Result<(), CalibError> {
+    if k.rational.is_some() {
         return Err(CalibError::Solve(format!(
             "cameras.{name}: calibration.toml holds plumb_bob intrinsics only (the edge's camera model); the rational fit is written as camera_info YAML alone"
         )));
@@ -23,7 +24,7 @@ pub fn set_intrinsics(cal: &mut Calibration, name: &str, k: &Intrinsics) -> Resu
     }
     (c.fx, c.fy, c.cx, c.cy) = (k.fx, k.fy, k.cx, k.cy);
     c.distortion_model = "plumb_bob".into();
-    c.distortion.copy_from_slice(&k.distortion[..5]);
+    c.distortion = k.d;
     Ok(())
 }
 
@@ -38,15 +39,15 @@ fn row(values: &[f64]) -> String {
 }
 
 /// ROS camera_info YAML (the camera_calibration_parsers layout).
-pub fn camera_info_yaml(camera_name: &str, k: &Intrinsics) -> String {
-    let n = k.distortion.len();
+pub fn camera_info_yaml(camera_name: &str, k: &PinholeCamera) -> String {
+    let (coefficients, n) = k.coefficients();
     format!(
         "image_width: {w}\nimage_height: {h}\ncamera_name: {camera_name}\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{km}]\ndistortion_model: {model}\ndistortion_coefficients:\n  rows: 1\n  cols: {n}\n  data: [{d}]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [{r}]\nprojection_matrix:\n  rows: 3\n  cols: 4\n  data: [{p}]\n",
         w = k.width,
         h = k.height,
         km = row(&[k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]),
-        model = k.model.ros_name(),
-        d = row(&k.distortion),
+        model = k.distortion_model(),
+        d = row(&coefficients[..n]),
         r = row(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]),
         p = row(&[k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0]),
     )

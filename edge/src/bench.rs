@@ -11,12 +11,12 @@ use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_T
 use sonotrack_shared::session::msgs::{PoseStamped, TagCorners};
 use sonotrack_shared::session::{topics, Session};
 use sonotrack_shared::stats::median;
-
-use crate::recording::us_captures;
-use crate::refine::dataset::truth_centre;
 use sonotrack_vision::fuse::SampledTrajectory;
 use sonotrack_vision::recorded::{detect_session, DetectTiming, DetectedFrames, DetectorChoice, RecordingError};
 use sonotrack_vision::track::{image_poses, track, view_trajectory, CameraFrame, ImageSample, TrackingConfig};
+
+use crate::recording::us_captures;
+use crate::refine::dataset::truth_centre;
 
 /// The three estimators of Table 2 that the camera branch gives.
 pub const METHODS: [&str; 3] = ["L-Cam", "R-Cam", "Dual-Cam"];

@@ -571,6 +571,24 @@ impl ImagePoseSample {
         let n = self.reason.iter().position(|&b| b == 0).unwrap_or(REASON_BYTES);
         std::str::from_utf8(&self.reason[..n]).unwrap_or("")
     }
+
+    /// `T_board_image`, where the sample is valid and its rotation is one.
+    pub fn pose(&self) -> Option<nalgebra::Isometry3<f64>> {
+        if self.valid == 1 {
+            pose_from_parts(&self.translation_mm, &self.rotation_xyzw)
+        } else {
+            None
+        }
+    }
+
+    /// Why [`Self::pose`] is `None` ("" where it is not).
+    pub fn invalid_reason(&self) -> &str {
+        match (self.valid == 1, self.pose().is_some()) {
+            (_, true) => "",
+            (true, false) => "rotation is not a unit quaternion",
+            (false, false) => self.reason(),
+        }
+    }
 }
 
 /// Pose in the samples' plain form, and back.

@@ -1,8 +1,9 @@
 //! The edge: what runs on the probe holder's board.
 //!
-//! Algorithms here are pure functions over plain data (frames, calibration in; detections and
-//! poses out); devices, the bus and files stay in the binary's adapters. The camera branch's
-//! algorithms (detection, PnP, the joint solve, tracking) are the `sonotrack-vision` crate's.
+//! The camera branch's algorithms (detection, PnP, the joint solve, tracking) are the
+//! `sonotrack-vision` crate's; the refinement's are [`refine`]'s. The rest is the edge's rim: the
+//! bus, V4L2 capture, the nodes of the live graph and their supervisor, the links' transports,
+//! and recordings read and written, each an adapter around those pure functions.
 //! - [`bench`]: accuracy of the camera branch on recordings with ground truth;
 //! - [`bus`]: the iceoryx2 shared-memory services the frames travel on;
 //! - [`capture`]: V4L2 sources (mode negotiation, buffer stamps, drops) and their device adapter;

@@ -1,6 +1,7 @@
 //! The rim between recordings and the edge's tracking: tracking results (and the refinement's)
-//! written back as session topics, and the streams the links replay from a tracked recording.
-//! Camera frames come out of a session through [`sonotrack_vision::recorded`].
+//! written back as session topics, and a tracked recording's poses as `igtl-replay` and
+//! `serial-replay` send them. Camera frames come out of a session through
+//! [`sonotrack_vision::recorded`].
 
 use std::path::Path;
 
@@ -9,7 +10,7 @@ use rayon::prelude::*;
 use sonotrack_shared::session::msgs::{Header, Image, PoseStamped, PoseWithCovarianceStamped, TrackingQuality};
 use sonotrack_shared::session::{topics, Session, SessionError, SessionWriter};
 use sonotrack_shared::Nanos;
-pub use sonotrack_vision::recorded::RecordingError;
+use sonotrack_vision::recorded::RecordingError;
 use sonotrack_vision::track::{ImageSample, TrackResult, TrackingConfig};
 
 use crate::refine::inputs::{refine_frames, us_input, US_SIDE};
@@ -112,14 +113,10 @@ fn covariance36(c: &nalgebra::Matrix6<f64>) -> [f64; 36] {
     out
 }
 
-/// Writes the input session with the tracking results added.
-pub fn write_tracked(input: &Session, cfg: &TrackingConfig, result: &TrackResult, out: &Path) -> Result<(), RecordingError> {
-    write_tracked_refined(input, cfg, result, None, out)
-}
-
-/// [`write_tracked`] for a refined result: `/sonotrack/image_pose` holds the refined poses, the
-/// Dual-Cam ones move to `/sonotrack/camera_image_pose`, and a `refine` tracking-quality record
-/// per US frame says whether it was refined (with the lag) or passed through, and why.
+/// Writes the input session with the tracking results added. With a refined result
+/// `/sonotrack/image_pose` holds the refined poses, the Dual-Cam ones move to
+/// `/sonotrack/camera_image_pose`, and a `refine` tracking-quality record per US frame says
+/// whether it was refined (with the lag) or passed through, and why.
 pub fn write_tracked_refined(
     input: &Session,
     cfg: &TrackingConfig,
@@ -322,7 +319,7 @@ pub fn igtl_stream(session: &Session) -> Result<Vec<(Nanos, Vec<u8>)>, Recording
     let mut was_valid = None;
     for p in &poses {
         let t = p.capture_ns;
-        let valid = p.valid;
+        let valid = p.t_board_image().is_some();
         if was_valid != Some(valid) {
             let (code, name, text) = if valid {
                 (1, "OK", "tracking".to_string())

@@ -7,10 +7,10 @@ use std::time::{Duration, Instant};
 use sonotrack_shared::session::msgs::{CompressedImage, Image};
 use sonotrack_shared::session::{topics, Session};
 use sonotrack_shared::Nanos;
+use sonotrack_vision::recorded::RecordingError;
 
 use crate::bus::{BusError, BusQos, FrameHeader, FramePublisher, Stream, FLAG_END_OF_STREAM, FLAG_UNREADABLE, FORMAT_GREY, FORMAT_MJPEG};
 use crate::jpeg;
-use crate::recording::RecordingError;
 
 /// A replay that could not go on.
 #[derive(Debug, thiserror::Error)]

@@ -442,6 +442,7 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("edge.toml"), all_on).unwrap();
         let c = EdgeConfig::load(&dir.join("edge.toml")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
         assert!(c.serial.is_some() && c.refine.is_some());
     }
 

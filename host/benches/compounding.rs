@@ -206,7 +206,7 @@ fn main() {
 }
 
 fn bench_plus(runs: usize) {
-    let plus = std::env::current_dir().unwrap().join("../testdata/plus");
+    let plus = PathBuf::from("testdata/plus");
     let config = PlusConfig::read(&plus.join("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
     let seq = TrackedSequence::read(&plus.join("SpinePhantomFreehand.igs.mha")).unwrap();
     let r = &config.reconstruction;

@@ -425,12 +425,9 @@ fn eval_all(
     }
     if all.len() > 1 && !json {
         let stat = |f: &dyn Fn(&sonotrack_host::surface::ReconstructionMetrics) -> f64| {
-            let v: Vec<f64> = all.iter().map(f).collect();
-            (
-                sonotrack_shared::stats::median(&v),
-                v.iter().copied().fold(f64::INFINITY, f64::min),
-                v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            )
+            let mut v: Vec<f64> = all.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            (sonotrack_shared::stats::quantile_of_sorted(&v, 0.5), v[0], v[v.len() - 1])
         };
         println!("\nover {} sessions (median, min, max):", all.len());
         for (name, (m, lo, hi)) in [

@@ -79,6 +79,7 @@ impl CameraCalibration {
             cx: self.cx,
             cy: self.cy,
             d: self.distortion,
+            rational: None,
         }
     }
 }
@@ -358,6 +359,19 @@ pub(crate) mod tests {
     fn error_for(edit: impl Fn(&str) -> String) -> String {
         let text = edit(&example().to_toml_string().unwrap());
         Calibration::from_toml_str(&text, "probe7.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_rotation_that_is_not_a_unit_quaternion_is_named() {
+        let mut cal = example();
+        cal.cameras.get_mut("left").unwrap().t_probe_cam.rotation_xyzw = [0.0, 0.0, 0.0, 1.01];
+        let e = cal.validate("probe7.toml").unwrap_err().to_string();
+        assert!(e.contains("probe7.toml") && e.contains("rotation_xyzw") && e.contains("quaternion norm 1.01"), "{e}");
+        // Four decimals typed by hand are a rotation (normalised on use).
+        cal.cameras.get_mut("left").unwrap().t_probe_cam.rotation_xyzw = [0.0, 0.7071, 0.0, 0.7071];
+        cal.validate("probe7.toml").unwrap();
+        let q = cal.cameras["left"].t_probe_cam.to_pose().rotation;
+        assert!((q.quaternion().norm() - 1.0).abs() < 1e-15);
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! SE(3) on `nalgebra::Isometry3<f64>`: the exponential and logarithm maps, interpolation of a
-//! trajectory at a timestamp, the report 6-vector and the geodesic rotation angle.
+//! trajectory at a timestamp, the report 6-vector, the geodesic rotation angle, and the one
+//! decoding of a stored quaternion (`x y z w`) into a rotation, with its check.
 //!
 //! Twists are ordered `[rho; omega]` (translation part first, mm then rad), the convention of
 //! most SE(3) texts, so `exp(log(T)) == T`.
@@ -146,6 +147,19 @@ pub fn rotation_angle(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
 mod tests {
     use super::*;
     use core::f64::consts::PI;
+
+    #[test]
+    fn a_stored_quaternion_is_a_rotation_only_near_unit_norm() {
+        let q = rotation_from_xyzw([0.0, 0.0, 0.0, 1.0005]).unwrap();
+        assert!((q.quaternion().norm() - 1.0).abs() < 1e-15 && q.angle() < 1e-12, "normalised");
+        let half = core::f64::consts::FRAC_1_SQRT_2;
+        let p = pose_from_xyzw([1.0, 2.0, 3.0], [0.0, 0.0, half, half]).unwrap();
+        assert!((p.rotation.angle() - PI / 2.0).abs() < 1e-12 && p.translation.vector.y == 2.0);
+        assert_eq!(xyzw(&p.rotation), [0.0, 0.0, half, half]);
+        for bad in [[0.0, 0.0, 0.0, 1.01], [0.0; 4], [f64::NAN, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, f64::INFINITY]] {
+            assert!(rotation_from_xyzw(bad).is_err(), "{bad:?}");
+        }
+    }
 
     fn sample_pose() -> Pose {
         from_report_vector(&[12.0, -3.5, 250.0, 10.0, -25.0, 140.0])

@@ -2,7 +2,7 @@
 //! frame (median, p90), recall and corner RMS against the simulator's true corners, each as a
 //! ratio to AprilTag 3 (the C library, decimate 2) measured in the same run.
 //!
-//! `cargo bench -p sonotrack-edge --bench detectors -- --set hil_tests/bench/v1.toml [--sessions 2] [--frames 150]`
+//! `cargo bench -p sonotrack-vision --bench detectors -- --set hil_tests/bench/v1.toml [--sessions 2] [--frames 150]`
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -1,5 +1,6 @@
 //! The camera branch of sonotrack: from camera frames to the probe's pose, as pure functions
-//! over plain data (frames, board, calibration in; detections and poses out).
+//! over plain data (frames, board, calibration in; detections and poses out), and one adapter,
+//! [`recorded`], that feeds them a session file's frames.
 //!
 //! Both the edge (live and offline tracking) and the calibration toolkit use it, so the toolkit
 //! links no bus, no V4L2 and no inference engine.

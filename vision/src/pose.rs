@@ -252,7 +252,16 @@ mod tests {
     use sonotrack_shared::se3::{from_report_vector, rotation_angle};
 
     fn cam() -> PinholeCamera {
-        PinholeCamera { width: 640, height: 480, fx: 441.7, fy: 440.9, cx: 322.4, cy: 238.1, d: [-0.3, 0.1, 0.0006, -0.0004, -0.01] }
+        PinholeCamera {
+            width: 640,
+            height: 480,
+            fx: 441.7,
+            fy: 440.9,
+            cx: 322.4,
+            cy: 238.1,
+            d: [-0.3, 0.1, 0.0006, -0.0004, -0.01],
+            rational: None,
+        }
     }
 
     /// Projects the board's tags through a known pose (synthetic detections).

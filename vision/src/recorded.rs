@@ -1,7 +1,8 @@
 //! Every camera frame of a recorded session, decoded and detected: in parallel with one detector
 //! per thread, or in time order per camera with the tracking detector, or the simulator's true
 //! corners. The rim between session files and the camera branch; `process` on the edge and the
-//! calibration toolkit both read recordings through it.
+//! calibration toolkit both read recordings through it. Its [`CameraTracker`], one camera's
+//! frame-by-frame step, is also what the edge's live tracker node runs on frames from the bus.
 
 use std::time::Instant;
 
@@ -52,7 +53,7 @@ const CAMERAS: [(&str, &str, &str); 2] =
 
 /// Decodes and detects every camera frame of a session. A frame that cannot be decoded or
 /// whose size is not the calibration's is kept, with the reason, and searched no further.
-pub fn camera_frames<D, F>(
+fn camera_frames<D, F>(
     session: &Session,
     cal: &Calibration,
     make_detector: F,
@@ -136,11 +137,7 @@ fn with_view(px: &Pixels, c: &CameraCalibration, name: &str, f: impl FnOnce(Resu
 /// As [`camera_frames`] with the tracking detector: each camera's frames in time order, every
 /// frame searched where the last view poses, carried forward at constant velocity, put the
 /// board; a full-frame search when that fails.
-pub fn camera_frames_tracking(
-    session: &Session,
-    cal: &Calibration,
-    progress: Option<&ProgressBar>,
-) -> Result<DetectedFrames, RecordingError> {
+fn camera_frames_tracking(session: &Session, cal: &Calibration, progress: Option<&ProgressBar>) -> Result<DetectedFrames, RecordingError> {
     let jobs = frame_jobs(session)?;
     if let Some(pb) = progress {
         pb.set_length(jobs.len() as u64);

@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::Nanos;
+use sonotrack_vision::detect::TagDetection;
+use sonotrack_vision::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
@@ -18,8 +20,6 @@ use crate::bus::{
     ProbePoseSample, SamplePublisher, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
-use sonotrack_vision::detect::TagDetection;
-use sonotrack_vision::track::{CameraFrame, FusedSample, FusionStage, ImagePoseStage, ImageSample, TrackingConfig};
 
 /// What the fuser did.
 #[derive(Clone, Debug, Default, Serialize)]

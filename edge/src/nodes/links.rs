@@ -114,12 +114,12 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
                 poses_ended = true;
                 continue;
             }
-            let pose = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None };
+            let pose = p.pose();
             let valid = pose.is_some();
             if was_valid != Some(valid) {
                 if let Some(s) = &server {
                     let (code, name) = if valid { (1, "OK") } else { (13, "TrackingInvalid") };
-                    let text = if valid { "tracking" } else { p.reason() };
+                    let text = if valid { "tracking" } else { p.invalid_reason() };
                     s.broadcast(igtl::status("Tracking", p.capture_ns, next_id(), code, name, text));
                 }
                 was_valid = Some(valid);
@@ -147,7 +147,7 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         while let Some(frame) = held.front() {
             let h = *frame.header();
             let Some(p) = poses.remove(&h.capture_ns) else { break };
-            if let Some(pose) = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None } {
+            if let Some(pose) = p.pose() {
                 if let (Some(s), true) = (&server, h.stride == h.width) {
                     let image =
                         igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels: frame.pixels(), spacing_mm: spacing };

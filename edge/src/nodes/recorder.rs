@@ -20,6 +20,7 @@ use sonotrack_shared::session::msgs::{
 };
 use sonotrack_shared::session::{topics, SessionWriter, CALIBRATION_ATTACHMENT};
 use sonotrack_shared::Nanos;
+use sonotrack_vision::track::TrackingConfig;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
@@ -27,7 +28,6 @@ use crate::bus::{
     ProbePoseSample, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
-use sonotrack_vision::track::TrackingConfig;
 
 /// What the recorder wrote.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -209,20 +209,14 @@ pub fn run(cal: &Calibration, dir: &Path, qos: &BusQos, stop: &Stop) -> Result<R
                 continue;
             }
             let Some(o) = out.as_mut() else { continue };
-            let pose = if p.valid == 1 { pose_from_parts(&p.translation_mm, &p.rotation_xyzw) } else { None };
+            let pose = p.pose();
             if let Some(pose) = pose {
                 let origin = PoseStamped { header: Header::new(p.capture_ns, "board"), pose };
                 let centre = PoseStamped { header: Header::new(p.capture_ns, "board"), pose: pose * cfg.centre_offset() };
                 o.writer.write(topics::IMAGE_POSE, &origin, log, log, None).map_err(|e| fail(&o.file, e))?;
                 o.writer.write(topics::IMAGE_CENTRE_POSE, &centre, log, log, None).map_err(|e| fail(&o.file, e))?;
             }
-            let q = quality(
-                p.capture_ns,
-                "image",
-                pose.is_some(),
-                if p.valid == 1 && pose.is_none() { "rotation is not a unit quaternion" } else { p.reason() },
-                [0, 0],
-            );
+            let q = quality(p.capture_ns, "image", pose.is_some(), p.invalid_reason(), [0, 0]);
             o.writer.write(topics::TRACKING_QUALITY, &q, log, log, None).map_err(|e| fail(&o.file, e))?;
             report.poses += 1;
         }

@@ -8,10 +8,11 @@
 use std::collections::{HashMap, VecDeque};
 use std::path::Path;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::Nanos;
+use sonotrack_vision::track::TrackingConfig;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
@@ -22,7 +23,6 @@ use crate::refine::inputs::{us_input, RefineFrame, US_SIDE};
 use crate::refine::merge::lag_frames;
 use crate::refine::model::{Precision, RefineModel};
 use crate::refine::stage::{RefineStage, RefinedSample};
-use sonotrack_vision::track::TrackingConfig;
 
 /// What the refine node did.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -37,12 +37,6 @@ pub struct RefineReport {
     /// Median per-frame cost: the per-frame graphs, and one window, ms (tract, one thread).
     pub frame_ms_p50: f64,
     pub window_ms_p50: f64,
-}
-
-fn pose_of(s: &ImagePoseSample) -> Option<Isometry3<f64>> {
-    let [x, y, z, w] = s.rotation_xyzw;
-    (s.valid == 1)
-        .then(|| Isometry3::from_parts(Translation3::from(s.translation_mm), UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))))
 }
 
 /// A US frame waiting for its three poses.
@@ -156,7 +150,7 @@ pub fn run(
                 }
                 decided_upto[k] = decided_upto[k].max(s.capture_ns);
                 let p = pending.entry(s.capture_ns).or_default();
-                p.poses[k] = Some(pose_of(&s));
+                p.poses[k] = Some(s.pose());
                 if k == 0 && s.valid == 0 {
                     p.reason = s.reason().to_string();
                 }

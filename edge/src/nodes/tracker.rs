@@ -6,15 +6,15 @@
 use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
+use sonotrack_vision::fuse::adjoint;
+use sonotrack_vision::recorded::CameraTracker;
+use sonotrack_vision::track::TrackingConfig;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, SamplePublisher, Stream, StreamStats, TagSample, ViewPoseSample,
     Wakeup, FLAG_END_OF_STREAM, FLAG_UNREADABLE, MAX_TAGS,
 };
-use sonotrack_vision::fuse::adjoint;
-use sonotrack_vision::recorded::CameraTracker;
-use sonotrack_vision::track::TrackingConfig;
 
 /// What a tracker saw.
 #[derive(Clone, Debug, Default, Serialize)]

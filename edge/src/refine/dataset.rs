@@ -20,11 +20,12 @@ use nalgebra::Isometry3;
 use sonotrack_shared::se3::mean_pose;
 use sonotrack_shared::session::msgs::PoseStamped;
 use sonotrack_shared::session::{topics, Session};
+use sonotrack_vision::fuse::SampledTrajectory;
+use sonotrack_vision::recorded::RecordingError;
+use sonotrack_vision::track::TrackingConfig;
 
 use super::inputs::{net_vector, window_inputs, RefineFrame, US_SIDE, WINDOW};
-use crate::recording::{us_inputs, RecordingError};
-use sonotrack_vision::fuse::SampledTrajectory;
-use sonotrack_vision::track::TrackingConfig;
+use crate::recording::us_inputs;
 
 /// Where a session's ground truth comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
