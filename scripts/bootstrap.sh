@@ -5,19 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-SUDO=""
-[ "$(id -u)" -eq 0 ] || SUDO=sudo
+source scripts/apt_install_missing.sh
 # libclang and clang: the opencv crate generates its bindings with them at build time.
 packages=(pkg-config clang libclang-dev libopencv-dev libfontconfig1-dev libfreetype6-dev fonts-dejavu-core python3 python3-pip)
-missing=()
-for p in "${packages[@]}"; do
-    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-    echo "installing: ${missing[*]}"
-    $SUDO apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
-fi
+apt_install_missing "${packages[@]}"
 # The reference readers the tests check our files and streams with: MCAP, pyigtl (with crcmod
 # and numpy) as a real OpenIGTLink client, SimpleITK for volumes, onnxruntime for the models and onnx for the exact int8 reference.
 # Pinned, so that every machine checks against the same readers.

@@ -18,6 +18,7 @@ esac
 begun=$(date +%s)
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO=sudo
+source scripts/apt_install_missing.sh
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/sonotrack-target}"
 
 # dpkg's state of the package: installed, config-files (removed, its conffile kept), ...
@@ -32,15 +33,7 @@ fi
 # dpkg-shlibdeps (dpkg-dev) computes the package's Depends; udevadm (udev) checks the rules.
 packages=(dpkg-dev)
 $build_only || packages+=(udev)
-missing=()
-for p in "${packages[@]}"; do
-    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-    echo "installing: ${missing[*]}"
-    $SUDO apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
-fi
+apt_install_missing "${packages[@]}"
 if [ "$(cargo deb --version 2>/dev/null)" != "cargo-deb $CARGO_DEB_VERSION" ]; then
     # Its own build folder, not the project's target dir.
     env -u CARGO_TARGET_DIR cargo install cargo-deb --version "$CARGO_DEB_VERSION" --locked
