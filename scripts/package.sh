@@ -78,6 +78,8 @@ cleanup() {
     fi
 }
 trap cleanup EXIT
+# A run stopped by a signal cleans up too (bash runs the EXIT trap on `exit`, not on a signal).
+trap 'exit 130' INT TERM HUP
 fail() { echo "package check failed: $*" >&2; exit 1; }
 
 echo "installing $deb"
@@ -112,7 +114,8 @@ for f in us_encoder us_frame refine_window; do
 done
 
 # The service's user.
-member_of=" $(id -nG sonotrack) "
+groups=$(id -nG sonotrack 2>/dev/null) || fail "the package made no user sonotrack"
+member_of=" $groups "
 for g in video dialout; do
     [[ "$member_of" == *" $g "* ]] || fail "sonotrack is not in group $g"
 done

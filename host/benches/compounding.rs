@@ -2,7 +2,8 @@
 //! trilinear MEAN compounding (no hole filling) on PLUS's spine phantom sequence (820x616, 0.5 mm)
 //! and on a 30 s simulated session (256x256, 0.25 mm, true poses), with 1 and 2 threads, each
 //! beside a plain single-threaded loop measured in the same run (one matrix product per pixel,
-//! float accumulation, what a first C version would do). Medians of several runs.
+//! float accumulation, what a first C version would do). Medians of several runs. The live
+//! volume (`sonotrack-host live`) is timed on the same frames: the same pixel loops into bricks.
 //!
 //! Memory: the heap's peak while compounding (counted by this program's allocator), against the
 //! 8-bit volume it makes. The frames are the caller's and are not counted.
@@ -17,6 +18,7 @@ use std::time::Instant;
 use clap::Parser;
 use nalgebra::{Matrix4, Vector4};
 use sonotrack_host::compound::{compound_volume, grid_around, Clip, Frame, Grid, Positions};
+use sonotrack_host::live::LiveVolume;
 use sonotrack_host::plus::{resolve, Compounding, Interpolation, PlusConfig, TrackedSequence};
 use sonotrack_shared::stats::median;
 
@@ -178,6 +180,29 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
                 plain / ours
             );
         }
+        // The live volume: the same pixel loops into bricks, a frame at a time as it comes,
+        // every pixel of the frame (no clip); the plain loop's rate is for the clipped pixels.
+        let live = median(
+            &(0..runs)
+                .map(|_| {
+                    let t = Instant::now();
+                    let mut volume = LiveVolume::new(grid.spacing[0], interpolation);
+                    for f in frames {
+                        volume.add(f).unwrap();
+                    }
+                    std::hint::black_box(&volume);
+                    t.elapsed().as_secs_f64()
+                })
+                .collect::<Vec<f64>>(),
+        );
+        let live_pixels = frames.iter().map(|f| f.width * f.height).sum::<usize>() as f64;
+        println!(
+            "| {interpolation:?} | live, 1 | {:.1} | {:.0} | {:.1} | {:.2} |",
+            live_pixels / live / 1e6,
+            frames.len() as f64 / live,
+            pixels / plain / 1e6,
+            (live_pixels / live) / (pixels / plain)
+        );
     }
     let mib = |b: usize| b as f64 / (1 << 20) as f64;
     let frame = frames[0].width * frames[0].height;

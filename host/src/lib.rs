@@ -2,6 +2,7 @@
 //!
 //! - [`metaimage`]: MetaImage files (PLUS sequences and volumes, 3D Slicer's `.mha`);
 //! - [`plus`]: PLUS's tracked sequences and device-set configuration;
+//! - [`splat`]: the pixel loops (nearest, trilinear) that carry a frame into voxels, for both volumes;
 //! - [`compound`]: forward compounding into a grid, normalisation, hole filling (pure);
 //! - [`session`]: a sonotrack session's US frames with the edge's or the true poses;
 //! - [`surface`]: isosurfaces (STL, PLY) and the paper's reconstruction metrics;
@@ -18,4 +19,5 @@ pub mod plus;
 pub mod reconstruct;
 pub mod report;
 pub mod session;
+pub mod splat;
 pub mod surface;

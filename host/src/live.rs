@@ -1,19 +1,25 @@
 //! A volume that grows as frames arrive: the live compounding of `sonotrack-host live`. The grid
 //! is a fixed lattice (voxel centres at integer multiples of the spacing in the reference frame)
 //! stored as 16^3-voxel bricks made when a frame first reaches them, so no extent is needed in
-//! advance and memory follows the region actually scanned. Pure: frames in, snapshots out.
+//! advance and memory follows the region actually scanned. The pixels are pasted by
+//! [`crate::splat`]'s loops, the offline compounding's, so a live volume is the offline one of the
+//! same frames on the same lattice. Pure: frames in, snapshots out.
 //!
 //! [`PoseMatcher`] pairs frames with the poses of the serial link, which come on another line.
 
 use std::collections::{HashMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Vector4};
 use sonotrack_shared::wire::ImagePose;
 use sonotrack_shared::Nanos;
 
-use crate::compound::{Frame, Grid};
-use crate::plus::Interpolation;
+use crate::compound::{Clip, Frame, Grid, Positions};
+use crate::plus::{Compounding, Interpolation};
+use crate::splat::{
+    linear_value, nearest_value, paste_linear, paste_nearest, pixel_to_index, Block, LinearVoxel, NearestVoxel, Rows, VoxelStore,
+    LOWEST_INDEX,
+};
 
 /// Pairs each frame with the serial link's pose of its capture time. The frames (OpenIGTLink
 /// IMAGEs) and the poses come over two lines, each in order but either before the other, so a
@@ -80,110 +86,184 @@ impl<T> PoseMatcher<T> {
     }
 }
 
+/// Voxels a brick's edge.
 const BRICK: i64 = 16;
 const BRICK_VOXELS: usize = (BRICK * BRICK * BRICK) as usize;
+/// How far (voxels, each axis) a frame may lie from the first frame's brick: the paste loops
+/// place indices down to [`LOWEST_INDEX`] correctly (at 0.3 mm voxels, 1.2 m).
+const REACH: i64 = -LOWEST_INDEX - 2 * BRICK;
 
-/// The growing volume: a weighted sum and weight per voxel (MEAN).
-pub struct LiveVolume {
-    pub spacing_mm: f64,
-    pub interpolation: Interpolation,
-    bricks: HashMap<[i64; 3], Box<[[f32; 2]]>>,
-    pub frames: usize,
+/// Bricks of accumulators, made when a paste first reaches them, keyed by brick index.
+struct Bricks<V> {
+    index: HashMap<[i64; 3], usize>,
+    bricks: Vec<Box<[V]>>,
+    /// The brick last reached: consecutive pixels mostly stay in it.
+    last: Option<([i64; 3], usize)>,
 }
 
-impl LiveVolume {
-    pub fn new(spacing_mm: f64, interpolation: Interpolation) -> Self {
-        LiveVolume { spacing_mm, interpolation, bricks: HashMap::new(), frames: 0 }
+impl<V: Copy + Default> Bricks<V> {
+    fn new() -> Self {
+        Bricks { index: HashMap::new(), bricks: Vec::new(), last: None }
     }
 
-    /// Bytes held (the bricks).
-    pub fn bytes(&self) -> usize {
-        self.bricks.len() * BRICK_VOXELS * 8
-    }
-
-    /// Compounds one frame (all its pixels).
-    pub fn add(&mut self, f: &Frame) {
-        let m = f.t_reference_pixel / self.spacing_mm;
-        let dx = [m[(0, 0)], m[(1, 0)], m[(2, 0)]];
-        let dy = [m[(0, 1)], m[(1, 1)], m[(2, 1)]];
-        let o = [m[(0, 3)], m[(1, 3)], m[(2, 3)]];
-        // The brick last written: consecutive pixels mostly stay in it.
-        let mut cached: Option<([i64; 3], *mut [f32; 2])> = None;
-        let bricks = &mut self.bricks;
-        let mut voxel = |idx: [i64; 3]| -> &mut [f32; 2] {
-            let key = idx.map(|i| i.div_euclid(BRICK));
-            let local = idx.map(|i| i.rem_euclid(BRICK));
-            let base = match cached {
-                Some((k, p)) if k == key => p,
-                _ => {
-                    let b = bricks.entry(key).or_insert_with(|| vec![[0f32; 2]; BRICK_VOXELS].into_boxed_slice());
-                    let p = b.as_mut_ptr();
-                    cached = Some((key, p));
-                    p
+    fn brick(&mut self, key: [i64; 3]) -> &mut [V] {
+        let k = match self.last {
+            Some((last, k)) if last == key => k,
+            _ => {
+                let made = self.bricks.len();
+                let k = *self.index.entry(key).or_insert(made);
+                if k == made {
+                    self.bricks.push(vec![V::default(); BRICK_VOXELS].into_boxed_slice());
                 }
-            };
-            let at = ((local[2] * BRICK + local[1]) * BRICK + local[0]) as usize;
-            // SAFETY: `base` points at a live brick of BRICK_VOXELS voxels (bricks are boxed, so
-            // they do not move when the map grows) and `at < BRICK_VOXELS`.
-            unsafe { &mut *base.add(at) }
+                self.last = Some((key, k));
+                k
+            }
         };
-        for y in 0..f.height {
-            let s = [o[0] + y as f64 * dy[0], o[1] + y as f64 * dy[1], o[2] + y as f64 * dy[2]];
-            let row = &f.pixels[y * f.width..(y + 1) * f.width];
-            for (x, &v) in row.iter().enumerate() {
-                let xf = x as f64;
-                let p = [s[0] + xf * dx[0], s[1] + xf * dx[1], s[2] + xf * dx[2]];
-                let v = v as f32;
-                match self.interpolation {
-                    Interpolation::NearestNeighbor => {
-                        let c = voxel(p.map(|q| (q + 0.5).floor() as i64));
-                        c[0] += v;
-                        c[1] += 1.0;
-                    }
-                    Interpolation::Linear => {
-                        let b = p.map(|q| q.floor());
-                        let fr = [(p[0] - b[0]) as f32, (p[1] - b[1]) as f32, (p[2] - b[2]) as f32];
-                        for k in 0..8 {
-                            let off = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
-                            let w: f32 = (0..3).map(|a| if off[a] == 1 { fr[a] } else { 1.0 - fr[a] }).product();
-                            if w > 0.0 {
-                                let c = voxel([b[0] as i64 + off[0] as i64, b[1] as i64 + off[1] as i64, b[2] as i64 + off[2] as i64]);
-                                c[0] += v * w;
-                                c[1] += w;
-                            }
-                        }
+        &mut self.bricks[k]
+    }
+
+    /// The volume on the smallest box of bricks holding every brick, each voxel through `value`;
+    /// the box's lowest voxel index.
+    fn snapshot(&self, value: impl Fn(&V) -> (u8, bool)) -> Option<([i64; 3], [usize; 3], Vec<u8>)> {
+        let lo = self.index.keys().fold([i64::MAX; 3], |a, k| std::array::from_fn(|i| a[i].min(k[i])));
+        let hi = self.index.keys().fold([i64::MIN; 3], |a, k| std::array::from_fn(|i| a[i].max(k[i])));
+        if self.index.is_empty() {
+            return None;
+        }
+        let dims: [usize; 3] = std::array::from_fn(|i| ((hi[i] - lo[i] + 1) * BRICK) as usize);
+        let mut out = vec![0u8; dims[0] * dims[1] * dims[2]];
+        let n = BRICK as usize;
+        for (key, &k) in &self.index {
+            let base: [usize; 3] = std::array::from_fn(|i| ((key[i] - lo[i]) * BRICK) as usize);
+            for (z, plane) in self.bricks[k].chunks_exact(n * n).enumerate() {
+                for (y, row) in plane.chunks_exact(n).enumerate() {
+                    let at = ((base[2] + z) * dims[1] + base[1] + y) * dims[0] + base[0];
+                    for (o, v) in out[at..at + n].iter_mut().zip(row) {
+                        *o = value(v).0;
                     }
                 }
             }
         }
-        self.frames += 1;
+        Some((lo.map(|l| l * BRICK), dims, out))
+    }
+}
+
+impl<V: Copy + Default> VoxelStore for Bricks<V> {
+    type Voxel = V;
+
+    #[inline(always)]
+    fn voxel(&mut self, i: [i64; 3]) -> Option<&mut V> {
+        let l = i.map(|v| v.rem_euclid(BRICK) as usize);
+        let n = BRICK as usize;
+        Some(&mut self.brick(i.map(|v| v.div_euclid(BRICK)))[(l[2] * n + l[1]) * n + l[0]])
+    }
+
+    #[inline(always)]
+    fn block(&mut self, b: [i64; 3]) -> Option<Block<'_, V>> {
+        let l = b.map(|v| v.rem_euclid(BRICK) as usize);
+        let n = BRICK as usize;
+        (l.iter().all(|&v| v + 1 < n)).then(|| Block {
+            at: (l[2] * n + l[1]) * n + l[0],
+            row: n,
+            plane: n * n,
+            voxels: self.brick(b.map(|v| v.div_euclid(BRICK))),
+        })
+    }
+}
+
+enum Accumulators {
+    Nearest(Bricks<NearestVoxel>),
+    Linear(Bricks<LinearVoxel>),
+}
+
+/// The growing volume: MEAN compounding by the offline compounding's pixel loops
+/// ([`crate::splat`]), on the lattice of voxel centres at integer multiples of the spacing.
+pub struct LiveVolume {
+    pub spacing_mm: f64,
+    pub interpolation: Interpolation,
+    accumulators: Accumulators,
+    /// The first frame's brick (voxel index): indices are kept relative to it, within [`REACH`].
+    anchor: Option<[i64; 3]>,
+    /// Frames compounded.
+    pub frames: usize,
+    /// Frames refused: a matrix that is not finite, or a frame beyond the reach.
+    pub refused: usize,
+}
+
+/// Why a frame was not compounded.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NotCompounded {
+    #[error("its image-to-reference matrix is not finite")]
+    NotFinite,
+    #[error("it lies {voxels} voxels from the first frame, past the live volume's reach of {REACH} voxels a side")]
+    BeyondReach { voxels: i64 },
+}
+
+impl LiveVolume {
+    pub fn new(spacing_mm: f64, interpolation: Interpolation) -> Self {
+        let accumulators = match interpolation {
+            Interpolation::NearestNeighbor => Accumulators::Nearest(Bricks::new()),
+            Interpolation::Linear => Accumulators::Linear(Bricks::new()),
+        };
+        LiveVolume { spacing_mm, interpolation, accumulators, anchor: None, frames: 0, refused: 0 }
+    }
+
+    /// Bytes held (the bricks).
+    pub fn bytes(&self) -> usize {
+        match &self.accumulators {
+            Accumulators::Nearest(b) => b.bricks.len() * BRICK_VOXELS * std::mem::size_of::<NearestVoxel>(),
+            Accumulators::Linear(b) => b.bricks.len() * BRICK_VOXELS * std::mem::size_of::<LinearVoxel>(),
+        }
+    }
+
+    /// Compounds one frame (all its pixels), or refuses it whole (counted in `refused`).
+    pub fn add(&mut self, f: &Frame) -> Result<(), NotCompounded> {
+        if f.width == 0 || f.height == 0 {
+            self.frames += 1;
+            return Ok(());
+        }
+        let placed = self.place(f);
+        match &placed {
+            Ok(rows) => {
+                let clip = Clip::from_rectangle([0, 0], [0, 0], f.width, f.height);
+                match &mut self.accumulators {
+                    Accumulators::Nearest(b) => paste_nearest(rows, f, &clip, Compounding::Mean, Positions::Double, None, b),
+                    Accumulators::Linear(b) => paste_linear(rows, f, &clip, Compounding::Mean, None, b),
+                }
+                self.frames += 1;
+            }
+            Err(_) => self.refused += 1,
+        }
+        placed.map(|_| ())
+    }
+
+    /// The frame's rows relative to the anchor (set by the first frame placed), if its corners
+    /// are within the reach.
+    fn place(&mut self, f: &Frame) -> Result<Rows, NotCompounded> {
+        if !f.t_reference_pixel.iter().all(|v| v.is_finite()) {
+            return Err(NotCompounded::NotFinite);
+        }
+        let m = pixel_to_index([0.0; 3], [self.spacing_mm; 3], f);
+        let corners = [(0, 0), (f.width - 1, 0), (0, f.height - 1), (f.width - 1, f.height - 1)]
+            .map(|(x, y)| m * Vector4::new(x as f64, y as f64, 0.0, 1.0));
+        let anchor = *self.anchor.get_or_insert_with(|| corners[0].xyz().map(|v| (v / BRICK as f64).floor() as i64 * BRICK).into());
+        let far = corners.iter().flat_map(|c| (0..3).map(move |a| c[a] - anchor[a] as f64)).fold(0.0f64, |a, v| a.max(v.abs()));
+        if far > REACH as f64 {
+            return Err(NotCompounded::BeyondReach { voxels: far.ceil() as i64 });
+        }
+        Ok(Rows::new(anchor.map(|a| a as f64 * self.spacing_mm), [self.spacing_mm; 3], f))
     }
 
     /// The volume so far on the smallest box of bricks holding it: 8-bit means, 0 where no pixel
     /// reached. `None` before the first frame.
     pub fn snapshot(&self) -> Option<(Grid, Vec<u8>)> {
-        let lo = self.bricks.keys().fold([i64::MAX; 3], |a, k| std::array::from_fn(|i| a[i].min(k[i])));
-        let hi = self.bricks.keys().fold([i64::MIN; 3], |a, k| std::array::from_fn(|i| a[i].max(k[i])));
-        if self.bricks.is_empty() {
-            return None;
-        }
-        let dims: [usize; 3] = std::array::from_fn(|i| ((hi[i] - lo[i] + 1) * BRICK) as usize);
-        let mut out = vec![0u8; dims[0] * dims[1] * dims[2]];
-        for (key, brick) in &self.bricks {
-            let base: [usize; 3] = std::array::from_fn(|i| ((key[i] - lo[i]) * BRICK) as usize);
-            for z in 0..BRICK as usize {
-                for y in 0..BRICK as usize {
-                    for x in 0..BRICK as usize {
-                        let [s, w] = brick[(z * BRICK as usize + y) * BRICK as usize + x];
-                        if w > 0.0 {
-                            out[((base[2] + z) * dims[1] + base[1] + y) * dims[0] + base[0] + x] = (s / w).round().clamp(0.0, 255.0) as u8;
-                        }
-                    }
-                }
-            }
-        }
-        let origin = std::array::from_fn(|i| (lo[i] * BRICK) as f64 * self.spacing_mm);
-        Some((Grid { origin, spacing: [self.spacing_mm; 3], dims }, out))
+        let (lo, dims, values) = match &self.accumulators {
+            Accumulators::Nearest(b) => b.snapshot(nearest_value)?,
+            Accumulators::Linear(b) => b.snapshot(|v| linear_value(Compounding::Mean, v))?,
+        };
+        let anchor = self.anchor.unwrap_or_default();
+        let origin = std::array::from_fn(|i| (anchor[i] + lo[i]) as f64 * self.spacing_mm);
+        Some((Grid { origin, spacing: [self.spacing_mm; 3], dims }, values))
     }
 }
 
@@ -228,7 +308,7 @@ mod tests {
         m[(1, 3)] = 1.0;
         m[(2, 3)] = 3.0;
         let mut live = LiveVolume::new(0.5, Interpolation::NearestNeighbor);
-        live.add(&Frame { pixels: &pixels, width: 10, height: 10, t_reference_pixel: m });
+        live.add(&Frame { pixels: &pixels, width: 10, height: 10, t_reference_pixel: m }).unwrap();
         let (g, v) = live.snapshot().unwrap();
         let at = |p: [f64; 3]| {
             let i: [usize; 3] = std::array::from_fn(|a| ((p[a] - g.origin[a]) / g.spacing[a]).round() as usize);
@@ -238,34 +318,53 @@ mod tests {
         assert_eq!(at([2.5, 5.5, 3.0]), 200);
         assert_eq!(at([3.0, 5.5, 3.0]), 0, "past the frame's last column");
         m[(2, 3)] = 40.0;
-        live.add(&Frame { pixels: &pixels, width: 10, height: 10, t_reference_pixel: m });
+        live.add(&Frame { pixels: &pixels, width: 10, height: 10, t_reference_pixel: m }).unwrap();
         let (g2, _) = live.snapshot().unwrap();
         assert!(g2.dims[2] > g.dims[2] && live.bytes() > 0);
     }
 
     #[test]
     fn the_live_volume_is_the_offline_one_on_the_same_lattice() {
-        use crate::compound::{compound_volume, Clip, Positions};
-        use crate::plus::Compounding;
+        use crate::compound::compound_volume;
         let pixels: Vec<u8> = (0..40 * 30).map(|i| (i * 7 % 251) as u8).collect();
         let pose = |k: usize| {
             let r = nalgebra::Rotation3::from_euler_angles(0.3, 0.1 * k as f64, 0.2).to_homogeneous();
             let mut m = r * Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(0.3, 0.3, 1.0));
-            m[(0, 3)] = 5.0 + 0.4 * k as f64;
+            // Across brick boundaries and below the lattice's zero, where indices are negative.
+            m[(0, 3)] = -5.0 + 0.4 * k as f64;
             m[(1, 3)] = -3.0;
             m[(2, 3)] = 2.0 + 0.25 * k as f64;
             m
         };
         let frames: Vec<Frame> = (0..12).map(|k| Frame { pixels: &pixels, width: 40, height: 30, t_reference_pixel: pose(k) }).collect();
-        let mut live = LiveVolume::new(0.5, Interpolation::Linear);
-        for f in &frames {
-            live.add(f);
+        for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
+            let mut live = LiveVolume::new(0.5, interpolation);
+            for f in &frames {
+                live.add(f).unwrap();
+            }
+            let (grid, v) = live.snapshot().unwrap();
+            assert!(grid.origin.iter().all(|o| (o / 0.5 - (o / 0.5).round()).abs() < 1e-9), "{grid:?} is off the lattice");
+            let clip = Clip::from_rectangle([0, 0], [0, 0], 40, 30);
+            let offline = compound_volume(&grid, &frames, &clip, interpolation, Compounding::Mean, Positions::Double, 2);
+            assert!(v.iter().filter(|&&x| x > 0).count() > 1000, "{interpolation:?}");
+            assert!(v == offline.values, "{interpolation:?}: the live volume differs from the offline one");
         }
-        let (grid, v) = live.snapshot().unwrap();
-        let clip = Clip::from_rectangle([0, 0], [0, 0], 40, 30);
-        let offline = compound_volume(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, 2);
-        let differ = v.iter().zip(&offline.values).filter(|(a, b)| (**a as i32 - **b as i32).abs() > 1).count();
-        assert!(v.iter().filter(|&&x| x > 0).count() > 1000);
-        assert_eq!(differ, 0, "every voxel within a grey level of the offline reconstruction");
+    }
+
+    #[test]
+    fn a_frame_that_cannot_be_placed_is_refused_whole_and_counted() {
+        let pixels = vec![90u8; 8 * 8];
+        let mut live = LiveVolume::new(0.5, Interpolation::Linear);
+        let mut m = Matrix4::identity();
+        live.add(&Frame { pixels: &pixels, width: 8, height: 8, t_reference_pixel: m }).unwrap();
+        m[(0, 3)] = f64::NAN;
+        assert_eq!(live.add(&Frame { pixels: &pixels, width: 8, height: 8, t_reference_pixel: m }), Err(NotCompounded::NotFinite));
+        // 3 m from the first frame at 0.5 mm voxels: 6000 voxels, past the reach.
+        m[(0, 3)] = 3000.0;
+        let far = live.add(&Frame { pixels: &pixels, width: 8, height: 8, t_reference_pixel: m });
+        assert!(matches!(far, Err(NotCompounded::BeyondReach { voxels }) if voxels > REACH), "{far:?}");
+        assert_eq!((live.frames, live.refused), (1, 2));
+        let (grid, _) = live.snapshot().unwrap();
+        assert_eq!(grid.dims, [16, 16, 16], "nothing of the refused frames was pasted");
     }
 }

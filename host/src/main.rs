@@ -210,12 +210,11 @@ fn live(
         pose * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0))
     };
     let mut add = |volume: &mut sonotrack_host::live::LiveVolume, arrived: std::time::Instant, image: &igtl::ReceivedImage, t| {
-        volume.add(&sonotrack_host::compound::Frame {
-            pixels: &image.pixels,
-            width: image.width,
-            height: image.height,
-            t_reference_pixel: t,
-        });
+        let frame =
+            sonotrack_host::compound::Frame { pixels: &image.pixels, width: image.width, height: image.height, t_reference_pixel: t };
+        if let Err(e) = volume.add(&frame) {
+            bar.println(format!("an IMAGE ({}x{}) not compounded: {e}", image.width, image.height));
+        }
         lags_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
         bar.set_message(format!("{} frames, {:.0} MiB", volume.frames, volume.bytes() as f64 / 1048576.0));
         bar.tick();
@@ -312,7 +311,7 @@ fn live(
         "{}: {} frames compounded ({} skipped), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
         if wrote { final_path.display().to_string() } else { "no volume (no frame came)".into() },
         volume.frames,
-        skipped,
+        skipped + volume.refused,
         snapshots,
         q(0.5),
         q(0.99),

@@ -1,0 +1,510 @@
+//! The splatting core: how one frame's pixels are carried into voxels, for the offline
+//! compounding ([`crate::compound`], a slab of a grid at a time) and the live volume
+//! ([`crate::live`], bricks made on demand) alike. A [`VoxelStore`] says where a voxel's
+//! accumulator lives; [`paste_nearest`] and [`paste_linear`] are the only pixel loops, so both
+//! volumes get the same values from the same frames on the same lattice.
+//!
+//! A pixel's position is its row's start plus its column times the row's step (no matrix product
+//! per pixel). A nearest-neighbour voxel keeps PLUS's integer running mean (or the maximum or the
+//! latest value) and a pixel count; a trilinear voxel keeps a weighted sum and a weight in f32.
+
+use nalgebra::Matrix4;
+
+use crate::compound::{Clip, Frame, Positions};
+use crate::plus::Compounding;
+
+/// A nearest-neighbour voxel while it is pasted: the value so far and how many pixels reached it
+/// (saturating at 255).
+pub type NearestVoxel = [u8; 2];
+/// A trilinear voxel while it is pasted: the weighted sum of its pixels and their weight.
+pub type LinearVoxel = [f32; 2];
+
+/// Where pasted pixels accumulate: one accumulator a voxel, addressed by its integer index on the
+/// lattice the frame was put on ([`Rows::new`]).
+pub trait VoxelStore {
+    type Voxel;
+    /// The voxel at index `i`, `None` when this store does not hold it.
+    fn voxel(&mut self, i: [i64; 3]) -> Option<&mut Self::Voxel>;
+    /// The cell whose lowest corner is `b` when its eight voxels lie in one block of this store.
+    fn block(&mut self, b: [i64; 3]) -> Option<Block<'_, Self::Voxel>>;
+}
+
+/// Voxels stored x fastest, then y, then z: the cell's lowest corner at `at`, its neighbour in y
+/// `row` further on, in z `plane` further on.
+pub struct Block<'a, V> {
+    pub voxels: &'a mut [V],
+    pub at: usize,
+    pub row: usize,
+    pub plane: usize,
+}
+
+/// Applies `put(voxel, corner)` to those of the eight voxels of the cell at `b` that the store
+/// holds, corner `c` at offset `(c & 1, c >> 1 & 1, c >> 2)`.
+#[inline(always)]
+fn cell<S: VoxelStore>(store: &mut S, b: [i64; 3], mut put: impl FnMut(&mut S::Voxel, usize)) {
+    if let Some(Block { voxels, at, row, plane }) = store.block(b) {
+        for (c, o) in [0, 1, row, row + 1, plane, plane + 1, plane + row, plane + row + 1].into_iter().enumerate() {
+            put(&mut voxels[at + o], c);
+        }
+        return;
+    }
+    for c in 0..8 {
+        if let Some(v) = store.voxel([b[0] + (c & 1) as i64, b[1] + ((c >> 1) & 1) as i64, b[2] + ((c >> 2) & 1) as i64]) {
+            put(v, c);
+        }
+    }
+}
+
+/// Adds a cell's summed weights and weighted values to its voxels.
+#[inline(always)]
+fn add_cell(store: &mut impl VoxelStore<Voxel = LinearVoxel>, b: [i64; 3], weights: &[f32; 8], weighted: &[f32; 8]) {
+    cell(store, b, |voxel, c| {
+        voxel[0] += weighted[c];
+        voxel[1] += weights[c];
+    });
+}
+
+/// A nearest-neighbour voxel's value and whether a pixel reached it.
+pub fn nearest_value(v: &NearestVoxel) -> (u8, bool) {
+    (v[0], v[1] > 0)
+}
+
+/// A trilinear voxel's value (MEAN: the weighted sum over the weight, rounded; MAXIMUM and
+/// LATEST keep the value itself) and whether a pixel reached it; 0 where none did.
+pub fn linear_value(compounding: Compounding, &[s, w]: &LinearVoxel) -> (u8, bool) {
+    match (compounding, w > 0.0) {
+        (_, false) => (0, false),
+        (Compounding::Mean, true) => ((s / w).round().clamp(0.0, 255.0) as u8, true),
+        (_, true) => (s.clamp(0.0, 255.0) as u8, true),
+    }
+}
+
+/// A frame's rows in index space: row `y` starts at `origin + y * dy` and steps `dx` a pixel.
+pub struct Rows {
+    dx: [f64; 3],
+    dy: [f64; 3],
+    origin: [f64; 3],
+}
+
+impl Rows {
+    /// `f`'s rows on the lattice whose voxel (i, j, k) sits at `origin + (i, j, k) * spacing`.
+    pub fn new(origin: [f64; 3], spacing: [f64; 3], f: &Frame) -> Rows {
+        let m = pixel_to_index(origin, spacing, f);
+        Rows { dx: [m[(0, 0)], m[(1, 0)], m[(2, 0)]], dy: [m[(0, 1)], m[(1, 1)], m[(2, 1)]], origin: [m[(0, 3)], m[(1, 3)], m[(2, 3)]] }
+    }
+
+    fn start(&self, y: usize) -> [f64; 3] {
+        std::array::from_fn(|a| self.origin[a] + y as f64 * self.dy[a])
+    }
+
+    /// The columns of row `y` (within the clip) whose z lies in `[zl, zh)`, widened by `margin`.
+    fn columns_in(&self, y: usize, clip: &Clip, zl: f64, zh: f64, margin: f64) -> Option<(usize, usize)> {
+        let s = self.start(y)[2];
+        let (mut xa, mut xb) = (clip.x0 as f64, clip.x1 as f64);
+        if self.dx[2].abs() > 1e-12 {
+            let (t0, t1) = ((zl - margin - s) / self.dx[2], (zh + margin - s) / self.dx[2]);
+            xa = xa.max(t0.min(t1).floor() - 1.0);
+            xb = xb.min(t0.max(t1).ceil() + 1.0);
+        } else if s < zl - margin || s >= zh + margin {
+            return None;
+        }
+        (xa <= xb).then_some((xa as usize, xb as usize))
+    }
+}
+
+/// The matrix from pixel (column, row, 0, 1) to continuous voxel index.
+pub fn pixel_to_index(origin: [f64; 3], spacing: [f64; 3], f: &Frame) -> Matrix4<f64> {
+    let mut to_index = Matrix4::identity();
+    for a in 0..3 {
+        to_index[(a, a)] = 1.0 / spacing[a];
+        to_index[(a, 3)] = -origin[a] / spacing[a];
+    }
+    to_index * f.t_reference_pixel
+}
+
+/// Every run of columns (row, first, last) that the clip takes and that may reach `[zl, zh)`.
+fn runs_in<'a>(clip: &'a Clip, rows: &'a Rows, zl: f64, zh: f64, margin: f64) -> impl Iterator<Item = (usize, usize, usize)> + 'a {
+    (clip.y0..=clip.y1).flat_map(move |y| {
+        let slab = rows.columns_in(y, clip, zl, zh, margin);
+        clip.runs(y).into_iter().flatten().filter_map(move |(a, b)| {
+            let (ca, cb) = slab?;
+            let (a, b) = (a.max(ca), b.min(cb));
+            (a <= b).then_some((y, a, b))
+        })
+    })
+}
+
+/// The planes `z0..z1` of the lattice a paste is for (the rest of the frame is skipped by whole
+/// runs of columns); `None` takes the whole frame.
+pub type Planes = Option<(i64, i64)>;
+
+/// `floor(x / d)` for `x < 2^16`, `1 <= d <= 255`, without a division: `(x * M) >> 32` with
+/// `M = floor(2^32 / d) + 1` (checked over every case in a test).
+const RECIPROCALS: [u64; 256] = {
+    let mut r = [0u64; 256];
+    let mut d = 1;
+    while d < 256 {
+        r[d] = (1u64 << 32) / d as u64 + 1;
+        d += 1;
+    }
+    r
+};
+
+#[inline(always)]
+fn divide(x: u32, d: u32) -> u32 {
+    ((x as u64 * RECIPROCALS[d as usize]) >> 32) as u32
+}
+
+/// PLUS's integer running mean of 8-bit values. PLUS weighs each pixel 256 in a 16-bit
+/// accumulator and brings the mean down to an integer at every step, `(v 256 + m a) / (a + 256)`,
+/// which for `c` pixels so far (`a = 256 c`) is `(v + m c) / (c + 1)`; the truncations add up to
+/// about a grey level over the ~36 pixels a 0.5 mm voxel takes from a 0.08 mm frame, which is why
+/// a mean normalised once at the end does not match PLUS's volumes. From the 256th pixel on
+/// (the accumulator full) the voxel is filtered recursively with weights 255/256 and 1/256.
+#[inline(always)]
+fn running_mean(voxel: &mut NearestVoxel, v: u8) {
+    let (m, c) = (voxel[0] as u32, voxel[1] as u32);
+    if c < 255 {
+        voxel[0] = divide(v as u32 + m * c, c + 1) as u8;
+        voxel[1] += 1;
+    } else {
+        voxel[0] = (v as f64 * (1.0 / 256.0) + m as f64 * (255.0 / 256.0)) as u8;
+    }
+}
+
+/// Pastes the clip's pixels of `f` (its `rows` on the store's lattice) that fall in `planes` into
+/// the voxel nearest each: positions rounded half up, as PLUS rounds them.
+pub fn paste_nearest(
+    rows: &Rows,
+    f: &Frame,
+    clip: &Clip,
+    compounding: Compounding,
+    positions: Positions,
+    planes: Planes,
+    store: &mut impl VoxelStore<Voxel = NearestVoxel>,
+) {
+    // Fixed point: round(value * 2^14), ties to even, as PLUS's `fixed` takes a double.
+    let fixed = |v: f64| (v * 16384.0).round_ties_even() as i64;
+    let (fdx, fdy, fo) = (rows.dx.map(fixed), rows.dy.map(fixed), rows.origin.map(fixed));
+    // Fixed-point positions may differ from the doubles the columns are chosen with by half a
+    // 2^-14 step per row and per column stepped.
+    let margin = match positions {
+        Positions::Double => 1e-9,
+        Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
+    };
+    let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 0.5, z1 as f64 - 0.5));
+    for (y, xa, xb) in runs_in(clip, rows, zl, zh, margin) {
+        let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        let s = rows.start(y);
+        let fs = [fo[0] + y as i64 * fdy[0], fo[1] + y as i64 * fdy[1], fo[2] + y as i64 * fdy[2]];
+        let mut put = |x: usize, i: [i64; 3]| {
+            if (row[x] as u16) < clip.min_value {
+                return;
+            }
+            let Some(voxel) = store.voxel(i) else { return };
+            match compounding {
+                Compounding::Mean => running_mean(voxel, row[x]),
+                Compounding::Maximum => {
+                    voxel[0] = if voxel[1] == 0 { row[x] } else { voxel[0].max(row[x]) };
+                    voxel[1] = voxel[1].saturating_add(1);
+                }
+                Compounding::Latest => {
+                    voxel[0] = row[x];
+                    voxel[1] = voxel[1].saturating_add(1);
+                }
+            }
+        };
+        match positions {
+            Positions::Fixed14 => {
+                let mut p = [fs[0] + xa as i64 * fdx[0], fs[1] + xa as i64 * fdx[1], fs[2] + xa as i64 * fdx[2]];
+                for x in xa..=xb {
+                    put(x, p.map(|q| (q + 8192) >> 14));
+                    p = [p[0] + fdx[0], p[1] + fdx[1], p[2] + fdx[2]];
+                }
+            }
+            Positions::Double => {
+                // Rounding half up by truncation of a shifted positive number (indices > -4096).
+                let r = |v: f64| (v + 4096.5) as i64 - 4096;
+                for x in xa..=xb {
+                    let xf = x as f64;
+                    put(x, [r(s[0] + xf * rows.dx[0]), r(s[1] + xf * rows.dx[1]), r(s[2] + xf * rows.dx[2])]);
+                }
+            }
+        }
+    }
+}
+
+/// The lowest index a paste places correctly: positions are floored and rounded by truncating
+/// them shifted by this much.
+pub const LOWEST_INDEX: i64 = -4096;
+
+/// The cell a position (index space) falls in and its eight trilinear weights, corner `c` at
+/// offset `(c & 1, c >> 1 & 1, c >> 2)`.
+#[inline(always)]
+fn trilinear(p: [f64; 3]) -> ([i64; 3], [f32; 8]) {
+    // Truncation of a shifted positive number is the floor.
+    let b = p.map(|v| (v + 4096.0) as i64 - 4096);
+    let f: [f32; 3] = std::array::from_fn(|a| (p[a] - b[a] as f64) as f32);
+    let xy = [(1.0 - f[0]) * (1.0 - f[1]), f[0] * (1.0 - f[1]), (1.0 - f[0]) * f[1], f[0] * f[1]];
+    let w = std::array::from_fn(|c| xy[c & 3] * if c < 4 { 1.0 - f[2] } else { f[2] });
+    (b, w)
+}
+
+/// Pastes the clip's pixels of `f` (its `rows` on the store's lattice) that reach `planes` into
+/// the eight voxels around each, with trilinear weights.
+pub fn paste_linear(
+    rows: &Rows,
+    f: &Frame,
+    clip: &Clip,
+    compounding: Compounding,
+    planes: Planes,
+    store: &mut impl VoxelStore<Voxel = LinearVoxel>,
+) {
+    // A pixel reaches the voxels below and above it in z.
+    let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 1.0, z1 as f64));
+    for (y, xa, xb) in runs_in(clip, rows, zl, zh, 1e-9) {
+        let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        let s = rows.start(y);
+        match compounding {
+            Compounding::Mean => mean_row(store, row, xa, xb, clip.min_value, s, rows.dx),
+            Compounding::Maximum | Compounding::Latest => {
+                let pixels = (xa..=xb).filter(|&x| row[x] as u16 >= clip.min_value).map(|x| {
+                    let xf = x as f64;
+                    let (b, w) = trilinear([s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]]);
+                    (b, w, row[x] as f32)
+                });
+                let latest = compounding == Compounding::Latest;
+                for (b, w, v) in pixels {
+                    cell(store, b, |voxel, c| {
+                        if w[c] > 0.0 && (latest || voxel[1] == 0.0 || v > voxel[0]) {
+                            voxel[0] = v;
+                        }
+                        voxel[1] += w[c];
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// Trilinear MEAN over the columns `xa..=xb` of one row that starts at `s` (index space) and steps
+/// `dx` a pixel. The pixels of a row in one cell (about six of a 0.08 mm frame in a 0.5 mm cell)
+/// are summed here and added to its voxels once. A cell's pixels are consecutive and every paste
+/// that reaches the cell takes all of them, so each voxel gets the same sums in the same order
+/// however the lattice is cut into slabs or bricks.
+fn mean_row(store: &mut impl VoxelStore<Voxel = LinearVoxel>, row: &[u8], xa: usize, xb: usize, min_value: u16, s: [f64; 3], dx: [f64; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { avx2::mean_row(store, &row[xa..=xb], xa, min_value, s, dx) };
+    }
+    mean_row_portable(store, &row[xa..=xb], xa, min_value, s, dx)
+}
+
+/// A row's pixels from column `xa` on, one at a time. Its arithmetic is the AVX2 version's, step
+/// for step, so both give the same sums bit for bit.
+fn mean_row_portable(
+    store: &mut impl VoxelStore<Voxel = LinearVoxel>,
+    pixels: &[u8],
+    xa: usize,
+    min_value: u16,
+    s: [f64; 3],
+    dx: [f64; 3],
+) {
+    const NONE: [i64; 3] = [i64::MIN; 3];
+    let (mut cell, mut sw, mut svw) = (NONE, [0f32; 8], [0f32; 8]);
+    for (k, &value) in pixels.iter().enumerate() {
+        if (value as u16) < min_value {
+            continue;
+        }
+        let xf = (xa + k) as f64;
+        let p = [s[0] + xf * dx[0], s[1] + xf * dx[1], s[2] + xf * dx[2]];
+        // Truncation of a shifted positive number is the floor; the clamp keeps a position far
+        // outside the grid (never pasted) from overflowing the AVX2 version's 32-bit integers.
+        let b = p.map(|v| (v + 4096.0).clamp(0.0, (1u64 << 30) as f64) as i64 - 4096);
+        if (b[0] ^ cell[0]) | (b[1] ^ cell[1]) | (b[2] ^ cell[2]) != 0 {
+            if cell != NONE {
+                add_cell(store, cell, &sw, &svw);
+            }
+            (cell, sw, svw) = (b, [0.0; 8], [0.0; 8]);
+        }
+        let [fx, fy, fz]: [f32; 3] = std::array::from_fn(|a| (p[a] - b[a] as f64) as f32);
+        let (gx, gy, gz) = (1.0 - fx, 1.0 - fy, 1.0 - fz);
+        // Corner c at offset (c & 1, c >> 1 & 1, c >> 2): its weight is wx * wy * wz.
+        let wx = [gx, fx, gx, fx, gx, fx, gx, fx];
+        let wy = [gy, gy, fy, fy, gy, gy, fy, fy];
+        let wz = [gz, gz, gz, gz, fz, fz, fz, fz];
+        let v = value as f32;
+        for c in 0..8 {
+            let w = wx[c] * wy[c] * wz[c];
+            sw[c] += w;
+            svw[c] += v * w;
+        }
+    }
+    if cell != NONE {
+        add_cell(store, cell, &sw, &svw);
+    }
+}
+
+/// The row loop in 256-bit registers: a pixel's position in one (x, y, z and a spare lane), its
+/// cell's eight corner weights in another. Multiplies and adds stay separate (no fused
+/// multiply-add), as in the portable loop.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    use super::{add_cell, LinearVoxel, VoxelStore};
+
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn mean_row(
+        store: &mut impl VoxelStore<Voxel = LinearVoxel>,
+        pixels: &[u8],
+        xa: usize,
+        min_value: u16,
+        s: [f64; 3],
+        dx: [f64; 3],
+    ) {
+        let start = _mm256_setr_pd(s[0], s[1], s[2], 0.0);
+        let step = _mm256_setr_pd(dx[0], dx[1], dx[2], 0.0);
+        let (shift, top) = (_mm256_set1_pd(4096.0), _mm256_set1_pd((1u64 << 30) as f64));
+        let shift_i = _mm_set1_epi32(4096);
+        let one = _mm_set1_ps(1.0);
+        // Lanes of [1 - f, f] (x, y, z, spare in each half) that make each corner's factor.
+        let (ix, iy, iz) = (
+            _mm256_setr_epi32(0, 4, 0, 4, 0, 4, 0, 4),
+            _mm256_setr_epi32(1, 1, 5, 5, 1, 1, 5, 5),
+            _mm256_setr_epi32(2, 2, 2, 2, 6, 6, 6, 6),
+        );
+        let mut cell = _mm_set1_epi32(i32::MIN);
+        let mut open = false;
+        let (mut sw, mut svw) = (_mm256_setzero_ps(), _mm256_setzero_ps());
+        for (k, &value) in pixels.iter().enumerate() {
+            if (value as u16) < min_value {
+                continue;
+            }
+            let xf = _mm256_set1_pd((xa + k) as f64);
+            let p = _mm256_add_pd(start, _mm256_mul_pd(xf, step));
+            let shifted = _mm256_min_pd(_mm256_max_pd(_mm256_add_pd(p, shift), _mm256_setzero_pd()), top);
+            let b = _mm_sub_epi32(_mm256_cvttpd_epi32(shifted), shift_i);
+            // Lanes x, y, z equal (the spare lane is 0 in both once a cell is open).
+            if _mm_movemask_epi8(_mm_cmpeq_epi32(b, cell)) != 0xffff {
+                if open {
+                    flush(store, cell, sw, svw);
+                }
+                (cell, open, sw, svw) = (b, true, _mm256_setzero_ps(), _mm256_setzero_ps());
+            }
+            let f = _mm256_cvtpd_ps(_mm256_sub_pd(p, _mm256_cvtepi32_pd(b)));
+            let gf = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_sub_ps(one, f)), f, 1);
+            let w = _mm256_mul_ps(
+                _mm256_mul_ps(_mm256_permutevar8x32_ps(gf, ix), _mm256_permutevar8x32_ps(gf, iy)),
+                _mm256_permutevar8x32_ps(gf, iz),
+            );
+            sw = _mm256_add_ps(sw, w);
+            svw = _mm256_add_ps(svw, _mm256_mul_ps(_mm256_set1_ps(value as f32), w));
+        }
+        if open {
+            flush(store, cell, sw, svw);
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn flush(store: &mut impl VoxelStore<Voxel = LinearVoxel>, cell: __m128i, sw: __m256, svw: __m256) {
+        let mut b = [0i32; 4];
+        _mm_storeu_si128(b.as_mut_ptr().cast(), cell);
+        let b = [b[0] as i64, b[1] as i64, b[2] as i64];
+        if let Some(block) = store.block(b) {
+            // A voxel is (weighted sum, weight), and corners 0 and 1 (2 and 3, ...) are
+            // neighbours in x: one 128-bit add takes two voxels.
+            let (lo, hi) = (_mm256_unpacklo_ps(svw, sw), _mm256_unpackhi_ps(svw, sw));
+            let (row, plane) = (block.row, block.plane);
+            let voxels = &mut block.voxels[block.at..block.at + plane + row + 2];
+            let at = voxels.as_mut_ptr().cast::<f32>();
+            for (offset, add) in [
+                (0, _mm256_castps256_ps128(lo)),
+                (row, _mm256_castps256_ps128(hi)),
+                (plane, _mm256_extractf128_ps(lo, 1)),
+                (plane + row, _mm256_extractf128_ps(hi, 1)),
+            ] {
+                // SAFETY: voxels `offset` and `offset + 1` are inside the slice (checked by the
+                // slicing above).
+                let p = unsafe { at.add(2 * offset) };
+                unsafe { _mm_storeu_ps(p, _mm_add_ps(_mm_loadu_ps(p), add)) };
+            }
+            return;
+        }
+        let (mut w, mut vw) = ([0f32; 8], [0f32; 8]);
+        _mm256_storeu_ps(w.as_mut_ptr(), sw);
+        _mm256_storeu_ps(vw.as_mut_ptr(), svw);
+        add_cell(store, b, &w, &vw);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compound::Slab;
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_row_loop_gives_the_portable_sums_bit_for_bit() {
+        if !std::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 here: nothing to compare");
+            return;
+        }
+        let (nx, ny, nz) = (23usize, 17usize, 12usize);
+        let pixels: Vec<u8> = (0..400).map(|i| (i * 89 % 256) as u8).collect();
+        let mut lcg = 12345u64;
+        let mut uniform = move || {
+            lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (lcg >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut portable, mut avx2) = (vec![[0f32; 2]; nx * ny * nz], vec![[0f32; 2]; nx * ny * nz]);
+        for row in 0..300 {
+            // Rows that start outside the grid, cross its faces and cut the slab's bounds.
+            let s = [uniform() * 30.0 - 5.0, uniform() * 24.0 - 4.0, uniform() * 16.0 - 2.0];
+            let dx = [uniform() * 0.3 - 0.15, uniform() * 0.3 - 0.15, uniform() * 0.1 - 0.05];
+            let (xa, min_value) = (row % 7, (row % 3 * 40) as u16);
+            for (voxels, simd) in [(&mut portable, false), (&mut avx2, true)] {
+                let mut slab = Slab { voxels: &mut voxels[2 * nx * ny..], nx, ny, z0: 2, z1: nz as i64 };
+                if simd {
+                    // SAFETY: AVX2 was detected above.
+                    unsafe { avx2::mean_row(&mut slab, &pixels[xa..], xa, min_value, s, dx) };
+                } else {
+                    mean_row_portable(&mut slab, &pixels[xa..], xa, min_value, s, dx);
+                }
+            }
+        }
+        let reached = portable.iter().filter(|v| v[1] > 0.0).count();
+        assert!(reached > 500, "{reached} voxels reached");
+        assert!(portable.iter().zip(&avx2).all(|(a, b)| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()));
+    }
+
+    #[test]
+    fn the_reciprocal_division_is_exact_for_every_running_mean_step() {
+        for d in 1..=255u32 {
+            for x in 0..=(255 + 255 * 254) {
+                assert_eq!(divide(x, d), x / d, "{x} / {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_running_mean_is_plus_integer_arithmetic() {
+        // PLUS: acc 0 -> 256 -> 512 ...; value (v 256 + m acc) / (acc + 256), truncated.
+        let mut voxel = [0u8; 2];
+        let (mut pm, mut acc) = (0u32, 0u32);
+        for v in [200u8, 13, 77, 255, 0, 91, 91, 90].iter().cycle().take(300) {
+            running_mean(&mut voxel, *v);
+            if acc <= 65279 {
+                let newa = acc + 256;
+                pm = (*v as u32 * 256 + pm * acc) / newa;
+                acc = newa.min(65535);
+            } else {
+                pm = (*v as f64 / 256.0 + pm as f64 * 255.0 / 256.0) as u32;
+            }
+            assert_eq!(voxel[0] as u32, pm);
+        }
+    }
+}
