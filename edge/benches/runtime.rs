@@ -51,7 +51,7 @@ struct Args {
 fn read_message(s: &mut impl Read) -> Option<([u8; igtl::HEADER_SIZE], Vec<u8>)> {
     let mut header = [0u8; igtl::HEADER_SIZE];
     s.read_exact(&mut header).ok()?;
-    let mut body = vec![0u8; igtl::body_size(&header) as usize];
+    let mut body = vec![0u8; igtl::checked_body_size(&header).ok()?];
     s.read_exact(&mut body).ok()?;
     Some((header, body))
 }

@@ -33,6 +33,14 @@ enum Command {
         /// The session (.mcap).
         session: PathBuf,
     },
+    /// Copy everything a damaged recording still holds (the messages of its complete chunks,
+    /// its channels, schemas and attachments) into a new, finished and indexed MCAP file.
+    Recover {
+        /// The damaged session (.mcap).
+        input: PathBuf,
+        /// The recovered session to write.
+        output: PathBuf,
+    },
     /// Print the tags a detector finds in images (any format OpenCV reads): id, the four
     /// corners (x y, pixel centres at integers, top-left, top-right, bottom-right, bottom-left
     /// of the tag) and the decision margin where the detector reports one.
@@ -67,7 +75,7 @@ enum Command {
         #[arg(long, value_enum, default_value = "f32")]
         precision: Precision,
         /// The scanner's nominal US frame rate: the refinement's lag is as many frames as fit in 300 ms.
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, default_value_t = 30.0, value_parser = frame_rate)]
         us_fps: f64,
     },
     /// Write the training data of the learned refinement (training/): track each session and
@@ -166,7 +174,7 @@ enum Command {
         #[arg(long, value_enum, default_value = "f32")]
         precision: Precision,
         /// The scanner's nominal US frame rate (sets the lag).
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, default_value_t = 30.0, value_parser = frame_rate)]
         us_fps: f64,
         /// Also print every refined pose as a JSON line.
         #[arg(long)]
@@ -349,10 +357,19 @@ impl DetectorKind {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    // Warnings (a damaged recording read up to its damage, ...) show unless RUST_LOG says otherwise.
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::builder()
+                .with_default_directive(tracing_subscriber::filter::LevelFilter::WARN.into())
+                .from_env_lossy(),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Inspect { session } => offline::inspect(session),
+        Command::Recover { input, output } => offline::recover(input, output),
         Command::Detect { images, detector, json } => offline::detect(images, *detector, *json),
         Command::Process { session, out, detector, refine, precision, us_fps } => {
             offline::process(session, out, *detector, refine.as_deref(), *precision, *us_fps)
@@ -397,5 +414,14 @@ fn main() -> ExitCode {
             eprintln!("sonotrack-edge: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A frame rate from the command line: frames per second, finite, above 0 and at most 1000.
+fn frame_rate(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(fps) if fps > 0.0 && fps <= 1000.0 => Ok(fps),
+        Ok(fps) => Err(format!("{fps} frames/s: expected a rate above 0 and at most 1000")),
+        Err(e) => Err(format!("{text:?}: {e}")),
     }
 }

@@ -97,12 +97,15 @@ pub fn replay(
             });
         }
     }
-    for (m, i) in session.decode::<Image>(topics::US_IMAGE)? {
+    for (index, (m, i)) in session.decode::<Image>(topics::US_IMAGE)?.into_iter().enumerate() {
         if i.encoding != "mono8" {
             return Err(ReplayError::Frame {
                 file: session.file.clone(),
                 what: format!("{}: {} frames, expected mono8", topics::US_IMAGE, i.encoding),
             });
+        }
+        if let Err(e) = sonotrack_shared::image::GrayView::new(i.width, i.height, i.step, &i.data) {
+            return Err(ReplayError::Frame { file: session.file.clone(), what: format!("{} message {index}: {e}", topics::US_IMAGE) });
         }
         frames.push(Recorded {
             stream: 2,

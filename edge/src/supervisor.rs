@@ -319,8 +319,12 @@ impl EdgeConfig {
                     r.precision
                 )));
             }
-            if !r.us_fps.is_finite() || r.us_fps <= 0.0 {
-                return Err(NodeError::Setup(format!("{}: [refine] us_fps {}: expected a positive frame rate", path.display(), r.us_fps)));
+            if !(r.us_fps > 0.0 && r.us_fps <= 1000.0) {
+                return Err(NodeError::Setup(format!(
+                    "{}: [refine] us_fps {}: expected a frame rate above 0 and at most 1000",
+                    path.display(),
+                    r.us_fps
+                )));
             }
         }
         Ok(c)

@@ -93,7 +93,7 @@ fn replay_reaches_another_process_whole_at_the_recorded_pace() {
     let out = Command::new(bin).arg("replay").arg(&cut).args(["--speed", "max"]).output().unwrap();
     let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("cut.mcap: damaged") && stderr.contains("offset"), "{stderr}");
+    assert!(stderr.contains("damaged recording: ") && stderr.contains("cut.mcap") && stderr.contains("offset"), "{stderr}");
     let left: u64 = stdout.split("published ").nth(1).and_then(|t| t.split(' ').next()).and_then(|n| n.parse().ok()).expect(&stdout);
     assert!(left > 0 && left < report[0]["received"].as_u64().unwrap(), "{stdout}");
     let garbage = dir.join("garbage.mcap");

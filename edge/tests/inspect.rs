@@ -1,4 +1,5 @@
-//! `sonotrack-edge inspect` on a whole session and on one cut short by a crash.
+//! `sonotrack-edge inspect` on a whole session and on one cut short by a crash; `recover` and
+//! `process` on the cut one.
 
 use std::process::Command;
 
@@ -34,6 +35,31 @@ fn inspect_reports_topics_drops_and_damage() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("cut.mcap") && err.contains("truncated at offset"), "{err}");
     assert!(String::from_utf8_lossy(&out.stdout).contains("/cam_left/image_raw/compressed"));
+
+    // `recover` writes what the cut file still holds as a whole, indexed recording: every
+    // message of its complete chunks, which the reference readers take front to back and
+    // through the index alike.
+    let intact = sonotrack_shared::session::Session::open_recovering(&cut).unwrap().session;
+    let recovered = dir.join("recovered.mcap");
+    let out = Command::new(bin).arg("recover").arg(&cut).arg(&recovered).output().unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && said.contains("truncated at offset"), "{said}{}", String::from_utf8_lossy(&out.stderr));
+    let back = sonotrack_shared::session::Session::open(&recovered).unwrap();
+    assert_eq!((back.messages.len(), back.attachments.len()), (intact.messages.len(), intact.attachments.len()));
+    assert!(back.messages.iter().zip(&intact.messages).all(|(a, b)| a.data == b.data && a.log_time == b.log_time));
+    let check = Command::new("python3")
+        .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/check_session.py"))
+        .arg(&recovered)
+        .args(["--require", "/us/image_raw", "/cam_left/image_raw/compressed"])
+        .output()
+        .unwrap();
+    let checked = String::from_utf8_lossy(&check.stdout);
+    assert!(check.status.success(), "{checked}");
+    assert!(checked.contains(&format!("{} messages", intact.messages.len())), "{checked}");
+    // `process` takes the cut recording up to its damage, with a warning naming the offset.
+    let out = Command::new(bin).arg("process").arg(&cut).arg("--out").arg(dir.join("cut_tracked.mcap")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("damaged recording") && err.contains("offset"), "{err}");
 
     let out = Command::new(bin).arg("inspect").arg(dir.join("missing.mcap")).output().unwrap();
     assert_eq!(out.status.code(), Some(1));

@@ -96,8 +96,9 @@ impl World {
         if ![1, 4, 16, 64].contains(&config.samples) {
             return Err(SimError::Config(format!("samples {}: expected 1, 4, 16 or 64", config.samples)));
         }
-        if !(config.us_fps > 0.0 && config.cam_fps > 0.0 && config.tracker_hz > 0.0 && (0.0..1.0).contains(&config.drop_rate)) {
-            return Err(SimError::Config("rates must be positive and the drop rate in [0, 1)".into()));
+        let rate = |r: f64| r > 0.0 && r.is_finite();
+        if !(rate(config.us_fps) && rate(config.cam_fps) && rate(config.tracker_hz) && (0.0..1.0).contains(&config.drop_rate)) {
+            return Err(SimError::Config("rates must be positive and finite and the drop rate in [0, 1)".into()));
         }
         let timing = DeviceTiming::default();
         let design = true_calibration(&timing);

@@ -178,7 +178,15 @@ fn live(
             let _ = tx.send(Incoming::Ended(None));
             break;
         }
-        let mut body = vec![0u8; igtl::body_size(&header) as usize];
+        // The stream cannot be followed past a header whose size is refused.
+        let size = match igtl::checked_body_size(&header) {
+            Ok(n) => n,
+            Err(e) => {
+                let _ = tx.send(Incoming::Ended(Some(e.to_string())));
+                break;
+            }
+        };
+        let mut body = vec![0u8; size];
         if let Err(e) = stream.read_exact(&mut body) {
             let _ = tx.send(Incoming::Ended(Some(format!("a message cut short: {e}"))));
             break;
@@ -337,7 +345,7 @@ fn open_session(path: &std::path::Path) -> Result<Session, String> {
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_message(format!("reading {}", path.display()));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    let s = Session::open(path).map_err(|e| e.to_string());
+    let s = Session::open_intact_part(path).map_err(|e| e.to_string());
     bar.finish_and_clear();
     s
 }
@@ -607,7 +615,7 @@ fn poses(s: &Session, topic: &str) -> Result<Vec<(i64, nalgebra::Isometry3<f64>)
 }
 
 fn trajectory(session: &std::path::Path, reference: &str, estimate: &str, tau_mm: f64, max_gap_ms: f64) -> Result<(), String> {
-    let s = Session::open(session).map_err(|e| e.to_string())?;
+    let s = Session::open_intact_part(session).map_err(|e| e.to_string())?;
     let r = poses(&s, reference)?;
     let e = poses(&s, estimate)?;
     let (pairs, unmatched) = pair_by_time(&r, &e, (max_gap_ms * 1e6) as i64);
@@ -627,7 +635,15 @@ fn trajectory(session: &std::path::Path, reference: &str, estimate: &str, tau_mm
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).with_writer(std::io::stderr).init();
+    // Warnings (a damaged recording read up to its damage, ...) show unless RUST_LOG says otherwise.
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::builder()
+                .with_default_directive(tracing_subscriber::filter::LevelFilter::WARN.into())
+                .from_env_lossy(),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {

@@ -93,8 +93,16 @@ impl MetaImage {
             return Err(field_err("DimSize", format!("{d:?}: expected positive integers")));
         }
         let dims = [d[0] as usize, d[1] as usize, if ndims == 3 { d[2] as usize } else { 1 }];
+        let expected = voxels(dims).ok_or_else(|| field_err("DimSize", format!("{d:?}: more than {MAX_VOXELS} voxels")))?;
         let spacing = numbers("ElementSpacing", ndims, Some(1.0))?;
-        let offset = numbers("Offset", ndims, Some(0.0)).or_else(|_| numbers("Origin", ndims, Some(0.0)))?;
+        // ITK writes `Offset`; `Origin` and `Position` are its synonyms.
+        let origin_key = ["Offset", "Origin", "Position"].into_iter().find(|k| get(k).is_some()).unwrap_or("Offset");
+        let offset = numbers(origin_key, ndims, Some(0.0))?;
+        if let Some((key, v)) =
+            [("ElementSpacing", spacing), (origin_key, offset)].into_iter().find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err(field_err(key, format!("{v:?}: expected finite numbers")));
+        }
         let element = get("ElementType").ok_or_else(|| field_err("ElementType", "missing".into()))?;
         if element != "MET_UCHAR" {
             return Err(field_err("ElementType", format!("{element}: only MET_UCHAR (8-bit) images are read")));
@@ -103,8 +111,8 @@ impl MetaImage {
             return Err(field_err("ElementNumberOfChannels", "only single-channel images are read".into()));
         }
         let compressed = get("CompressedData").is_some_and(|v| v.eq_ignore_ascii_case("true"));
-        let raw: Vec<u8> = if data_file == "LOCAL" { bytes[at.min(bytes.len())..].to_vec() } else { beside(path, &data_file)? };
-        let expected = dims[0] * dims[1] * dims[2];
+        let raw: Vec<u8> =
+            if data_file == "LOCAL" { bytes[at.min(bytes.len())..].to_vec() } else { beside(path, "ElementDataFile", &data_file)? };
         let data = if compressed { inflate(flate2::read::ZlibDecoder::new(&raw[..]), expected, &file, "zlib")? } else { raw };
         let data = exactly(data, expected, file, "DimSize")?;
         Ok(MetaImage { fields, dims, spacing, offset, data })
@@ -139,15 +147,31 @@ pub fn write_nrrd(path: &Path, dims: [usize; 3], spacing: [f64; 3], origin: [f64
     std::fs::write(path, bytes).map_err(|source| MetaImageError::Io { file: path.display().to_string(), source })
 }
 
-/// A data file named in a header, beside it.
-fn beside(header: &Path, name: &str) -> Result<Vec<u8>, MetaImageError> {
+/// The most voxels an image read may have (8 GiB of 8-bit voxels): far above any scan, and a
+/// size claimed beyond it is refused before memory is reserved.
+pub const MAX_VOXELS: usize = 1 << 33;
+
+/// The voxel count of `dims`, if within [`MAX_VOXELS`].
+fn voxels(dims: [usize; 3]) -> Option<usize> {
+    dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).filter(|&n| n <= MAX_VOXELS)
+}
+
+/// A data file named in a header, beside it (or where an absolute name says). Only a regular
+/// file is read: a device or a pipe named there could be read forever.
+fn beside(header: &Path, field: &str, name: &str) -> Result<Vec<u8>, MetaImageError> {
     let p: PathBuf = header.parent().unwrap_or(Path::new(".")).join(name);
-    std::fs::read(&p).map_err(|source| MetaImageError::Io { file: p.display().to_string(), source })
+    let bad = |what: String| MetaImageError::Field { file: header.display().to_string(), field: field.into(), what };
+    let io = |e: std::io::Error| bad(format!("{}: {e}", p.display()));
+    if !std::fs::metadata(&p).map_err(io)?.is_file() {
+        return Err(bad(format!("{}: not a regular file", p.display())));
+    }
+    std::fs::read(&p).map_err(io)
 }
 
 /// Up to one byte more than `expected` out of a decompressor (a longer stream is cut there).
+/// Memory follows what the stream holds, not what the header claims.
 fn inflate(decoder: impl Read, expected: usize, file: &str, format: &str) -> Result<Vec<u8>, MetaImageError> {
-    let mut out = Vec::with_capacity(expected);
+    let mut out = Vec::new();
     decoder
         .take(expected as u64 + 1)
         .read_to_end(&mut out)
@@ -233,14 +257,17 @@ pub fn read_sequence_nrrd(path: &Path) -> Result<MetaImage, MetaImageError> {
         [w, h] | [w, h, 1] => [w, h, count],
         _ => return Err(field_err("sizes", format!("{image:?}: frames of 2 dimensions (a third of size 1) are read"))),
     };
+    if dims[0] == 0 || dims[1] == 0 {
+        return Err(field_err("sizes", format!("{image:?}: a frame of no pixels")));
+    }
     let raw: Vec<u8> = match get("data file").or_else(|| get("datafile")) {
         Some(name) if name.starts_with("LIST") || name.contains('%') => {
             return Err(field_err("data file", format!("{name}: one data file is read, not a list")));
         }
-        Some(name) => beside(path, name)?,
+        Some(name) => beside(path, "data file", name)?,
         None => bytes[data_at.ok_or_else(|| field_err("header", "no blank line ends it: the file is truncated".into()))?..].to_vec(),
     };
-    let expected = dims[0] * dims[1] * dims[2];
+    let expected = voxels(dims).ok_or_else(|| field_err("sizes", format!("{sizes:?}: more than {MAX_VOXELS} voxels")))?;
     let data = match need("encoding")? {
         "raw" => raw,
         // PLUS appends its frames to the stream, which may make several gzip members.

@@ -104,7 +104,7 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
         let header: [u8; igtl::HEADER_SIZE] = m[..igtl::HEADER_SIZE].try_into().unwrap();
         let back = igtl::parse_image(&header, &m[igtl::HEADER_SIZE..]).unwrap();
         let t = nalgebra::Matrix4::from_fn(|r, c| back.t_reference_pixel[r][c]);
-        expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: t });
+        expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: t }).unwrap();
     }
     let (g, values) = expected.snapshot().unwrap();
     let file = std::fs::read(out.join("volume.nrrd")).unwrap();
@@ -130,7 +130,7 @@ fn live_can_place_frames_by_their_image_to_reference_transform() {
             let header: [u8; igtl::HEADER_SIZE] = m[..igtl::HEADER_SIZE].try_into().unwrap();
             let back = igtl::parse_image(&header, &m[igtl::HEADER_SIZE..]).unwrap();
             let placed = nalgebra::Matrix4::from_fn(|r, c| back.t_reference_pixel[r][c]);
-            expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: placed });
+            expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: placed }).unwrap();
         }
         socket.write_all(&igtl::image("Image_Reference", t, 3 * k as u32 + 1, &frame, pose)).unwrap();
     }
@@ -197,7 +197,7 @@ fn live_can_place_frames_by_the_serial_pose_link() {
             let (sx, sy) = (m.fixed_view::<3, 1>(0, 0).norm(), m.fixed_view::<3, 1>(0, 1).norm());
             let placed = wire.t_board_image().unwrap().to_homogeneous()
                 * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0));
-            expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: placed });
+            expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: placed }).unwrap();
         }
         std::thread::sleep(Duration::from_millis(3));
     }

@@ -234,7 +234,7 @@ impl Calibration {
             for (k, v) in c.distortion.iter().enumerate() {
                 in_range(*v, -10.0, 10.0, &format!("{}[{k}]", f("distortion")), origin)?;
             }
-            if c.line_time_ns < 0 || c.line_time_ns * c.height as i64 > 100_000_000 {
+            if c.line_time_ns < 0 || c.line_time_ns.checked_mul(c.height as i64).is_none_or(|t| t > 100_000_000) {
                 return Err(err(f("line_time_ns"), "0 to 100 ms of readout per frame", c.line_time_ns.to_string()));
             }
             if c.exposure_ns <= 0 || c.exposure_ns > 1_000_000_000 {
@@ -245,8 +245,8 @@ impl Calibration {
         let u = &self.ultrasound;
         if u.crop.width == 0
             || u.crop.height == 0
-            || u.crop.x + u.crop.width > u.grabber_width
-            || u.crop.y + u.crop.height > u.grabber_height
+            || u.crop.x as u64 + u.crop.width as u64 > u.grabber_width as u64
+            || u.crop.y as u64 + u.crop.height as u64 > u.grabber_height as u64
         {
             return Err(err(
                 "ultrasound.crop".into(),

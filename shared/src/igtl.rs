@@ -110,9 +110,32 @@ pub enum ParseError {
     Malformed(String),
 }
 
-/// The fixed header's body size (to know how much to read after it).
+/// The fixed header's body size as the peer claims it.
 pub fn body_size(header: &[u8; HEADER_SIZE]) -> u64 {
     u64::from_be_bytes(header[42..50].try_into().unwrap_or([0; 8]))
+}
+
+/// The largest body a client reads (128 MiB): an 8-bit IMAGE of 8192 x 8192 with its headers
+/// and metadata. A peer's header claiming more is refused before anything is allocated.
+pub const MAX_BODY_SIZE: u64 = 1 << 27;
+
+/// The body size to read after `header`, if within [`MAX_BODY_SIZE`].
+pub fn checked_body_size(header: &[u8; HEADER_SIZE]) -> Result<usize, ParseError> {
+    match body_size(header) {
+        n if n <= MAX_BODY_SIZE => Ok(n as usize),
+        n => Err(ParseError::Malformed(format!("a header claims a body of {n} bytes, more than the {MAX_BODY_SIZE} a client reads"))),
+    }
+}
+
+/// The largest coordinate (mm) a received matrix may hold: 1 km, far beyond any tracked volume.
+pub const MAX_COORDINATE_MM: f64 = 1e6;
+
+/// A received matrix's entries are finite and within [`MAX_COORDINATE_MM`].
+fn check_matrix(kind: &str, m: &[[f64; 4]; 4]) -> Result<(), ParseError> {
+    match m.iter().flatten().find(|v| !v.is_finite() || v.abs() > MAX_COORDINATE_MM) {
+        Some(v) => Err(ParseError::Malformed(format!("{kind} matrix holds {v}: expected finite values within {MAX_COORDINATE_MM} mm"))),
+        None => Ok(()),
+    }
 }
 
 /// Reads a message's header and metadata, checking the body's CRC-64.
@@ -191,6 +214,12 @@ pub fn parse_image(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<ReceivedIm
         m[row] = [ax, ay, az, centre - cx * ax - cy * ay];
     }
     m[3] = [0.0, 0.0, 0.0, 1.0];
+    check_matrix("IMAGE", &m)?;
+    for (axis, name) in [(0, "column"), (1, "row")] {
+        if (0..3).all(|r| m[r][axis] == 0.0) {
+            return Err(bad(format!("IMAGE {name} axis of zero length: the pixels would all fall on one point")));
+        }
+    }
     Ok(ReceivedImage { width: w, height: h, pixels, t_reference_pixel: m })
 }
 
@@ -207,6 +236,7 @@ pub fn parse_transform(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<[[f64;
         m[row] = [f(row), f(3 + row), f(6 + row), f(9 + row)];
     }
     m[3] = [0.0, 0.0, 0.0, 1.0];
+    check_matrix("TRANSFORM", &m)?;
     Ok(m)
 }
 

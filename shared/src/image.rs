@@ -49,11 +49,11 @@ impl<'a> GrayView<'a> {
     /// Pixel `(x, y)`; panics outside the image.
     #[inline]
     pub fn at(&self, x: u32, y: u32) -> u8 {
-        self.data[(y * self.stride + x) as usize]
+        self.data[y as usize * self.stride as usize + x as usize]
     }
 
     pub fn row(&self, y: u32) -> &'a [u8] {
-        let start = (y * self.stride) as usize;
+        let start = y as usize * self.stride as usize;
         &self.data[start..start + self.width as usize]
     }
 }

@@ -117,11 +117,7 @@ pub(crate) fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize, rep
     use sonotrack_edge::bus::{clean_up_dead_nodes, node, BusQos, Stream};
     let speed = parse_speed(speed)?;
     // A recording cut short (a crash, a full disk) replays up to its damage, which is named.
-    let report = Session::open_recovering(input).map_err(|e| e.to_string())?;
-    if let Some(damage) = &report.damage {
-        eprintln!("{}: damaged ({damage}); replaying the complete part before it", input.display());
-    }
-    let session = report.session;
+    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
     let cleaned = clean_up_dead_nodes();
     let qos = BusQos::default();
     let footprint: usize = Stream::ALL.iter().chain(Stream::MJPEG.iter()).map(|s| qos.footprint_bytes(*s)).sum();
@@ -208,7 +204,7 @@ pub(crate) fn bus_monitor(timeout_s: f64, json: bool) -> Result<bool, String> {
 pub(crate) fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed: &str, wait_clients: usize) -> Result<bool, String> {
     use sonotrack_edge::transport::igtl::IgtlServer;
     let speed = parse_speed(speed)?;
-    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
     let messages = sonotrack_edge::recording::igtl_stream(&session).map_err(|e| e.to_string())?;
     let server = IgtlServer::bind(std::net::SocketAddr::new(bind, port)).map_err(|e| e.to_string())?;
     eprintln!("OpenIGTLink on {}: {} messages to send", server.local_addr(), messages.len());
@@ -245,7 +241,7 @@ pub(crate) fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed
 pub(crate) fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bool, String> {
     use sonotrack_edge::transport::serial::{open_port, SerialLink};
     let speed = parse_speed(speed)?;
-    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
     let poses = sonotrack_edge::recording::image_pose_stream(&session).map_err(|e| e.to_string())?;
     let mut link =
         SerialLink::new(open_port(port, baud, std::time::Duration::from_millis(1)).map_err(|e| e.to_string())?, port.display().to_string());

@@ -97,9 +97,38 @@ pub(crate) fn inspect(path: &std::path::Path) -> Result<bool, String> {
     }
 }
 
+pub(crate) fn recover(input: &Path, output: &Path) -> Result<bool, String> {
+    if std::fs::canonicalize(input).ok() == std::fs::canonicalize(output).ok() {
+        return Err(format!("{}: the recovered session must go to another file", output.display()));
+    }
+    let report = Session::open_recovering(input).map_err(|e| e.to_string())?;
+    let s = &report.session;
+    let mut w = sonotrack_shared::session::SessionWriter::create(output).map_err(|e| e.to_string())?;
+    for a in &s.attachments {
+        w.attach(&a.name, &a.media_type, &a.data, 0).map_err(|e| e.to_string())?;
+    }
+    let pb = indicatif::ProgressBar::new(s.messages.len() as u64);
+    for m in &s.messages {
+        let channel = &s.channels[&m.channel];
+        w.write_raw(channel, m).map_err(|e| e.to_string())?;
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    w.finish().map_err(|e| e.to_string())?;
+    let damage = report.damage.as_ref().map_or("the input was whole".to_string(), |e| format!("damage: {e}"));
+    println!(
+        "{}: {} messages on {} topics and {} attachments recovered ({damage})",
+        output.display(),
+        s.messages.len(),
+        s.channels.len(),
+        s.attachments.len()
+    );
+    Ok(true)
+}
+
 pub(crate) fn refine_dataset(sessions: &[PathBuf], out: &Path, kind: DetectorKind) -> Result<bool, String> {
     for input in sessions {
-        let session = Session::open(input).map_err(|e| e.to_string())?;
+        let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
         let cal = session.calibration().map_err(|e| e.to_string())?;
         let cfg = TrackingConfig::from_calibration(&cal, 30.0);
         let pb = bar("detecting");
@@ -134,7 +163,7 @@ pub(crate) fn process(
     precision: Precision,
     us_fps: f64,
 ) -> Result<bool, String> {
-    let session = Session::open(input).map_err(|e| e.to_string())?;
+    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
     let cal = session.calibration().map_err(|e| e.to_string())?;
     let cfg = TrackingConfig::from_calibration(&cal, 30.0);
     let pb = bar("detecting");

@@ -50,10 +50,28 @@ pub struct LinksReport {
     pub bytes_serialised: u64,
     /// US frames whose pose did not come while the frame could be held (or came invalid).
     pub images_without_pose: u64,
+    /// US frames an IMAGE cannot carry (a side over 65535 pixels) or whose rows the sample does
+    /// not hold.
+    pub images_unsendable: u64,
     pub serial_poses_sent: u64,
     pub serial_damaged_frames: u64,
     pub holder_events: u64,
     pub us_missed: u64,
+}
+
+/// A frame's pixels with its rows packed, as an IMAGE carries them: the sample itself when it
+/// has no padding, else a copy; `None` when an IMAGE cannot carry the frame (a side over
+/// 65535) or the sample is shorter than its rows.
+fn packed_rows(pixels: &[u8], width: u32, height: u32, stride: u32) -> Option<std::borrow::Cow<'_, [u8]>> {
+    if width > u16::MAX as u32 || height > u16::MAX as u32 {
+        return None;
+    }
+    let view = sonotrack_shared::image::GrayView::new(width, height, stride, pixels).ok()?;
+    let (w, h) = (width as usize, height as usize);
+    if stride == width {
+        return Some(std::borrow::Cow::Borrowed(&pixels[..w * h]));
+    }
+    Some(std::borrow::Cow::Owned((0..height).flat_map(|y| view.row(y)).copied().collect()))
 }
 
 /// The name under which the written time of a frame travels in an IMAGE's metadata: a client
@@ -148,9 +166,9 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
             let h = *frame.header();
             let Some(p) = poses.remove(&h.capture_ns) else { break };
             if let Some(pose) = p.pose() {
-                if let (Some(s), true) = (&server, h.stride == h.width) {
-                    let image =
-                        igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels: frame.pixels(), spacing_mm: spacing };
+                let pixels = packed_rows(frame.pixels(), h.width, h.height, h.stride);
+                if let (Some(s), Some(pixels)) = (&server, &pixels) {
+                    let image = igtl::ImageFrame { width: h.width as u16, height: h.height as u16, pixels, spacing_mm: spacing };
                     let written = h.written_ns.to_string();
                     s.broadcast(igtl::transform("ImageToReference", h.capture_ns, next_id(), &pose));
                     // The frame's one copy: serialised from shared memory into the message all clients share.
@@ -159,6 +177,8 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
                     report.bytes_serialised += message.len() as u64;
                     s.broadcast(message);
                     report.images_sent += 1;
+                } else if server.is_some() {
+                    report.images_unsendable += 1;
                 }
             } else {
                 report.images_without_pose += 1;

@@ -90,9 +90,10 @@ pub fn read_npy_f32(path: &Path) -> Result<(Vec<usize>, Vec<f32>), String> {
         .map(|s| s.parse().map_err(|_| format!("{name}: shape {shape_text:?}")))
         .collect::<Result<_, _>>()?;
     let data = &b[start + hlen..];
-    let n: usize = shape.iter().product();
-    if data.len() != 4 * n {
-        return Err(format!("{name}: {} bytes of data for shape {shape:?}, expected {}", data.len(), 4 * n));
+    let bytes = shape.iter().try_fold(4usize, |n, &d| n.checked_mul(d));
+    if bytes != Some(data.len()) {
+        let expected = bytes.map_or("more than memory can address".to_string(), |b| b.to_string());
+        return Err(format!("{name}: {} bytes of data for shape {shape:?}, expected {expected}", data.len()));
     }
     Ok((shape, data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()))
 }

@@ -13,6 +13,7 @@
 
 pub mod cdr;
 pub mod msgs;
+mod records;
 pub mod summary;
 
 use std::collections::{BTreeMap, HashMap};
@@ -340,6 +341,12 @@ pub struct ReadReport {
 
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
+/// The largest chunk a session reader decompresses (64 MiB): our recorder closes chunks at 4 MiB
+/// or a second, and a message larger than that (a 4K colour frame is 24 MiB) has a chunk of its
+/// own. A few times this (the records, their messages, a caller's decoded copies) bounds what
+/// reading a chunk can take, whatever its header claims.
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
+
 impl Session {
     /// Reads a whole session; any damage is an error.
     pub fn open(path: &Path) -> Result<Session, SessionError> {
@@ -355,6 +362,25 @@ impl Session {
         let file = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|source| SessionError::Io { file: file.clone(), source })?;
         Ok(Self::read_recovering(&bytes, &file))
+    }
+
+    /// Reads a session as far as it is intact, as every offline command does: a recording cut
+    /// short (a crash, power lost, a full disk) gives every message of its complete chunks, with
+    /// a warning (through `tracing`) naming the file and the offset of the damage. A file that
+    /// gave nothing is the damage's error.
+    pub fn open_intact_part(path: &Path) -> Result<Session, SessionError> {
+        let report = Self::open_recovering(path)?;
+        match report.damage {
+            Some(e) if report.session.messages.is_empty() && report.session.attachments.is_empty() => Err(e),
+            Some(e) => {
+                tracing::warn!(
+                    "damaged recording: {e}; using the {} messages of the complete chunks before it",
+                    report.session.messages.len()
+                );
+                Ok(report.session)
+            }
+            None => Ok(report.session),
+        }
     }
 
     /// As [`Session::open_recovering`], on bytes in memory; `file` names them in errors.
@@ -440,7 +466,7 @@ impl Session {
 }
 
 fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError> {
-    use mcap::records::Record;
+    use records::Record;
     let file = session.file.clone();
     let truncated = |offset: usize, what: String| SessionError::Truncated { file: file.clone(), offset: offset as u64, what };
     let corrupt = |offset: usize, what: String| SessionError::Corrupt { file: file.clone(), offset: offset as u64, what };
@@ -452,7 +478,7 @@ fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError>
         });
     }
     let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
-    let mut pending_channels: Vec<mcap::records::Channel> = Vec::new();
+    let mut pending_channels: Vec<records::Channel> = Vec::new();
     let mut pos = MAGIC.len();
     loop {
         if pos == bytes.len() {
@@ -468,34 +494,55 @@ fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError>
             return Err(truncated(pos, format!("record opcode 0x{opcode:02x} of {len} bytes, only {} left", bytes.len() - body_start)));
         }
         let body = &bytes[body_start..body_start + len as usize];
-        let record = mcap::parse_record(opcode, body).map_err(|e| corrupt(pos, format!("record opcode 0x{opcode:02x}: {e}")))?;
+        let record = records::parse(opcode, body).map_err(|e| corrupt(pos, format!("record opcode 0x{opcode:02x}: {e}")))?;
         let mut messages = Vec::new();
         match record {
-            Record::Chunk { header, data } => {
+            Record::Chunk { uncompressed_size, uncompressed_crc, compression, records } => {
                 // A chunk counts only when all of it decodes (and its CRC matches).
+                let content = chunk_content(uncompressed_size, uncompressed_crc, &compression, records)
+                    .map_err(|what| corrupt(pos, format!("chunk: {what}")))?;
                 let mut inner_channels = Vec::new();
-                for inner in mcap::read::ChunkReader::new(header, &data).map_err(|e| corrupt(pos, format!("chunk: {e}")))? {
-                    match inner.map_err(|e| corrupt(pos, format!("chunk: {e}")))? {
-                        Record::Message { header, data } => messages.push((header, data.into_owned())),
-                        Record::Schema { header, data } => {
-                            schemas.insert(header.id, (header.name, header.encoding, data.into_owned()));
+                let mut at = 0;
+                while at < content.len() {
+                    let rest = &content[at..];
+                    let (opcode, len) = match rest.get(..9) {
+                        Some(h) => (h[0], u64::from_le_bytes(h[1..9].try_into().expect("8 bytes"))),
+                        None => return Err(corrupt(pos, format!("chunk: a record header cut short at byte {at} of {}", content.len()))),
+                    };
+                    if len > (rest.len() - 9) as u64 {
+                        return Err(corrupt(
+                            pos,
+                            format!("chunk: record opcode 0x{opcode:02x} of {len} bytes at byte {at}, only {} left", rest.len() - 9),
+                        ));
+                    }
+                    match records::parse(opcode, &rest[9..9 + len as usize])
+                        .map_err(|e| corrupt(pos, format!("chunk: record opcode 0x{opcode:02x} at byte {at}: {e}")))?
+                    {
+                        Record::Message { channel_id, sequence, log_time, publish_time, data } => {
+                            messages.push((channel_id, sequence, log_time, publish_time, data.to_vec()))
+                        }
+                        Record::Schema { id, name, encoding, data } => {
+                            schemas.insert(id, (name, encoding, data.to_vec()));
                         }
                         Record::Channel(c) => inner_channels.push(c),
                         _ => {}
                     }
+                    at += 9 + len as usize;
                 }
                 pending_channels.extend(inner_channels);
             }
-            Record::Message { header, data } => messages.push((header, data.into_owned())),
-            Record::Schema { header, data } => {
-                schemas.insert(header.id, (header.name, header.encoding, data.into_owned()));
+            Record::Message { channel_id, sequence, log_time, publish_time, data } => {
+                messages.push((channel_id, sequence, log_time, publish_time, data.to_vec()))
+            }
+            Record::Schema { id, name, encoding, data } => {
+                schemas.insert(id, (name, encoding, data.to_vec()));
             }
             Record::Channel(c) => pending_channels.push(c),
-            Record::Header(h) => session.profile = h.profile,
-            Record::Attachment { header, data, .. } => {
-                session.attachments.push(AttachmentData { name: header.name, media_type: header.media_type, data: data.into_owned() })
+            Record::Header { profile } => session.profile = profile,
+            Record::Attachment { name, media_type, data } => {
+                session.attachments.push(AttachmentData { name, media_type, data: data.to_vec() })
             }
-            Record::Footer(_) => {
+            Record::Footer => {
                 let end = body_start + len as usize;
                 if bytes.len() < end + MAGIC.len() {
                     return Err(truncated(end, "file ends inside the trailing magic".into()));
@@ -506,26 +553,47 @@ fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError>
                 register_channels(&mut pending_channels, &schemas, session);
                 return Ok(());
             }
-            _ => {}
+            Record::Other => {}
         }
         register_channels(&mut pending_channels, &schemas, session);
-        for (h, data) in messages {
-            if !session.channels.contains_key(&h.channel_id) {
-                return Err(corrupt(pos, format!("message on unknown channel {}", h.channel_id)));
+        for (channel, sequence, log_time, publish_time, data) in messages {
+            if !session.channels.contains_key(&channel) {
+                return Err(corrupt(pos, format!("message on unknown channel {channel}")));
             }
-            session.messages.push(RawMessage {
-                channel: h.channel_id,
-                sequence: h.sequence,
-                log_time: h.log_time as Nanos,
-                publish_time: h.publish_time as Nanos,
-                data,
-            });
+            session.messages.push(RawMessage { channel, sequence, log_time: log_time as Nanos, publish_time: publish_time as Nanos, data });
         }
         pos = body_start + len as usize;
     }
 }
 
-fn register_channels(pending: &mut Vec<mcap::records::Channel>, schemas: &HashMap<u16, (String, String, Vec<u8>)>, session: &mut Session) {
+/// A chunk's records, decompressed (at most what it claims, and the claim at most
+/// [`MAX_CHUNK_BYTES`]) and checked against its CRC.
+fn chunk_content<'a>(claimed: u64, crc: u32, compression: &str, data: &'a [u8]) -> Result<std::borrow::Cow<'a, [u8]>, String> {
+    use std::io::Read;
+    if claimed > MAX_CHUNK_BYTES {
+        return Err(format!("{claimed} bytes uncompressed claimed: at most {MAX_CHUNK_BYTES} are read"));
+    }
+    let content: std::borrow::Cow<[u8]> = match compression {
+        "" => std::borrow::Cow::Borrowed(data),
+        "zstd" => {
+            let mut out = Vec::new();
+            zstd::stream::read::Decoder::new(data)
+                .and_then(|d| d.take(claimed + 1).read_to_end(&mut out))
+                .map_err(|e| format!("zstd: {e}"))?;
+            std::borrow::Cow::Owned(out)
+        }
+        other => return Err(format!("compression {other:?}: only zstd and none are read")),
+    };
+    if content.len() as u64 != claimed {
+        return Err(format!("{} bytes of records, the chunk claims {claimed}", content.len()));
+    }
+    if crc != 0 && crc32fast::hash(&content) != crc {
+        return Err("CRC of the records does not match".into());
+    }
+    Ok(content)
+}
+
+fn register_channels(pending: &mut Vec<records::Channel>, schemas: &HashMap<u16, (String, String, Vec<u8>)>, session: &mut Session) {
     for c in pending.drain(..) {
         let (schema_name, schema_encoding, schema) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
         session.channels.entry(c.id).or_insert(ChannelInfo {

@@ -301,6 +301,10 @@ impl RosMessage for Image {
             step: r.u32()?,
             data: r.bytes()?,
         };
+        // Every encoding takes at least a byte a pixel.
+        if img.step < img.width {
+            return Err(CdrError::Field { field: "step", reason: format!("{} bytes a row for {} pixels", img.step, img.width) });
+        }
         if (img.step as u64) * (img.height as u64) != img.data.len() as u64 {
             return Err(CdrError::Field {
                 field: "data",

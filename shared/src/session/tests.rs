@@ -176,3 +176,40 @@ fn corruption_is_an_error_at_the_damaged_chunk() {
     assert!(matches!(Session::read_recovering(&bytes[..5], "t").damage, Some(SessionError::Truncated { offset: 5, .. })));
     assert!(matches!(Session::open(Path::new("/nonexistent/x.mcap")), Err(SessionError::Io { .. })));
 }
+
+#[test]
+fn a_recording_cut_at_100_offsets_gives_every_message_of_the_chunks_before_the_cut() {
+    let bytes = sample_session(6);
+    // Where each chunk ends in the file, and the messages of it and the chunks before it.
+    let (mut ends, mut so_far) = (Vec::new(), 0);
+    let mut pos = MAGIC.len();
+    while pos + 9 <= bytes.len() {
+        let (opcode, len) = (bytes[pos], u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize);
+        let end = pos + 9 + len;
+        if let records::Record::Chunk { uncompressed_size, uncompressed_crc, compression, records } =
+            records::parse(opcode, &bytes[pos + 9..end]).unwrap()
+        {
+            let content = chunk_content(uncompressed_size, uncompressed_crc, &compression, records).unwrap();
+            let mut at = 0;
+            while at < content.len() {
+                so_far += (content[at] == 0x05) as usize;
+                at += 9 + u64::from_le_bytes(content[at + 1..at + 9].try_into().unwrap()) as usize;
+            }
+            ends.push((end, so_far));
+        }
+        if opcode == 0x02 {
+            break;
+        }
+        pos = end;
+    }
+    assert!(ends.len() >= 6, "{} chunks", ends.len());
+    let mut lcg = 99u64;
+    for _ in 0..100 {
+        lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let cut = MAGIC.len() + (lcg >> 11) as usize % (bytes.len() - MAGIC.len());
+        let expected = ends.iter().filter(|(end, _)| *end <= cut).map(|&(_, n)| n).max().unwrap_or(0);
+        let report = Session::read_recovering(&bytes[..cut], "cut.mcap");
+        assert!(report.damage.is_some(), "a file cut at {cut} of {} is damaged", bytes.len());
+        assert_eq!(report.session.messages.len(), expected, "cut at {cut}");
+    }
+}

@@ -1,0 +1,157 @@
+//! MCAP records as the session reader takes them from untrusted bytes: every length and count is
+//! checked against the bytes of its record before anything is reserved (the records a session
+//! needs: header, footer, schema, channel, message, chunk, attachment; the rest are skipped).
+//! Writing goes through the `mcap` crate.
+
+use std::collections::BTreeMap;
+
+/// One record, borrowing the file's bytes.
+pub enum Record<'a> {
+    Header {
+        profile: String,
+    },
+    Footer,
+    Schema {
+        id: u16,
+        name: String,
+        encoding: String,
+        data: &'a [u8],
+    },
+    Channel(Channel),
+    Message {
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &'a [u8],
+    },
+    Chunk {
+        uncompressed_size: u64,
+        uncompressed_crc: u32,
+        compression: String,
+        records: &'a [u8],
+    },
+    Attachment {
+        name: String,
+        media_type: String,
+        data: &'a [u8],
+    },
+    /// A record a session reader has no use for (indexes, statistics, metadata, ...).
+    Other,
+}
+
+pub struct Channel {
+    pub id: u16,
+    pub schema_id: u16,
+    pub topic: String,
+    pub message_encoding: String,
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// A record's fields read in order, each bounded by what is left.
+struct Fields<'a> {
+    body: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Fields<'a> {
+    fn take(&mut self, n: u64, what: &str) -> Result<&'a [u8], String> {
+        let left = self.body.len() - self.at;
+        if n > left as u64 {
+            return Err(format!("{what}: {n} bytes claimed at byte {}, {left} left in the record", self.at));
+        }
+        let out = &self.body[self.at..self.at + n as usize];
+        self.at += n as usize;
+        Ok(out)
+    }
+    fn u16(&mut self, what: &str) -> Result<u16, String> {
+        Ok(u16::from_le_bytes(self.take(2, what)?.try_into().expect("2 bytes")))
+    }
+    fn u32(&mut self, what: &str) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4, what)?.try_into().expect("4 bytes")))
+    }
+    fn u64(&mut self, what: &str) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8, what)?.try_into().expect("8 bytes")))
+    }
+    fn string(&mut self, what: &str) -> Result<String, String> {
+        let n = self.u32(what)?;
+        let bytes = self.take(n as u64, what)?;
+        String::from_utf8(bytes.to_vec()).map_err(|_| format!("{what}: not UTF-8"))
+    }
+    fn bytes32(&mut self, what: &str) -> Result<&'a [u8], String> {
+        let n = self.u32(what)?;
+        self.take(n as u64, what)
+    }
+    fn bytes64(&mut self, what: &str) -> Result<&'a [u8], String> {
+        let n = self.u64(what)?;
+        self.take(n, what)
+    }
+    fn rest(&mut self) -> &'a [u8] {
+        let out = &self.body[self.at..];
+        self.at = self.body.len();
+        out
+    }
+}
+
+/// The record of `opcode` in `body` (the bytes after its 9-byte opcode and length).
+pub fn parse(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
+    let mut f = Fields { body, at: 0 };
+    Ok(match opcode {
+        0x01 => {
+            let profile = f.string("header profile")?;
+            f.string("header library")?;
+            Record::Header { profile }
+        }
+        0x02 => {
+            f.take(20, "footer")?;
+            Record::Footer
+        }
+        0x03 => Record::Schema {
+            id: f.u16("schema id")?,
+            name: f.string("schema name")?,
+            encoding: f.string("schema encoding")?,
+            data: f.bytes32("schema data")?,
+        },
+        0x04 => {
+            let (id, schema_id) = (f.u16("channel id")?, f.u16("channel schema id")?);
+            let (topic, message_encoding) = (f.string("channel topic")?, f.string("channel message encoding")?);
+            let map = f.bytes32("channel metadata")?;
+            let mut m = Fields { body: map, at: 0 };
+            let mut metadata = BTreeMap::new();
+            while m.at < map.len() {
+                let k = m.string("channel metadata key")?;
+                metadata.insert(k, m.string("channel metadata value")?);
+            }
+            Record::Channel(Channel { id, schema_id, topic, message_encoding, metadata })
+        }
+        0x05 => Record::Message {
+            channel_id: f.u16("message channel id")?,
+            sequence: f.u32("message sequence")?,
+            log_time: f.u64("message log time")?,
+            publish_time: f.u64("message publish time")?,
+            data: f.rest(),
+        },
+        0x06 => {
+            f.take(16, "chunk times")?;
+            Record::Chunk {
+                uncompressed_size: f.u64("chunk uncompressed size")?,
+                uncompressed_crc: f.u32("chunk uncompressed CRC")?,
+                compression: f.string("chunk compression")?,
+                records: f.bytes64("chunk records")?,
+            }
+        }
+        0x09 => {
+            f.take(16, "attachment times")?;
+            let name = f.string("attachment name")?;
+            let media_type = f.string("attachment media type")?;
+            let data = f.bytes64("attachment data")?;
+            let covered = f.at;
+            let crc = f.u32("attachment CRC")?;
+            if crc != 0 && crc32fast::hash(&body[..covered]) != crc {
+                return Err(format!("attachment {name:?}: CRC does not match"));
+            }
+            Record::Attachment { name, media_type, data }
+        }
+        _ => Record::Other,
+    })
+}
