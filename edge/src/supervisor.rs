@@ -3,8 +3,9 @@
 //! a node that dies (at once the first time, then with a growing pause if it keeps dying), and on
 //! SIGINT or SIGTERM asks every node to stop, then kills what has not stopped after five seconds.
 //! A replay source is not restarted (it would replay from the start): if it fails, the graph is
-//! stopped and the run fails. Each node writes a JSON report when it ends; the run's summary
-//! gathers them with the restarts and the CPU time of all its processes.
+//! stopped and the run fails, as it is when a node cannot be started or restarted at all. Each
+//! node writes a JSON report when it ends; the run's summary gathers them with the restarts and
+//! the CPU time of all its processes.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -111,10 +112,21 @@ pub fn supervise(nodes: Vec<NodeSpec>, run_dir: &Path, stop: &Stop) -> Result<Ru
             reports: Vec::new(),
         })
         .collect();
-    for r in &mut running {
-        spawn(r)?;
-    }
     let mut failed: Vec<String> = Vec::new();
+    // A node that cannot be started (or restarted: the binary gone in an upgrade, no process
+    // left to fork) stops the whole graph the way a signal does: a graph without it would run
+    // on, missing a part, with no one told.
+    let cannot_start = |r: &Running, e: NodeError, failed: &mut Vec<String>| {
+        eprintln!("{e}; stopping the graph");
+        failed.push(format!("{}: cannot be started: {e}", r.spec.name));
+        stop.request();
+    };
+    for r in &mut running {
+        if let Err(e) = spawn(r) {
+            cannot_start(r, e, &mut failed);
+            break;
+        }
+    }
     let mut stopping: Option<Instant> = None;
     loop {
         if stopping.is_none() && stop.requested() {
@@ -141,8 +153,10 @@ pub fn supervise(nodes: Vec<NodeSpec>, run_dir: &Path, stop: &Stop) -> Result<Ru
                     let cleaned = crate::bus::clean_up_dead_nodes();
                     tracing::info!(node = %r.spec.name, cleaned, "restarting");
                     r.restart_at = None;
-                    r.restarts += 1;
-                    spawn(r)?;
+                    match spawn(r) {
+                        Ok(()) => r.restarts += 1,
+                        Err(e) => cannot_start(r, e, &mut failed),
+                    }
                 }
                 continue;
             }
@@ -173,6 +187,11 @@ pub fn supervise(nodes: Vec<NodeSpec>, run_dir: &Path, stop: &Stop) -> Result<Ru
             break;
         }
         std::thread::sleep(Duration::from_millis(20));
+    }
+    // What nodes killed or dead left in shared memory goes with them.
+    let cleaned = crate::bus::clean_up_dead_nodes();
+    if cleaned > 0 {
+        tracing::info!(cleaned, "dead nodes' shared memory cleaned up");
     }
     let seconds = begun.elapsed().as_secs_f64();
     let cpu = cpu_seconds_with_children() - cpu_before;

@@ -419,3 +419,53 @@ fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
     assert_eq!(links["images_without_pose"], refine["invalid"], "{links}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behind() {
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = temp_dir("gone");
+    let (input, rec) = (dir.join("c.mcap"), dir.join("rec"));
+    simulate(&SimConfig::new(Pattern::C, 23, 8.0), &input, None).unwrap();
+    // The run from a copy of the binary, which then goes away (as in an upgrade gone wrong):
+    // the killed tracker cannot be started again.
+    let copy = dir.join("sonotrack-edge");
+    std::fs::copy(bin(), &copy).unwrap();
+    let mut run = Command::new(&copy)
+        .args(["run", "--replay"])
+        .arg(&input)
+        .arg("--record")
+        .arg(&rec)
+        .args(["--igtl-port", "0", "--speed", "1.0", "--run-dir"])
+        .arg(dir.join("nodes"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(run.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    wait_for(&rx, &mut seen, "OpenIGTLink on ");
+    let pids: Vec<i32> = seen.iter().filter(|(_, l)| l.starts_with("started ")).map(|(_, l)| pid_of(l)).collect();
+    assert_eq!(pids.len(), 6, "{seen:?}");
+    let tracker = seen.iter().find(|(_, l)| l.starts_with("started tracker-left")).map(|(_, l)| pid_of(l)).unwrap();
+    std::fs::remove_file(&copy).unwrap();
+    // SAFETY: kill only signals the process the run started.
+    unsafe { libc::kill(tracker, libc::SIGKILL) };
+    let stopped = Instant::now();
+    let out = run.wait_with_output().unwrap();
+    assert!(!out.status.success(), "the run fails");
+    assert!(stopped.elapsed() < Duration::from_secs(15), "the graph took {:?} to stop", stopped.elapsed());
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let failed = summary["failed"].to_string();
+    assert!(failed.contains("tracker-left: cannot be started"), "{summary}");
+    wait_for(&rx, &mut seen, "stopping the graph");
+    // No node outlives the run.
+    for pid in pids {
+        let alive = std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.contains(") Z "));
+        assert!(!alive, "node pid {pid} outlived the run");
+    }
+    // The recording it made up to then is whole.
+    let recorded =
+        std::fs::read_dir(&rec).unwrap().filter_map(|e| e.ok()).find(|e| e.path().extension().is_some_and(|x| x == "mcap")).unwrap();
+    Session::open(&recorded.path()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -103,3 +103,43 @@ fn a_port_that_does_not_exist_is_named() {
         .expect("no such port");
     assert!(err.to_string().contains("/dev/no-such-tty"), "{err}");
 }
+
+#[test]
+fn a_holder_that_stops_reading_times_writes_out_and_the_link_goes_on_when_it_reads_again() {
+    let (mut edge_end, mut holder_end) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    edge_end.set_timeout(Duration::from_millis(5)).unwrap();
+    holder_end.set_timeout(Duration::from_millis(20)).unwrap();
+    let mut link = SerialLink::new(edge_end, "pty");
+    // Nobody reads: the terminal's buffer fills and a write times out, named as such.
+    let mut sent = 0;
+    let stalled = loop {
+        match link.send_pose(&pose(sent)) {
+            Ok(()) => sent += 1,
+            Err(e) => break e,
+        }
+        assert!(sent < 1_000_000, "the terminal never filled");
+    };
+    assert!(stalled.is_write_timeout(), "{stalled}");
+    assert!(stalled.to_string().contains("pty"), "{stalled}");
+    // The holder reads again: the link sends, and the holder decodes what follows whole.
+    let mut decoder = FrameDecoder::new();
+    let mut buf = [0u8; 4096];
+    let mut drain = |decoder: &mut FrameDecoder| {
+        let mut got = Vec::new();
+        while let Ok(n) = std::io::Read::read(&mut holder_end, &mut buf) {
+            if n == 0 {
+                break;
+            }
+            got.extend(buf[..n].iter().filter_map(|&b| decoder.push(b)).filter_map(Result::ok));
+        }
+        got
+    };
+    let before = drain(&mut decoder);
+    assert!(before.len() as u32 + 1 >= sent, "{} of {sent} poses came before the stall", before.len());
+    for k in 0..5 {
+        link.send_pose(&pose(10_000 + k)).expect("the link works again");
+    }
+    let after = drain(&mut decoder);
+    let last: Vec<u32> = after.iter().filter_map(|m| if let Message::ImagePose(p) = m { Some(p.sequence) } else { None }).collect();
+    assert_eq!(&last[last.len() - 5..], &[10_000, 10_001, 10_002, 10_003, 10_004], "{last:?}");
+}

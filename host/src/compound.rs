@@ -323,13 +323,15 @@ impl<V> VoxelStore for Slab<'_, V> {
         if i < 0 || j < 0 || i >= self.nx as i64 || j >= self.ny as i64 || k < self.z0 || k >= self.z1 {
             return None;
         }
-        Some(&mut self.voxels[((k - self.z0) as usize * self.ny + j as usize) * self.nx + i as usize])
+        // In range (checked above): the index cannot overflow, and is computed without checks.
+        let at = ((k - self.z0) as usize).wrapping_mul(self.ny).wrapping_add(j as usize).wrapping_mul(self.nx).wrapping_add(i as usize);
+        Some(&mut self.voxels[at])
     }
 
     #[inline(always)]
     fn block(&mut self, b: [i64; 3]) -> Option<Block<'_, V>> {
         let (nx, ny) = (self.nx as i64, self.ny as i64);
-        let inner = b[0] >= 0 && b[1] >= 0 && b[0] + 1 < nx && b[1] + 1 < ny && b[2] >= self.z0 && b[2] + 1 < self.z1;
+        let inner = b[0] >= 0 && b[1] >= 0 && b[0] < nx - 1 && b[1] < ny - 1 && b[2] >= self.z0 && b[2] < self.z1 - 1;
         inner.then(|| Block {
             at: ((b[2] - self.z0) as usize * self.ny + b[1] as usize) * self.nx + b[0] as usize,
             row: self.nx,

@@ -49,7 +49,9 @@ fn cell<S: VoxelStore>(store: &mut S, b: [i64; 3], mut put: impl FnMut(&mut S::V
         return;
     }
     for c in 0..8 {
-        if let Some(v) = store.voxel([b[0] + (c & 1) as i64, b[1] + ((c >> 1) & 1) as i64, b[2] + ((c >> 2) & 1) as i64]) {
+        let corner =
+            [b[0].wrapping_add((c & 1) as i64), b[1].wrapping_add(((c >> 1) & 1) as i64), b[2].wrapping_add(((c >> 2) & 1) as i64)];
+        if let Some(v) = store.voxel(corner) {
             put(v, c);
         }
     }
@@ -165,8 +167,9 @@ fn divide(x: u32, d: u32) -> u32 {
 fn running_mean(voxel: &mut NearestVoxel, v: u8) {
     let (m, c) = (voxel[0] as u32, voxel[1] as u32);
     if c < 255 {
-        voxel[0] = divide(v as u32 + m * c, c + 1) as u8;
-        voxel[1] += 1;
+        // At most 255 + 255 * 254: no overflow to check in the hottest loop.
+        voxel[0] = divide((v as u32).wrapping_add(m.wrapping_mul(c)), c + 1) as u8;
+        voxel[1] = voxel[1].wrapping_add(1);
     } else {
         voxel[0] = (v as f64 * (1.0 / 256.0) + m as f64 * (255.0 / 256.0)) as u8;
     }
@@ -196,7 +199,9 @@ pub fn paste_nearest(
     for (y, xa, xb) in runs_in(clip, rows, zl, zh, margin) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
-        let fs = [fo[0] + y as i64 * fdy[0], fo[1] + y as i64 * fdy[1], fo[2] + y as i64 * fdy[2]];
+        // Positions far outside any grid (a wild matrix) wrap to indices the store refuses, as
+        // C's arithmetic would; only in range does arithmetic place a pixel.
+        let fs: [i64; 3] = std::array::from_fn(|a| fo[a].wrapping_add((y as i64).wrapping_mul(fdy[a])));
         let mut put = |x: usize, i: [i64; 3]| {
             if (row[x] as u16) < clip.min_value {
                 return;
@@ -216,15 +221,15 @@ pub fn paste_nearest(
         };
         match positions {
             Positions::Fixed14 => {
-                let mut p = [fs[0] + xa as i64 * fdx[0], fs[1] + xa as i64 * fdx[1], fs[2] + xa as i64 * fdx[2]];
+                let mut p: [i64; 3] = std::array::from_fn(|a| fs[a].wrapping_add((xa as i64).wrapping_mul(fdx[a])));
                 for x in xa..=xb {
-                    put(x, p.map(|q| (q + 8192) >> 14));
-                    p = [p[0] + fdx[0], p[1] + fdx[1], p[2] + fdx[2]];
+                    put(x, p.map(|q| q.wrapping_add(8192) >> 14));
+                    p = std::array::from_fn(|a| p[a].wrapping_add(fdx[a]));
                 }
             }
             Positions::Double => {
                 // Rounding half up by truncation of a shifted positive number (indices > -4096).
-                let r = |v: f64| (v + 4096.5) as i64 - 4096;
+                let r = |v: f64| ((v + 4096.5) as i64).wrapping_sub(4096);
                 for x in xa..=xb {
                     let xf = x as f64;
                     put(x, [r(s[0] + xf * rows.dx[0]), r(s[1] + xf * rows.dx[1]), r(s[2] + xf * rows.dx[2])]);
@@ -243,7 +248,7 @@ pub const LOWEST_INDEX: i64 = -4096;
 #[inline(always)]
 fn trilinear(p: [f64; 3]) -> ([i64; 3], [f32; 8]) {
     // Truncation of a shifted positive number is the floor.
-    let b = p.map(|v| (v + 4096.0) as i64 - 4096);
+    let b = p.map(|v| ((v + 4096.0) as i64).wrapping_sub(4096));
     let f: [f32; 3] = std::array::from_fn(|a| (p[a] - b[a] as f64) as f32);
     let xy = [(1.0 - f[0]) * (1.0 - f[1]), f[0] * (1.0 - f[1]), (1.0 - f[0]) * f[1], f[0] * f[1]];
     let w = std::array::from_fn(|c| xy[c & 3] * if c < 4 { 1.0 - f[2] } else { f[2] });

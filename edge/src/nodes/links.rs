@@ -54,6 +54,8 @@ pub struct LinksReport {
     /// not hold.
     pub images_unsendable: u64,
     pub serial_poses_sent: u64,
+    /// Poses not sent because a write to the holder timed out (it was not reading).
+    pub serial_write_timeouts: u64,
     pub serial_damaged_frames: u64,
     pub holder_events: u64,
     pub us_missed: u64,
@@ -143,9 +145,18 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
                 was_valid = Some(valid);
             }
             if let Some(link) = &mut serial {
-                link.send_pose(&ImagePose::new(p.device_sequence as u32, p.capture_ns, pose.as_ref()))
-                    .map_err(|e| NodeError::Setup(e.to_string()))?;
-                report.serial_poses_sent += 1;
+                match link.send_pose(&ImagePose::new(p.device_sequence as u32, p.capture_ns, pose.as_ref())) {
+                    Ok(()) => report.serial_poses_sent += 1,
+                    // The holder not reading for a while costs the poses that did not fit (the
+                    // next frame's delimiter resynchronises it), not the node.
+                    Err(e) if e.is_write_timeout() => {
+                        if report.serial_write_timeouts == 0 {
+                            tracing::warn!("{e}; poses are dropped (and counted) while the holder does not read");
+                        }
+                        report.serial_write_timeouts += 1;
+                    }
+                    Err(e) => return Err(NodeError::Setup(e.to_string())),
+                }
             }
             poses.insert(p.capture_ns, p);
         }

@@ -20,6 +20,14 @@ pub enum LinkError {
     Io { port: String, source: std::io::Error },
 }
 
+impl LinkError {
+    /// A write that did not finish within the port's time-out (the other end is not reading):
+    /// the frame is lost, the link is not.
+    pub fn is_write_timeout(&self) -> bool {
+        matches!(self, LinkError::Io { source, .. } if matches!(source.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock))
+    }
+}
+
 /// Opens `path` at `baud`, 8N1, with reads that return after `timeout` when no byte comes.
 pub fn open_port(path: &Path, baud: u32, timeout: Duration) -> Result<Box<dyn serialport::SerialPort>, LinkError> {
     serialport::new(path.to_string_lossy(), baud)
