@@ -17,12 +17,18 @@
 //! the recorder, which passes it through), and fixed-size pose samples (`sonotrack/view_pose/..`,
 //! `sonotrack/probe_pose`, `sonotrack/image_pose`) through [`SamplePublisher`] and
 //! [`SampleSubscriber`].
+//!
+//! Nodes start together and open (or create) the same services at once. They do it one at a
+//! time, under a file lock: then a service found still "in creation" is one whose creator died
+//! half-way (SIGKILL, power), which iceoryx2 would refuse forever (`HangsInCreation`), and it is
+//! removed and made again instead of keeping every later node from starting.
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::messaging_pattern::MessagingPattern;
 
 /// Pixel formats a frame can carry (V4L2 fourcc codes).
 pub const FORMAT_GREY: u32 = u32::from_le_bytes(*b"GREY");
@@ -167,15 +173,108 @@ fn err(stream: Stream, e: impl std::fmt::Debug) -> BusError {
     BusError::Service { service: stream.service_name(), what: format!("{e:?}") }
 }
 
+/// Held while a node opens or creates a service: the bus's services are made one at a time.
+/// The kernel drops the lock when its holder dies, so a killed node never holds it.
+struct CreationLock(#[allow(dead_code)] std::fs::File);
+
+/// Where the lock lives: the temp directory, machine-wide like iceoryx2's own files (/tmp/iceoryx2).
+fn creation_lock_path() -> std::path::PathBuf {
+    std::env::temp_dir().join("sonotrack-bus.lock")
+}
+
+fn creation_lock(service: &'static str) -> Result<CreationLock, BusError> {
+    use std::os::fd::AsRawFd;
+    let path = creation_lock_path();
+    let failed = |what: String| BusError::Service { service, what };
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| failed(format!("creation lock {}: {e}", path.display())))?;
+    // Creating a service takes microseconds: a lock held for seconds is a holder that hangs.
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        // SAFETY: flock on a descriptor this function owns.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+            return Ok(CreationLock(file));
+        }
+        if std::time::Instant::now() > until {
+            return Err(failed(format!("creation lock {}: held by another process for 10 s", path.display())));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+/// `open_or_create` under the creation lock; a service left half-made by a dead creator
+/// (`stuck`) is removed and made again.
+fn open_or_create<T, E: std::fmt::Debug>(
+    node: &Node<ipc::Service>,
+    service: &'static str,
+    pattern: iceoryx2::service::messaging_pattern::MessagingPattern,
+    stuck: impl Fn(&E) -> bool,
+    mut open: impl FnMut() -> Result<T, E>,
+) -> Result<T, BusError> {
+    let failed = |what: String| BusError::Service { service, what };
+    let _lock = creation_lock(service)?;
+    match open() {
+        Err(e) if stuck(&e) => {
+            tracing::warn!(
+                "iceoryx2 service {service} ({pattern:?}) was left half-made by a process that died: removing it and making it again"
+            );
+            let name: ServiceName = service.try_into().map_err(|x| failed(format!("{x:?}")))?;
+            // SAFETY: under the creation lock nobody is making this service, and a service stuck
+            // in creation cannot be opened, so no process uses it.
+            unsafe { node.force_remove_service(&name, pattern) }.map_err(|x| failed(format!("removing the half-made service: {x:?}")))?;
+            // iceoryx2 0.10 removes nothing when the static config was never finalized, which is
+            // the half-made case: that file goes by hand.
+            remove_half_made_config(node, service, pattern).map_err(|x| failed(format!("removing the half-made service: {x}")))?;
+            open().map_err(|x| failed(format!("{x:?}")))
+        }
+        r => r.map_err(|x| failed(format!("{x:?}"))),
+    }
+}
+
+/// Removes the static config files of `service` (of `pattern`) that iceoryx2 left
+/// unfinalized (still writable by their owner: the creator died before making them read-only).
+/// Returns how many.
+fn remove_half_made_config(
+    node: &Node<ipc::Service>,
+    service: &str,
+    pattern: iceoryx2::service::messaging_pattern::MessagingPattern,
+) -> std::io::Result<usize> {
+    use std::os::unix::fs::PermissionsExt;
+    let global = &node.config().global;
+    let dir = std::path::PathBuf::from(global.service_dir().to_string());
+    let suffix = global.service.static_config_storage_suffix.to_string();
+    let (name_line, pattern_table) = (format!("service_name = \"{service}\""), format!("[messaging_pattern.{pattern:?}]"));
+    let mut removed = 0;
+    for entry in std::fs::read_dir(&dir)? {
+        let path = entry?.path();
+        if !path.to_string_lossy().ends_with(&suffix) || std::fs::metadata(&path)?.permissions().mode() & 0o200 == 0 {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        if text.lines().any(|l| l == name_line) && text.lines().any(|l| l == pattern_table) {
+            std::fs::remove_file(&path)?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 /// A service's companion event service (same name): publishers notify it after each send.
 fn open_event(node: &Node<ipc::Service>, service: &'static str, qos: &BusQos) -> Result<EventService, BusError> {
+    use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
     let name: ServiceName = service.try_into().map_err(|x| event_err(service, &x))?;
-    node.service_builder(&name)
-        .event()
-        .max_notifiers(2)
-        .max_listeners(qos.max_subscribers + 2)
-        .open_or_create()
-        .map_err(|x| event_err(service, &x))
+    let stuck = |e: &EventOpenOrCreateError| matches!(e, EventOpenOrCreateError::EventOpenError(EventOpenError::HangsInCreation));
+    open_or_create(node, service, MessagingPattern::Event, stuck, || {
+        node.service_builder(&name).event().max_notifiers(2).max_listeners(qos.max_subscribers + 2).open_or_create()
+    })
+    .map_err(|e| match e {
+        BusError::Service { service, what } => BusError::Service { service, what: format!("event: {what}") },
+        e => e,
+    })
 }
 
 type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
@@ -227,19 +326,26 @@ impl Wakeup {
 
 type FrameService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], FrameHeader>;
 
+/// A publish-subscribe service left half-made by a dead creator.
+fn stuck_pub_sub(e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError) -> bool {
+    use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
+    matches!(e, PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::HangsInCreation))
+}
+
 fn open_service(node: &Node<ipc::Service>, stream: Stream, qos: &BusQos) -> Result<FrameService, BusError> {
     let name: ServiceName = stream.service_name().try_into().map_err(|e| err(stream, e))?;
-    node.service_builder(&name)
-        .publish_subscribe::<[u8]>()
-        .user_header::<FrameHeader>()
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(qos.subscriber_buffer)
-        .subscriber_max_borrowed_samples(qos.borrowed(stream))
-        .history_size(0)
-        .max_subscribers(qos.max_subscribers)
-        .max_publishers(1)
-        .open_or_create()
-        .map_err(|e| err(stream, e))
+    open_or_create(node, stream.service_name(), MessagingPattern::PublishSubscribe, stuck_pub_sub, || {
+        node.service_builder(&name)
+            .publish_subscribe::<[u8]>()
+            .user_header::<FrameHeader>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(qos.subscriber_buffer)
+            .subscriber_max_borrowed_samples(qos.borrowed(stream))
+            .history_size(0)
+            .max_subscribers(qos.max_subscribers)
+            .max_publishers(1)
+            .open_or_create()
+    })
 }
 
 /// The one source of a stream.
@@ -624,18 +730,18 @@ fn open_sample_service<T: std::fmt::Debug + ZeroCopySend>(
     service: &'static str,
     qos: &BusQos,
 ) -> Result<SampleService<T>, BusError> {
-    let e = |x: &dyn std::fmt::Debug| BusError::Service { service, what: format!("{x:?}") };
-    let name: ServiceName = service.try_into().map_err(|x| e(&x))?;
-    node.service_builder(&name)
-        .publish_subscribe::<T>()
-        .enable_safe_overflow(true)
-        // Poses are small: a consumer may fall a second behind before it loses one.
-        .subscriber_max_buffer_size(qos.subscriber_buffer * 8)
-        .history_size(0)
-        .max_subscribers(qos.max_subscribers)
-        .max_publishers(1)
-        .open_or_create()
-        .map_err(|x| e(&x))
+    let name: ServiceName = service.try_into().map_err(|x| BusError::Service { service, what: format!("{x:?}") })?;
+    open_or_create(node, service, MessagingPattern::PublishSubscribe, stuck_pub_sub, || {
+        node.service_builder(&name)
+            .publish_subscribe::<T>()
+            .enable_safe_overflow(true)
+            // Poses are small: a consumer may fall a second behind before it loses one.
+            .subscriber_max_buffer_size(qos.subscriber_buffer * 8)
+            .history_size(0)
+            .max_subscribers(qos.max_subscribers)
+            .max_publishers(1)
+            .open_or_create()
+    })
 }
 
 /// Publishes fixed-size samples (poses) on one service.
@@ -688,5 +794,48 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> SampleSubscriber<T> {
             Ok(s) => Ok(s.map(|s| *s.payload())),
             Err(x) => Err(BusError::Service { service: self.service_name, what: format!("{x:?}") }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The static config files of `service` as iceoryx2 wrote them.
+    fn static_configs(node: &Node<ipc::Service>, service: &str) -> Vec<(std::path::PathBuf, String)> {
+        let dir = std::path::PathBuf::from(node.config().global.service_dir().to_string());
+        let line = format!("service_name = \"{service}\"");
+        std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .filter_map(|e| Some((e.path(), std::fs::read_to_string(e.path()).ok()?)))
+            .filter(|(_, text)| text.lines().any(|l| l == line))
+            .collect()
+    }
+
+    #[test]
+    fn a_service_left_half_made_by_a_dead_creator_is_made_again() {
+        use std::os::unix::fs::PermissionsExt;
+        const SERVICE: &str = "sonotrack/test/half_made";
+        let node = node("sonotrack-test-half-made").unwrap();
+        let qos = BusQos::default();
+        // A service exactly as iceoryx2 leaves it when its creator dies between writing the
+        // static config and finalizing it (read-only): the same file, still writable.
+        let made = open_event(&node, SERVICE, &qos).unwrap();
+        let [(path, text)] = static_configs(&node, SERVICE).try_into().unwrap();
+        drop(made);
+        assert!(!path.exists(), "the last user's drop removes the service");
+        std::fs::write(&path, text).unwrap();
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
+
+        let again = open_event(&node, SERVICE, &qos).expect("made again");
+        let [(remade, _)] = static_configs(&node, SERVICE).try_into().unwrap();
+        assert_eq!(std::fs::metadata(&remade).unwrap().permissions().mode() & 0o777, 0o400, "finalized");
+        // It works: a notifier reaches a listener.
+        let listener = again.listener_builder().create().unwrap();
+        again.notifier_builder().create().unwrap().notify().unwrap();
+        let mut heard = 0;
+        listener.try_wait(|_| heard += 1).unwrap();
+        assert_eq!(heard, 1);
     }
 }

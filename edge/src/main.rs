@@ -357,15 +357,7 @@ impl DetectorKind {
 }
 
 fn main() -> ExitCode {
-    // Warnings (a damaged recording read up to its damage, ...) show unless RUST_LOG says otherwise.
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::builder()
-                .with_default_directive(tracing_subscriber::filter::LevelFilter::WARN.into())
-                .from_env_lossy(),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    sonotrack_shared::logging::init();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Inspect { session } => offline::inspect(session),

@@ -33,6 +33,9 @@ pub struct ReplaySummary {
     /// Frames that could not be decoded, skipped (left, right, US).
     pub undecodable: [u64; 3],
     pub seconds: f64,
+    /// Subscriptions to the frame streams when publishing began: fewer than were waited for
+    /// means a reader was late and missed the start.
+    pub subscribers: usize,
 }
 
 /// Sleeps until a recorded instant is due at the replay speed (`None`: never sleeps).
@@ -124,7 +127,7 @@ pub fn replay(
     while subscribed(&publishers, &mjpeg) < subscribers && waiting.elapsed() < wait {
         std::thread::sleep(Duration::from_millis(5));
     }
-    let mut summary = ReplaySummary::default();
+    let mut summary = ReplaySummary { subscribers: subscribed(&publishers, &mjpeg), ..Default::default() };
     let mut pace = Pace::new(speed);
     for f in &frames {
         pace.wait_for(f.log_time);

@@ -9,6 +9,7 @@ use sonotrack_hil_tests::session::simulate;
 
 #[test]
 fn inspect_reports_topics_drops_and_damage() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm("inspect_reports_topics_drops_and_damage", std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-edge-inspect-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("linear.mcap");
@@ -56,6 +57,19 @@ fn inspect_reports_topics_drops_and_damage() {
     let checked = String::from_utf8_lossy(&check.stdout);
     assert!(check.status.success(), "{checked}");
     assert!(checked.contains(&format!("{} messages", intact.messages.len())), "{checked}");
+    // Nothing to recover from garbage or a missing file, or into the input itself: named errors.
+    let garbage = dir.join("garbage.mcap");
+    std::fs::write(&garbage, b"not a recording at all").unwrap();
+    for (from, to, what) in [
+        (&garbage, dir.join("g.mcap"), "garbage.mcap"),
+        (&dir.join("missing.mcap"), dir.join("m.mcap"), "missing.mcap"),
+        (&cut, cut.clone(), "another file"),
+    ] {
+        let out = Command::new(bin).arg("recover").arg(from).arg(&to).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(what), "{what}: {err}");
+    }
+    assert!(!dir.join("g.mcap").exists(), "no file written from garbage");
     // `process` takes the cut recording up to its damage, with a warning naming the offset.
     let out = Command::new(bin).arg("process").arg(&cut).arg("--out").arg(dir.join("cut_tracked.mcap")).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);

@@ -4,22 +4,36 @@
 //! pose it publishes equals the one `process --refine` wrote for that frame.
 
 use std::collections::HashMap;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
+use sonotrack_hil_tests::watchdog::{self, Watchdog};
 use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
 use sonotrack_shared::session::{topics, Session};
 
-fn spawn(bin: &str, args: &[&str], calibration: &Path) -> Child {
-    Command::new(bin).args(args).arg("--calibration").arg(calibration).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+/// A node with its stderr in `DIR/NAME.log` (shown if the test's watchdog ends it), stdout piped.
+fn spawn(bin: &str, args: &[&str], calibration: &Path, log: &Path, watchdog: &Watchdog) -> Child {
+    watchdog.show_on_expiry(log);
+    let stderr = std::fs::File::create(log).unwrap();
+    Command::new(bin).args(args).arg("--calibration").arg(calibration).stdout(Stdio::piped()).stderr(stderr).spawn().unwrap()
+}
+
+/// Waits for `line` in a node's log, for up to a minute.
+fn wait_for_line(log: &Path, line: &str) {
+    let until = Instant::now() + Duration::from_secs(60);
+    while !std::fs::read_to_string(log).unwrap_or_default().lines().any(|l| l.starts_with(line)) {
+        assert!(Instant::now() < until, "no {line:?} in {}", log.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 #[test]
 fn refine_node_gives_the_poses_process_refine_gives() {
+    let watchdog = watchdog::arm("refine_node_gives_the_poses_process_refine_gives", Duration::from_secs(300)).kills_on_failure();
     let dir = std::env::temp_dir().join(format!("sonotrack-refine-node-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (input, refined) = (dir.join("c.mcap"), dir.join("c_refined.mcap"));
@@ -29,32 +43,28 @@ fn refine_node_gives_the_poses_process_refine_gives() {
     let out = Command::new(bin).arg("process").arg(&input).arg("--out").arg(&refined).arg("--refine").arg(&models).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 
+    let log = |name: &str| dir.join(format!("{name}.log"));
     let mut trackers: Vec<Child> = ["left", "right"]
         .iter()
         .map(|cam| {
-            let mut child = spawn(bin, &["tracker", "--camera", cam], &input);
-            let mut err = BufReader::new(child.stderr.take().unwrap());
-            let mut line = String::new();
-            while !line.starts_with("listening") {
-                line.clear();
-                assert!(err.read_line(&mut line).unwrap() > 0, "tracker {cam} ended before listening");
-            }
-            std::thread::spawn(move || std::io::copy(&mut err, &mut std::io::sink()));
+            let child = spawn(bin, &["tracker", "--camera", cam], &input, &log(cam), &watchdog);
+            wait_for_line(&log(cam), "listening");
             child
         })
         .collect();
-    let fuser = spawn(bin, &["fuser"], &input);
+    let fuser = spawn(bin, &["fuser"], &input, &log("fuser"), &watchdog);
     let models_arg = models.display().to_string();
-    let refine = spawn(bin, &["refine", "--json", "--models", &models_arg], &input);
+    let refine = spawn(bin, &["refine", "--json", "--models", &models_arg], &input, &log("refine"), &watchdog);
     let replay = Command::new(bin).arg("replay").arg(&input).args(["--wait-subscribers", "4", "--speed", "1.0"]).output().unwrap();
-    assert!(replay.status.success(), "{}", String::from_utf8_lossy(&replay.stderr));
+    let said = String::from_utf8_lossy(&replay.stderr);
+    assert!(replay.status.success() && !said.contains("missed the start"), "{said}");
     let refine = refine.wait_with_output().unwrap();
-    let report = String::from_utf8_lossy(&refine.stderr);
+    let report = std::fs::read_to_string(log("refine")).unwrap();
     assert!(refine.status.success(), "{report}");
     for c in trackers.iter_mut() {
         assert!(c.wait().unwrap().success());
     }
-    assert!(fuser.wait_with_output().unwrap().status.success());
+    assert!(fuser.wait_with_output().unwrap().status.success(), "{}", std::fs::read_to_string(log("fuser")).unwrap());
     println!("{report}");
     let r: serde_json::Value = serde_json::from_str(report.lines().last().unwrap()).unwrap();
     assert_eq!(r["us_missed"], 0, "{report}");

@@ -143,6 +143,11 @@ fn holder_poses(
 #[test]
 fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "run_replay_gives_process_poses_records_the_session_and_serves_pyigtl",
+        std::time::Duration::from_secs(300),
+    )
+    .kills_on_failure();
     let dir = temp_dir("same");
     let (input, tracked, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::Zigzag, 21, 3.0), &[]);
 
@@ -224,6 +229,11 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
 #[test]
 fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops",
+        std::time::Duration::from_secs(300),
+    )
+    .kills_on_failure();
     let dir = temp_dir("kill");
     let (input, rec) = (dir.join("c.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::C, 22, 6.0), &input, None).unwrap();
@@ -280,6 +290,8 @@ fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops()
 #[test]
 fn run_names_what_it_cannot_start() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog =
+        sonotrack_hil_tests::watchdog::arm("run_names_what_it_cannot_start", std::time::Duration::from_secs(300)).kills_on_failure();
     let out = Command::new(bin()).args(["run"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("--replay"), "{err}");
@@ -304,6 +316,11 @@ fn run_names_what_it_cannot_start() {
 
 #[test]
 fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording",
+        std::time::Duration::from_secs(300),
+    )
+    .kills_on_failure();
     use serialport::SerialPort;
     use sonotrack_shared::wire::{encode, EventKind, HolderEvent, Message};
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
@@ -355,6 +372,11 @@ fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recor
 #[test]
 fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "sigterm_stops_every_node_and_the_recording_is_closed_whole",
+        std::time::Duration::from_secs(300),
+    )
+    .kills_on_failure();
     let dir = temp_dir("term");
     let (input, rec) = (dir.join("b.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::Backforth, 24, 3.0), &input, None).unwrap();
@@ -383,6 +405,11 @@ fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
 #[test]
 fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "run_with_the_refinement_sends_the_poses_process_refine_gives",
+        std::time::Duration::from_secs(300),
+    )
+    .kills_on_failure();
     let dir = temp_dir("refine");
     let models = std::env::current_dir().unwrap().join("../models").display().to_string();
     let (input, refined, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::C, 47, 3.0), &["--refine", &models]);
@@ -423,6 +450,11 @@ fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
 #[test]
 fn a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behind() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behind",
+        std::time::Duration::from_secs(300),
+    )
+    .kills_on_failure();
     let dir = temp_dir("gone");
     let (input, rec) = (dir.join("c.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::C, 23, 8.0), &input, None).unwrap();

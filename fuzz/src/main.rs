@@ -196,15 +196,7 @@ impl Outcome {
 }
 
 fn main() -> ExitCode {
-    // Warnings show unless RUST_LOG says otherwise.
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::builder()
-                .with_default_directive(tracing_subscriber::filter::LevelFilter::WARN.into())
-                .from_env_lossy(),
-        )
-        .init();
+    sonotrack_shared::logging::init();
     match Cli::parse().command {
         Cmd::List => {
             for t in targets::ALL {

@@ -282,8 +282,10 @@ fn plus_sequence_seeds(root: &Path) -> Vec<Vec<u8>> {
     vec![plain, [flipped.into_bytes(), pixels].concat()]
 }
 
-fn plus_sequence(input: &[u8], scratch: &Scratch) {
-    let p = scratch.file("sequence.igs.mha", input);
+/// A PLUS sequence read from `name` (its extension chooses the container): every frame whole,
+/// or an error naming the file.
+fn tracked_sequence(input: &[u8], scratch: &Scratch, name: &str) {
+    let p = scratch.file(name, input);
     match sonotrack_host::plus::TrackedSequence::read(&p) {
         Ok(seq) => {
             for k in 0..seq.frames.len() {
@@ -292,6 +294,10 @@ fn plus_sequence(input: &[u8], scratch: &Scratch) {
         }
         Err(e) => assert_names(&e, &p),
     }
+}
+
+fn plus_sequence(input: &[u8], scratch: &Scratch) {
+    tracked_sequence(input, scratch, "sequence.igs.mha")
 }
 
 fn plus_nrrd_seeds(_: &Path) -> Vec<Vec<u8>> {
@@ -311,15 +317,7 @@ fn plus_nrrd_seeds(_: &Path) -> Vec<Vec<u8>> {
 }
 
 fn plus_nrrd(input: &[u8], scratch: &Scratch) {
-    let p = scratch.file("sequence.seq.nrrd", input);
-    match sonotrack_host::plus::TrackedSequence::read(&p) {
-        Ok(seq) => {
-            for k in 0..seq.frames.len() {
-                assert_eq!(seq.frame_pixels(k).len(), seq.width * seq.height);
-            }
-        }
-        Err(e) => assert_names(&e, &p),
-    }
+    tracked_sequence(input, scratch, "sequence.seq.nrrd")
 }
 
 fn plus_config_seeds(root: &Path) -> Vec<Vec<u8>> {

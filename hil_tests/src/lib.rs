@@ -15,7 +15,8 @@
 //! - [`sweeps`]: the calibration sweeps (board views, a bead scan) and a holder built to tolerance;
 //! - [`holder`]: a holder calibrated once from its own simulated calibration recordings;
 //! - [`checks`]: measurements of the renders that do not reuse the renderer's own code;
-//! - [`bench`]: benchmark-set files (`hil_tests/bench/v1.toml`).
+//! - [`bench`]: benchmark-set files (`hil_tests/bench/v1.toml`);
+//! - [`watchdog`]: a time limit for tests that drive other processes.
 
 pub mod bench;
 pub mod camera;
@@ -32,6 +33,7 @@ pub mod session;
 pub mod sweeps;
 pub mod tags;
 pub mod ultrasound;
+pub mod watchdog;
 
 /// Nanoseconds per second, for readability of time arithmetic.
 pub const NS: i64 = 1_000_000_000;

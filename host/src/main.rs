@@ -221,7 +221,7 @@ fn live(
         let frame =
             sonotrack_host::compound::Frame { pixels: &image.pixels, width: image.width, height: image.height, t_reference_pixel: t };
         if let Err(e) = volume.add(&frame) {
-            bar.println(format!("an IMAGE ({}x{}) not compounded: {e}", image.width, image.height));
+            say(&bar, format!("an IMAGE ({}x{}) not compounded: {e}", image.width, image.height));
         }
         lags_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
         bar.set_message(format!("{} frames, {:.0} MiB", volume.frames, volume.bytes() as f64 / 1048576.0));
@@ -231,7 +231,7 @@ fn live(
         if snap.swap(false, Ordering::Relaxed) {
             let p = out.join(format!("snapshot-{snapshots:03}.nrrd"));
             if write(&p, &volume)? {
-                bar.println(format!("snapshot {} ({} frames)", p.display(), volume.frames));
+                say(&bar, format!("snapshot {} ({} frames)", p.display(), volume.frames));
                 snapshots += 1;
             }
         }
@@ -254,12 +254,12 @@ fn live(
             // The volume so far is still written: nothing compounded is lost with the stream.
             Ok(Incoming::Ended(why)) => {
                 if let Some(e) = why {
-                    bar.println(format!("{connect}: {e}; the stream ended there"));
+                    say(&bar, format!("{connect}: {e}; the stream ended there"));
                 }
                 break;
             }
             Ok(Incoming::SerialFailed(e)) => {
-                bar.println(format!("{e}; frames are no longer placed"));
+                say(&bar, format!("{e}; frames are no longer placed"));
                 continue;
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
@@ -269,7 +269,7 @@ fn live(
             Ok(m) => m,
             Err(e) => {
                 skipped += 1;
-                bar.println(format!("{connect}: {e}; message skipped"));
+                say(&bar, format!("{connect}: {e}; message skipped"));
                 continue;
             }
         };
@@ -286,7 +286,7 @@ fn live(
             Ok(i) => i,
             Err(e) => {
                 skipped += 1;
-                bar.println(format!("{connect}: IMAGE {}: {e}; skipped", m.device));
+                say(&bar, format!("{connect}: IMAGE {}: {e}; skipped", m.device));
                 continue;
             }
         };
@@ -635,15 +635,7 @@ fn trajectory(session: &std::path::Path, reference: &str, estimate: &str, tau_mm
 }
 
 fn main() -> ExitCode {
-    // Warnings (a damaged recording read up to its damage, ...) show unless RUST_LOG says otherwise.
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::builder()
-                .with_default_directive(tracing_subscriber::filter::LevelFilter::WARN.into())
-                .from_env_lossy(),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    sonotrack_shared::logging::init();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
@@ -663,5 +655,15 @@ fn main() -> ExitCode {
             eprintln!("sonotrack-host: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A line for the user above the progress spinner; on stderr as it is when the spinner is hidden
+/// (stderr not a terminal: a log, journald, a pipe), where indicatif would drop it.
+fn say(bar: &indicatif::ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
     }
 }

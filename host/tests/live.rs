@@ -55,6 +55,8 @@ fn start_live(name: &str, config: SimConfig, args: &[&str]) -> Live {
 
 #[test]
 fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
+    let _watchdog =
+        sonotrack_hil_tests::watchdog::arm("live_compounds_a_30_fps_stream_with_snapshots_on_request", std::time::Duration::from_secs(300));
     let Live { dir, out, sf, spacing, mut client, mut socket } = start_live("stream", SimConfig::new(Pattern::C, 7, 3.0), &[]);
     assert!(sf.pixels.len() > 80);
     let begun = Instant::now();
@@ -117,6 +119,10 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
 
 #[test]
 fn live_can_place_frames_by_their_image_to_reference_transform() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "live_can_place_frames_by_their_image_to_reference_transform",
+        std::time::Duration::from_secs(300),
+    );
     let Live { dir, out, sf, spacing, client, mut socket } =
         start_live("transform", SimConfig::new(Pattern::Linear, 9, 2.0), &["--placement", "transform"]);
     let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
@@ -154,6 +160,8 @@ fn live_can_place_frames_by_their_image_to_reference_transform() {
 
 #[test]
 fn live_can_place_frames_by_the_serial_pose_link() {
+    let _watchdog =
+        sonotrack_hil_tests::watchdog::arm("live_can_place_frames_by_the_serial_pose_link", std::time::Duration::from_secs(300));
     use serialport::SerialPort;
     use sonotrack_shared::wire::{encode, ImagePose, Message};
     // The holder's end of the serial link is a real pseudo-terminal; `live` opens the other end
@@ -224,6 +232,7 @@ fn live_can_place_frames_by_the_serial_pose_link() {
 
 #[test]
 fn live_names_a_serial_placement_it_cannot_take() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm("live_names_a_serial_placement_it_cannot_take", std::time::Duration::from_secs(300));
     let bin = env!("CARGO_BIN_EXE_sonotrack-host");
     let out = std::env::temp_dir().join(format!("sonotrack-live-bad-{}", std::process::id()));
     let run = |args: &[&str]| {
@@ -238,4 +247,50 @@ fn live_names_a_serial_placement_it_cannot_take() {
     let e = run(&["--placement", "serial", "--serial", "/dev/sonotrack-no-such-port"]);
     assert!(e.contains("serial port /dev/sonotrack-no-such-port"), "{e}");
     std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_volume() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(
+        "a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_volume",
+        std::time::Duration::from_secs(300),
+    );
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-claims-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let peer = listener.local_addr().unwrap().to_string();
+    let mut client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &peer, "--spacing", "0.5", "--out"])
+        .arg(dir.join("live"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (mut socket, _) = listener.accept().unwrap();
+    let pixels = vec![120u8; 32 * 24];
+    let frame = igtl::ImageFrame { width: 32, height: 24, pixels: &pixels, spacing_mm: [0.2, 0.2] };
+    for k in 0..3 {
+        let pose = nalgebra::Isometry3::translation(0.0, 0.0, k as f64);
+        socket.write_all(&igtl::image("Image_Reference", k * 33_333_333, k as u32, &frame, &pose)).unwrap();
+    }
+    // A header claiming a 1 TiB body, the socket left open: the client reads no further.
+    let mut header = igtl::image("Image_Reference", 0, 9, &frame, &nalgebra::Isometry3::identity())[..igtl::HEADER_SIZE].to_vec();
+    header[42..50].copy_from_slice(&(1u64 << 40).to_be_bytes());
+    socket.write_all(&header).unwrap();
+    let waited = Instant::now();
+    let status = loop {
+        if let Some(s) = client.try_wait().unwrap() {
+            break s;
+        }
+        assert!(waited.elapsed() < Duration::from_secs(20), "live still waits for the body its peer claimed");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let out = client.wait_with_output().unwrap();
+    let (printed, said) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(status.success(), "{said}");
+    assert!(said.contains(&peer) && said.contains("1099511627776"), "the peer and its claim are named: {said}");
+    assert!(printed.contains("3 frames compounded"), "{printed}");
+    assert!(dir.join("live/volume.nrrd").exists(), "the volume so far is written");
+    drop(socket);
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -25,6 +25,8 @@ pub mod calibration;
 #[cfg(feature = "std")]
 pub mod igtl;
 #[cfg(feature = "std")]
+pub mod logging;
+#[cfg(feature = "std")]
 pub mod metrics;
 #[cfg(feature = "std")]
 pub mod session;

@@ -103,6 +103,9 @@ pub(crate) fn recover(input: &Path, output: &Path) -> Result<bool, String> {
     }
     let report = Session::open_recovering(input).map_err(|e| e.to_string())?;
     let s = &report.session;
+    if let (Some(e), true) = (&report.damage, s.messages.is_empty() && s.attachments.is_empty()) {
+        return Err(format!("nothing to recover: {e}"));
+    }
     let mut w = sonotrack_shared::session::SessionWriter::create(output).map_err(|e| e.to_string())?;
     for a in &s.attachments {
         w.attach(&a.name, &a.media_type, &a.data, 0).map_err(|e| e.to_string())?;

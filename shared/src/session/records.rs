@@ -155,3 +155,74 @@ pub fn parse(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
         _ => Record::Other,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn string(s: &str) -> Vec<u8> {
+        [(s.len() as u32).to_le_bytes().to_vec(), s.as_bytes().to_vec()].concat()
+    }
+
+    fn channel_body() -> Vec<u8> {
+        let map = [string("offered_qos_profiles"), string("- history: 3")].concat();
+        [
+            3u16.to_le_bytes().to_vec(),
+            1u16.to_le_bytes().to_vec(),
+            string("/us/image_raw"),
+            string("cdr"),
+            (map.len() as u32).to_le_bytes().to_vec(),
+            map,
+        ]
+        .concat()
+    }
+
+    fn attachment_body(crc_ok: bool) -> Vec<u8> {
+        let mut b =
+            [vec![0u8; 16], string("calibration.toml"), string("application/toml"), 5u64.to_le_bytes().to_vec(), b"[a]\nb".to_vec()]
+                .concat();
+        let crc = if crc_ok { crc32fast::hash(&b) } else { 1 };
+        b.extend(crc.to_le_bytes());
+        b
+    }
+
+    #[test]
+    fn records_read_back_and_every_truncation_is_an_error_naming_the_field() {
+        let Record::Channel(c) = parse(0x04, &channel_body()).unwrap() else { panic!("a channel") };
+        assert_eq!(
+            (c.id, c.schema_id, c.topic.as_str(), c.metadata["offered_qos_profiles"].as_str()),
+            (3, 1, "/us/image_raw", "- history: 3")
+        );
+        let attachment = attachment_body(true);
+        let Record::Attachment { name, data, .. } = parse(0x09, &attachment).unwrap() else { panic!("an attachment") };
+        assert_eq!((name.as_str(), data), ("calibration.toml", &b"[a]\nb"[..]));
+        for (opcode, body) in [(0x04, channel_body()), (0x09, attachment_body(true))] {
+            for cut in 0..body.len() {
+                let e = parse(opcode, &body[..cut]).err().unwrap_or_else(|| panic!("opcode {opcode:#x} cut at {cut} was read"));
+                assert!(e.contains("claimed") && (e.starts_with("channel") || e.starts_with("attachment")), "{e}");
+            }
+        }
+    }
+
+    #[test]
+    fn lengths_past_the_record_and_wrong_crcs_are_refused_before_anything_is_reserved() {
+        // A topic claiming 4 GiB in a record of a few bytes.
+        let mut body = channel_body();
+        body[4..8].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = parse(0x04, &body).err().unwrap();
+        assert!(e.contains("channel topic") && e.contains("4294967295"), "{e}");
+        // A chunk whose records claim 2^62 bytes.
+        let chunk =
+            [vec![0u8; 16], 10u64.to_le_bytes().to_vec(), 0u32.to_le_bytes().to_vec(), string(""), (1u64 << 62).to_le_bytes().to_vec()]
+                .concat();
+        let e = parse(0x06, &chunk).err().unwrap();
+        assert!(e.contains("chunk records") && e.contains("4611686018427387904"), "{e}");
+        let e = parse(0x09, &attachment_body(false)).err().unwrap();
+        assert!(e.contains("calibration.toml") && e.contains("CRC"), "{e}");
+        // A name that is not UTF-8; garbage of a record nobody reads is skipped.
+        let mut body = channel_body();
+        body[8] = 0xff;
+        assert!(parse(0x04, &body).err().unwrap().contains("not UTF-8"));
+        assert!(matches!(parse(0x0b, b"anything at all"), Ok(Record::Other)));
+    }
+}
