@@ -137,10 +137,12 @@ pub struct BusQos {
 impl Default for BusQos {
     fn default() -> Self {
         // A stream has at most 6 readers (the US frames: fuser, links, recorder, refine, a
-        // monitor), each at most 4 frames (133 ms) behind. The links hold a US frame until its
-        // pose comes: up to 6 camera periods while a tracker is being restarted, and with the
+        // monitor), each at most 12 frames (400 ms) behind: a reader that is busy (the recorder
+        // closing a chunk) or not scheduled (a 2-core board with every node and a restart at
+        // once) for longer than a few frame periods loses none. The links hold a US frame until
+        // its pose comes: up to 6 camera periods while a tracker is being restarted, and with the
         // refinement its lag (8 frames at 30 fps) on top.
-        BusQos { subscriber_buffer: 4, subscriber_borrowed: 8, us_subscriber_borrowed: 16, max_subscribers: 6 }
+        BusQos { subscriber_buffer: 12, subscriber_borrowed: 8, us_subscriber_borrowed: 16, max_subscribers: 6 }
     }
 }
 

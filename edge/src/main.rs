@@ -214,6 +214,10 @@ enum Command {
         /// Send the refine node's poses (sonotrack/refined_image_pose) instead of the fuser's.
         #[arg(long)]
         refined: bool,
+        /// The supervisor's graph status file (`run` passes it): every node restart in it is
+        /// reported over OpenIGTLink (STATUS, device "Graph") and the serial link.
+        #[arg(long)]
+        graph_status: Option<PathBuf>,
         #[command(flatten)]
         report: ReportArg,
     },
@@ -382,7 +386,7 @@ fn main() -> ExitCode {
         Command::Refine { calibration, models, precision, us_fps, json, report } => {
             nodes::refine_node(calibration, models, *precision, *us_fps, *json, report)
         }
-        Command::Links { calibration, igtl_port, igtl_bind, no_igtl, igtl_wait_clients, serial, baud, refined, report } => {
+        Command::Links { calibration, igtl_port, igtl_bind, no_igtl, igtl_wait_clients, serial, baud, refined, graph_status, report } => {
             nodes::links_node(
                 calibration,
                 LinksConfig {
@@ -390,6 +394,7 @@ fn main() -> ExitCode {
                     igtl_wait_clients: *igtl_wait_clients,
                     serial: serial.clone().map(|p| (p, *baud)),
                     refined: *refined,
+                    graph_status: graph_status.clone(),
                 },
                 report,
             )

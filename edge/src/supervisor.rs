@@ -5,8 +5,11 @@
 //! A replay source is not restarted (it would replay from the start): if it fails, the graph is
 //! stopped and the run fails, as it is when a node cannot be started or restarted at all. Each
 //! node writes a JSON report when it ends; the run's summary gathers them with the restarts and
-//! the CPU time of all its processes.
+//! the CPU time of all its processes. While the graph runs, the restarts so far are in
+//! RUN_DIR/graph_status.json, which the links node reads to tell the operator's side (OpenIGTLink
+//! STATUS, the serial link) that a node keeps dying.
 
+use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -23,6 +26,49 @@ pub struct NodeSpec {
     pub args: Vec<OsString>,
     /// The graph's source of a replay: never restarted, its failure stops the run.
     pub is_replay_source: bool,
+    /// Started with `--graph-status FILE`: the node reports the restarts the file holds.
+    pub reports_restarts: bool,
+}
+
+/// The graph status file's name in the run folder.
+pub const GRAPH_STATUS_FILE: &str = "graph_status.json";
+
+/// What the supervisor tells the nodes about the graph while it runs.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GraphStatus {
+    /// Restarts of every node since the graph started.
+    pub restarts: BTreeMap<String, u32>,
+    /// How each node that died last ended (its exit status or signal).
+    pub last_death: BTreeMap<String, String>,
+}
+
+impl GraphStatus {
+    /// Written whole or not at all (a reader never sees half a file): a new file renamed over
+    /// the old one.
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, serde_json::to_vec(self).map_err(std::io::Error::other)?)?;
+        std::fs::rename(&tmp, path)
+    }
+
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a graph status ({e})", path.display()))
+    }
+
+    /// The restarts in `self` that `seen` has not had, as (node, restarts, how it last died);
+    /// `seen` is brought up to date.
+    pub fn new_restarts(&self, seen: &mut BTreeMap<String, u32>) -> Vec<(String, u32, String)> {
+        let mut out = Vec::new();
+        for (node, &n) in &self.restarts {
+            let before = seen.entry(node.clone()).or_insert(0);
+            if n > *before {
+                *before = n;
+                out.push((node.clone(), n, self.last_death.get(node).cloned().unwrap_or_default()));
+            }
+        }
+        out
+    }
 }
 
 struct Running {
@@ -83,10 +129,22 @@ pub fn supervise(nodes: Vec<NodeSpec>, run_dir: &Path, stop: &Stop) -> Result<Ru
     let exe = std::env::current_exe().map_err(|e| NodeError::Setup(format!("own executable: {e}")))?;
     let begun = Instant::now();
     let cpu_before = cpu_seconds_with_children();
+    let status_path = run_dir.join(GRAPH_STATUS_FILE);
+    let mut status = GraphStatus::default();
+    let write_status = |status: &GraphStatus| {
+        if let Err(e) = status.write(&status_path) {
+            tracing::warn!("{}: {e}; node restarts are not reported over the links", status_path.display());
+        }
+    };
+    write_status(&status);
     let spawn = |r: &mut Running| -> Result<(), NodeError> {
         let report = run_dir.join(format!("{}-{}.json", r.spec.name, r.reports.len()));
-        let child = Command::new(&exe)
-            .args(&r.spec.args)
+        let mut command = Command::new(&exe);
+        command.args(&r.spec.args);
+        if r.spec.reports_restarts {
+            command.arg("--graph-status").arg(&status_path);
+        }
+        let child = command
             .arg("--report")
             .arg(&report)
             .stdin(Stdio::null())
@@ -154,24 +212,29 @@ pub fn supervise(nodes: Vec<NodeSpec>, run_dir: &Path, stop: &Stop) -> Result<Ru
                     tracing::info!(node = %r.spec.name, cleaned, "restarting");
                     r.restart_at = None;
                     match spawn(r) {
-                        Ok(()) => r.restarts += 1,
+                        Ok(()) => {
+                            r.restarts += 1;
+                            status.restarts.insert(r.spec.name.clone(), r.restarts);
+                            write_status(&status);
+                        }
                         Err(e) => cannot_start(r, e, &mut failed),
                     }
                 }
                 continue;
             }
             let Some(c) = r.child.as_mut() else { continue };
-            let Ok(Some(status)) = c.try_wait() else { continue };
+            let Ok(Some(exit)) = c.try_wait() else { continue };
             let pid = c.id();
             r.child = None;
-            if status.success() || stopping.is_some() {
-                r.done = Some(status);
+            if exit.success() || stopping.is_some() {
+                r.done = Some(exit);
                 continue;
             }
-            eprintln!("{} (pid {pid}) died: {status}", r.spec.name);
+            eprintln!("{} (pid {pid}) died: {exit}", r.spec.name);
+            status.last_death.insert(r.spec.name.clone(), exit.to_string());
             if r.spec.is_replay_source {
-                failed.push(format!("{}: {status}", r.spec.name));
-                r.done = Some(status);
+                failed.push(format!("{}: {exit}", r.spec.name));
+                r.done = Some(exit);
                 stop.request();
                 continue;
             }
@@ -366,13 +429,13 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
     if let Some(r) = &config.record {
         let mut args = os(&["recorder", "--calibration"]);
         args.extend([cal.clone(), "--dir".into(), r.dir.as_os_str().to_owned()]);
-        nodes.push(NodeSpec { name: "recorder".into(), args, is_replay_source: false });
+        nodes.push(NodeSpec { name: "recorder".into(), args, is_replay_source: false, reports_restarts: false });
         // Both cameras' MJPEG and the US frames.
         subscriptions += 3;
     }
     let mut args = os(&["fuser", "--calibration"]);
     args.push(cal.clone());
-    nodes.push(NodeSpec { name: "fuser".into(), args, is_replay_source: false });
+    nodes.push(NodeSpec { name: "fuser".into(), args, is_replay_source: false, reports_restarts: false });
     subscriptions += 1;
     let mut args = os(&["links", "--calibration"]);
     args.push(cal.clone());
@@ -395,20 +458,20 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
     if config.refine.is_some() {
         args.push("--refined".into());
     }
-    nodes.push(NodeSpec { name: "links".into(), args, is_replay_source: false });
+    nodes.push(NodeSpec { name: "links".into(), args, is_replay_source: false, reports_restarts: true });
     subscriptions += 1;
     if let Some(r) = &config.refine {
         let mut args = os(&["refine", "--calibration"]);
         args.extend([cal.clone(), "--models".into(), r.models.as_os_str().to_owned()]);
         args.extend(os(&["--precision", &r.precision, "--us-fps", &r.us_fps.to_string()]));
-        nodes.push(NodeSpec { name: "refine".into(), args, is_replay_source: false });
+        nodes.push(NodeSpec { name: "refine".into(), args, is_replay_source: false, reports_restarts: false });
         // The US frames.
         subscriptions += 1;
     }
     for cam in ["left", "right"] {
         let mut args = os(&["tracker", "--camera", cam, "--calibration"]);
         args.push(cal.clone());
-        nodes.push(NodeSpec { name: format!("tracker-{cam}"), args, is_replay_source: false });
+        nodes.push(NodeSpec { name: format!("tracker-{cam}"), args, is_replay_source: false, reports_restarts: false });
         subscriptions += 1;
     }
     match source {
@@ -416,13 +479,13 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
             let mut args = os(&["replay"]);
             args.push(session.as_os_str().to_owned());
             args.extend(os(&["--speed", speed, "--wait-subscribers", &subscriptions.to_string()]));
-            nodes.push(NodeSpec { name: "replay".into(), args, is_replay_source: true });
+            nodes.push(NodeSpec { name: "replay".into(), args, is_replay_source: true, reports_restarts: false });
         }
         Source::Devices(d) => {
             for (name, device) in [("cam_left", &d.cam_left), ("cam_right", &d.cam_right), ("us", &d.us)] {
                 let mut args = os(&["capture", "--stream", name, "--device"]);
                 args.extend([device.as_os_str().to_owned(), "--calibration".into(), cal.clone()]);
-                nodes.push(NodeSpec { name: format!("capture-{name}"), args, is_replay_source: false });
+                nodes.push(NodeSpec { name: format!("capture-{name}"), args, is_replay_source: false, reports_restarts: false });
             }
         }
     }

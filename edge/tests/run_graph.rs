@@ -261,6 +261,12 @@ fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops()
     assert!(summary["failed"].as_array().unwrap().is_empty(), "{summary}");
     assert_eq!(restarts(&summary, "tracker-left"), 1);
     assert_eq!(restarts(&summary, "recorder"), 1);
+    // Told while the graph ran: the status file the links read, and the links' own count.
+    let status = sonotrack_edge::supervisor::GraphStatus::read(&dir.join("nodes/graph_status.json")).unwrap();
+    assert_eq!(status.restarts.get("tracker-left"), Some(&1), "{status:?}");
+    assert!(status.last_death["recorder"].contains("SIGKILL"), "{status:?}");
+    let links = reports(&summary, "links")[0];
+    assert_eq!(links["node_restarts_reported"].as_u64(), Some(2), "{links}");
 
     // Capture went on: every frame was published, and the other nodes missed none.
     let replay = reports(&summary, "replay")[0];
@@ -316,14 +322,14 @@ fn run_names_what_it_cannot_start() {
 
 #[test]
 fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording() {
+    use serialport::SerialPort;
+    use sonotrack_shared::wire::{encode, EventKind, HolderEvent, Message};
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
     let _watchdog = sonotrack_hil_tests::watchdog::arm(
         "run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording",
         std::time::Duration::from_secs(300),
     )
     .kills_on_failure();
-    use serialport::SerialPort;
-    use sonotrack_shared::wire::{encode, EventKind, HolderEvent, Message};
-    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp_dir("serial");
     let (input, tracked, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::Linear, 23, 4.0), &[]);
     let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
@@ -499,5 +505,90 @@ fn a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behi
     let recorded =
         std::fs::read_dir(&rec).unwrap().filter_map(|e| e.ok()).find(|e| e.path().extension().is_some_and(|x| x == "mcap")).unwrap();
     Session::open(&recorded.path()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_links_node_tells_both_sides_of_every_node_restart() {
+    use serialport::SerialPort;
+    use sonotrack_edge::supervisor::GraphStatus;
+    use sonotrack_shared::wire::{FrameDecoder, Message};
+    let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
+    let _watchdog = sonotrack_hil_tests::watchdog::arm("the_links_node_tells_both_sides_of_every_node_restart", Duration::from_secs(300))
+        .kills_on_failure();
+    let dir = temp_dir("restarts");
+    let input = dir.join("c.mcap");
+    simulate(&SimConfig::new(Pattern::Linear, 24, 1.0), &input, None).unwrap();
+    let status_file = dir.join("graph_status.json");
+    let mut status = GraphStatus::default();
+    status.write(&status_file).unwrap();
+    let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    holder.set_timeout(Duration::from_millis(20)).unwrap();
+    let port = slave.name().expect("the pty's path");
+    // The links node as `run` starts it, without the rest of the graph: the test is the supervisor.
+    let mut links = Command::new(bin())
+        .args(["links", "--igtl-port", "0", "--igtl-wait-clients", "1", "--serial", &port, "--graph-status"])
+        .arg(&status_file)
+        .arg("--calibration")
+        .arg(&input)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines(links.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    let (_, line) = wait_for(&rx, &mut seen, "OpenIGTLink on ");
+    let igtl_port = line.rsplit(':').next().unwrap().trim().to_string();
+    let script = std::env::current_dir().unwrap().join("tests/support/igtl_client.py");
+    let client = Command::new("python3").arg(script).args(["raw", "127.0.0.1", &igtl_port]).stdout(Stdio::piped()).spawn().unwrap();
+
+    // The holder's side: every node-restarted message, until `n` have come (or 20 s).
+    let mut decoder = FrameDecoder::new();
+    let mut told: Vec<(String, u32)> = Vec::new();
+    let mut read_until = |holder: &mut serialport::TTYPort, n: usize| {
+        let begun = Instant::now();
+        let mut buf = [0u8; 256];
+        while told.len() < n && begun.elapsed() < Duration::from_secs(20) {
+            if let Ok(k) = std::io::Read::read(holder, &mut buf) {
+                for &b in &buf[..k] {
+                    if let Some(Ok(Message::NodeRestarted(r))) = decoder.push(b) {
+                        told.push((r.node_name().unwrap().to_string(), r.restarts));
+                    }
+                }
+            }
+        }
+        told.clone()
+    };
+    status.restarts.insert("tracker-left".into(), 1);
+    status.last_death.insert("tracker-left".into(), "signal: 9 (SIGKILL)".into());
+    status.write(&status_file).unwrap();
+    assert_eq!(read_until(&mut holder, 1), [("tracker-left".to_string(), 1)]);
+    // Twice more for the tracker, once for the recorder, between two looks: each node's latest count.
+    status.restarts.insert("tracker-left".into(), 3);
+    status.restarts.insert("recorder".into(), 1);
+    status.last_death.insert("recorder".into(), "exit status: 1".into());
+    status.write(&status_file).unwrap();
+    let serial = read_until(&mut holder, 3);
+    assert_eq!(serial, [("tracker-left".to_string(), 1), ("recorder".to_string(), 1), ("tracker-left".to_string(), 3)]);
+
+    // SAFETY: kill only signals the process this test started.
+    unsafe { libc::kill(links.id() as i32, libc::SIGTERM) };
+    assert!(links.wait().unwrap().success());
+    let out = client.wait_with_output().unwrap();
+    let statuses: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|m| m["type"] == "STATUS" && m["device"] == "Graph")
+        .collect();
+    let igtl: Vec<(String, u64)> = statuses
+        .iter()
+        .map(|m| (m["text"].as_str().unwrap().split(' ').next().unwrap().to_string(), m["subcode"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(igtl, [("tracker-left".to_string(), 1), ("recorder".to_string(), 1), ("tracker-left".to_string(), 3)], "{statuses:?}");
+    assert!(statuses.iter().all(|m| m["crc_ok"] == true && m["code"] == 2 && m["name"] == "NodeRestarted"), "{statuses:?}");
+    assert!(statuses[1]["text"].as_str().unwrap().contains("(exit status: 1)"), "{statuses:?}");
+    let (_, report) = wait_for(&rx, &mut seen, "node_restarts_reported");
+    let report: serde_json::Value = serde_json::from_str(&report).unwrap();
+    assert_eq!(report["node_restarts_reported"].as_u64(), Some(3), "{report}");
     std::fs::remove_dir_all(&dir).ok();
 }

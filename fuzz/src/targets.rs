@@ -214,17 +214,24 @@ fn wire_seeds(_: &Path) -> Vec<Vec<u8>> {
         wire::encode(&wire::Message::ImagePose(wire::ImagePose::new(k, k as i64 * 33_333_333, valid.then(|| pose(k as f64)).as_ref())))
     });
     let event = wire::encode(&wire::Message::HolderEvent(wire::HolderEvent { sequence: 4, kind: wire::EventKind::RecordButton }));
-    vec![poses.chain(event.iter().copied()).collect()]
+    let restarted = wire::encode(&wire::Message::NodeRestarted(wire::NodeRestarted::new("tracker-left", 2)));
+    vec![poses.chain(event.iter().copied()).chain(restarted.iter().copied()).collect()]
 }
 
 fn wire_stream(input: &[u8], _: &Scratch) {
     let mut decoder = wire::FrameDecoder::new();
     for &b in input {
-        if let Some(Ok(wire::Message::ImagePose(p))) = decoder.push(b) {
+        match decoder.push(b) {
             // A pose that decodes is a rigid transform or none.
-            if let Some(t) = p.t_board_image() {
-                assert!(t.translation.vector.iter().all(|v| v.is_finite()));
+            Some(Ok(wire::Message::ImagePose(p))) => {
+                if let Some(t) = p.t_board_image() {
+                    assert!(t.translation.vector.iter().all(|v| v.is_finite()));
+                }
             }
+            Some(Ok(wire::Message::NodeRestarted(r))) => {
+                let _ = r.node_name();
+            }
+            _ => {}
         }
     }
 }

@@ -329,9 +329,14 @@ pub fn image_with_metadata(
 
 /// STATUS: `code` 1 is OK (the protocol's codes), with a short error name and a message.
 pub fn status(device: &str, stamp: Nanos, message_id: u32, code: u16, error_name: &str, text: &str) -> Vec<u8> {
+    status_with_subcode(device, stamp, message_id, code, 0, error_name, text)
+}
+
+/// STATUS with a device-specific `subcode` (a count, for the node restarts).
+pub fn status_with_subcode(device: &str, stamp: Nanos, message_id: u32, code: u16, subcode: i64, error_name: &str, text: &str) -> Vec<u8> {
     let mut c = Vec::with_capacity(30 + text.len() + 1);
     c.extend_from_slice(&code.to_be_bytes());
-    c.extend_from_slice(&0i64.to_be_bytes()); // subcode
+    c.extend_from_slice(&subcode.to_be_bytes());
     let mut name = [0u8; 20];
     let b = error_name.as_bytes();
     name[..b.len().min(20)].copy_from_slice(&b[..b.len().min(20)]);

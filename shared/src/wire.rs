@@ -9,8 +9,9 @@
 //! damage, so a consumer can tell a quiet link from a broken one.
 //!
 //! Messages: the fused US image pose (`T_board_image`, millimetres, with its capture time, US frame
-//! sequence and validity) from the edge; the holder's events (the record button) to the edge.
-//! All fields little-endian.
+//! sequence and validity) from the edge; a node of the edge's graph restarted, with its count,
+//! from the edge (the holder may show that the edge is struggling); the holder's events (the
+//! record button) to the edge. All fields little-endian.
 
 use heapless::Vec;
 use nalgebra::Isometry3;
@@ -19,8 +20,12 @@ use crate::Nanos;
 
 const TYPE_IMAGE_POSE: u8 = 0x01;
 const TYPE_HOLDER_EVENT: u8 = 0x02;
+const TYPE_NODE_RESTARTED: u8 = 0x03;
 const IMAGE_POSE_LEN: usize = 1 + 4 + 8 + 1 + 12 + 16;
 const HOLDER_EVENT_LEN: usize = 1 + 4 + 1;
+/// Bytes of a node's name on the wire (zero-padded ASCII).
+pub const NODE_NAME_LEN: usize = 20;
+const NODE_RESTARTED_LEN: usize = 1 + 4 + NODE_NAME_LEN;
 const CRC_LEN: usize = 4;
 /// The longest message before framing: an image pose and its CRC.
 pub const MAX_MESSAGE: usize = IMAGE_POSE_LEN + CRC_LEN;
@@ -93,11 +98,37 @@ pub struct HolderEvent {
     pub kind: EventKind,
 }
 
+/// A node of the edge's graph died and was started again.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NodeRestarted {
+    /// How often this node has been restarted since the graph started.
+    pub restarts: u32,
+    /// The node's name (`tracker-left`, `recorder`, ...), zero-padded; longer names are cut.
+    pub node: [u8; NODE_NAME_LEN],
+}
+
+impl NodeRestarted {
+    pub fn new(node: &str, restarts: u32) -> Self {
+        let mut name = [0u8; NODE_NAME_LEN];
+        let b = node.as_bytes();
+        let n = b.len().min(NODE_NAME_LEN);
+        name[..n].copy_from_slice(&b[..n]);
+        NodeRestarted { restarts, node: name }
+    }
+
+    /// The name, up to its padding; `None` if the bytes are not UTF-8.
+    pub fn node_name(&self) -> Option<&str> {
+        let end = self.node.iter().position(|&b| b == 0).unwrap_or(NODE_NAME_LEN);
+        core::str::from_utf8(&self.node[..end]).ok()
+    }
+}
+
 /// One message on the link.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Message {
     ImagePose(ImagePose),
     HolderEvent(HolderEvent),
+    NodeRestarted(NodeRestarted),
 }
 
 /// CRC-32 (IEEE 802.3: reflected polynomial 0xEDB88320, initial and final value all ones).
@@ -191,6 +222,11 @@ pub fn encode(message: &Message) -> Vec<u8, MAX_FRAME> {
             put(&[TYPE_HOLDER_EVENT]);
             put(&e.sequence.to_le_bytes());
             put(&[e.kind.code()]);
+        }
+        Message::NodeRestarted(r) => {
+            put(&[TYPE_NODE_RESTARTED]);
+            put(&r.restarts.to_le_bytes());
+            put(&r.node);
         }
     }
     let crc = crc32(&raw);
@@ -305,6 +341,11 @@ impl FrameDecoder {
                 let kind = EventKind::from_code(body[5]).ok_or(FrameError::Unknown)?;
                 Ok(Message::HolderEvent(HolderEvent { sequence: u32_at(1), kind }))
             }
+            (TYPE_NODE_RESTARTED, NODE_RESTARTED_LEN) => {
+                let mut node = [0u8; NODE_NAME_LEN];
+                node.copy_from_slice(&body[5..]);
+                Ok(Message::NodeRestarted(NodeRestarted { restarts: u32_at(1), node }))
+            }
             _ => Err(FrameError::Unknown),
         }
     }
@@ -372,6 +413,17 @@ mod tests {
         let t = p.t_board_image().unwrap();
         assert!((t.translation.vector.x - 370.25).abs() < 1e-4);
         assert!(ImagePose::new(1, 2, None).t_board_image().is_none());
+    }
+
+    #[test]
+    fn a_node_restart_round_trips_with_its_name_and_count() {
+        let restarted = Message::NodeRestarted(NodeRestarted::new("capture-cam_right", 3));
+        let (d, out, n) = decode_all(&encode(&restarted));
+        assert_eq!((n, d.stats.damaged()), (1, 0));
+        let Some(Message::NodeRestarted(r)) = out[0] else { panic!("{:?}", out[0]) };
+        assert_eq!((r.node_name(), r.restarts), (Some("capture-cam_right"), 3));
+        // A name longer than the field is cut, not refused.
+        assert_eq!(NodeRestarted::new("a-node-with-a-very-long-name", 1).node_name(), Some("a-node-with-a-very-l"));
     }
 
     #[test]

@@ -98,8 +98,11 @@ pub(crate) fn inspect(path: &std::path::Path) -> Result<bool, String> {
 }
 
 pub(crate) fn recover(input: &Path, output: &Path) -> Result<bool, String> {
-    if std::fs::canonicalize(input).ok() == std::fs::canonicalize(output).ok() {
-        return Err(format!("{}: the recovered session must go to another file", output.display()));
+    // Paths that do not resolve (a missing input, an output not yet written) are not the same file.
+    if let (Ok(a), Ok(b)) = (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
+        if a == b {
+            return Err(format!("{}: the recovered session must go to another file", output.display()));
+        }
     }
     let report = Session::open_recovering(input).map_err(|e| e.to_string())?;
     let s = &report.session;

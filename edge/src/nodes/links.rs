@@ -3,8 +3,11 @@
 //! (`ImageToReference` TRANSFORM and the IMAGE placed by it; `ProbeToReference` at every fused
 //! pose; STATUS when tracking turns invalid or valid again), and the pose (valid or not) over the
 //! serial link when one is configured. With the refinement in the graph the poses are the refine
-//! node's, a fixed lag later, frames it could not refine passed through with the camera pose. Holder events from the serial link (the record button)
-//! are published on `sonotrack/holder_event` for the recorder.
+//! node's, a fixed lag later, frames it could not refine passed through with the camera pose.
+//! Holder events from the serial link (the record button) are published on
+//! `sonotrack/holder_event` for the recorder. Under `run`, every node restart the supervisor
+//! records is told to both sides: a STATUS from device "Graph" (subcode: the node's restarts so
+//! far) and a node-restarted message on the serial link.
 
 use std::collections::{HashMap, VecDeque};
 use std::net::SocketAddr;
@@ -14,15 +17,16 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::igtl;
-use sonotrack_shared::wire::{EventKind, ImagePose};
+use sonotrack_shared::wire::{EventKind, ImagePose, Message, NodeRestarted};
 use sonotrack_shared::Nanos;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
-    node, pose_from_parts, BusQos, FrameSubscriber, HeldFrame, HolderEventSample, ImagePoseSample, ProbePoseSample, SamplePublisher,
-    SampleSubscriber, Stream, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE, IMAGE_POSE_SERVICE,
-    PROBE_POSE_SERVICE, REFINED_IMAGE_POSE_SERVICE,
+    monotonic_ns, node, pose_from_parts, BusQos, FrameSubscriber, HeldFrame, HolderEventSample, ImagePoseSample, ProbePoseSample,
+    SamplePublisher, SampleSubscriber, Stream, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE,
+    IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE, REFINED_IMAGE_POSE_SERVICE,
 };
+use crate::supervisor::GraphStatus;
 use crate::transport::igtl::{IgtlServer, IgtlStats};
 use crate::transport::serial::{open_port, SerialLink};
 
@@ -35,7 +39,16 @@ pub struct LinksConfig {
     pub serial: Option<(PathBuf, u32)>,
     /// Send the refine node's poses (`sonotrack/refined_image_pose`) instead of the fuser's.
     pub refined: bool,
+    /// The supervisor's graph status file, whose node restarts are reported.
+    pub graph_status: Option<PathBuf>,
 }
+
+/// How often the graph status file is looked at: a restart is news for a person, not a loop.
+const GRAPH_STATUS_PERIOD: Duration = Duration::from_millis(250);
+
+/// OpenIGTLink STATUS code for a node restart: 2, "unknown error" (the protocol has no code
+/// for a part that failed and was brought back).
+const STATUS_NODE_RESTARTED: u16 = 2;
 
 /// What the links sent.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -58,6 +71,8 @@ pub struct LinksReport {
     pub serial_write_timeouts: u64,
     pub serial_damaged_frames: u64,
     pub holder_events: u64,
+    /// Node restarts told over the links (each once, to both).
+    pub node_restarts_reported: u64,
     pub us_missed: u64,
 }
 
@@ -118,8 +133,47 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
     let mut was_valid: Option<bool> = None;
     let mut poses_ended = false;
     let mut us_ended_at: Option<Instant> = None;
+    let mut restarts_seen = std::collections::BTreeMap::new();
+    let mut status_looked_at: Option<Instant> = None;
+    let mut status_unreadable = false;
     while !stop.requested() {
         let mut idle = true;
+        if let Some(path) = config.graph_status.as_deref().filter(|_| status_looked_at.is_none_or(|t| t.elapsed() >= GRAPH_STATUS_PERIOD)) {
+            status_looked_at = Some(Instant::now());
+            match GraphStatus::read(path) {
+                Ok(status) => {
+                    status_unreadable = false;
+                    for (name, n, death) in status.new_restarts(&mut restarts_seen) {
+                        let text = format!("{name} died ({death}) and was restarted ({n} restart{} so far)", if n == 1 { "" } else { "s" });
+                        tracing::warn!("{text}");
+                        if let Some(s) = &server {
+                            s.broadcast(igtl::status_with_subcode(
+                                "Graph",
+                                monotonic_ns(),
+                                next_id(),
+                                STATUS_NODE_RESTARTED,
+                                n as i64,
+                                "NodeRestarted",
+                                &text,
+                            ));
+                        }
+                        if let Some(link) = &mut serial {
+                            match link.send(&Message::NodeRestarted(NodeRestarted::new(&name, n))) {
+                                Ok(()) => {}
+                                Err(e) if e.is_write_timeout() => report.serial_write_timeouts += 1,
+                                Err(e) => return Err(NodeError::Setup(e.to_string())),
+                            }
+                        }
+                        report.node_restarts_reported += 1;
+                    }
+                }
+                Err(e) if !status_unreadable => {
+                    tracing::warn!("{e}; node restarts are not reported until it can be read");
+                    status_unreadable = true;
+                }
+                Err(_) => {}
+            }
+        }
         while let Some(p) = probe_poses.receive()? {
             idle = false;
             let pose =

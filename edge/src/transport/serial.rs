@@ -92,7 +92,7 @@ impl<P: Read + Write> SerialLink<P> {
             .into_iter()
             .filter_map(|m| match m {
                 Message::HolderEvent(e) => Some(e),
-                Message::ImagePose(_) => None,
+                Message::ImagePose(_) | Message::NodeRestarted(_) => None,
             })
             .collect())
     }

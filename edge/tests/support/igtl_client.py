@@ -61,7 +61,7 @@ def raw(host, port):
             code, subcode = struct.unpack(">Hq", body[ext : ext + 10])
             name = body[ext + 10 : ext + 30].rstrip(b"\0").decode()
             text = body[ext + 30 :].split(b"\0")[0].decode()
-            print(json.dumps({"type": kind, "device": fields["device_name"], "crc_ok": CRC64(body) == crc, "code": code, "name": name, "text": text}))
+            print(json.dumps({"type": kind, "device": fields["device_name"], "crc_ok": CRC64(body) == crc, "code": code, "subcode": subcode, "name": name, "text": text}))
             continue
         message = MessageBase.create_message(kind)
         message.unpack(fields, body)
