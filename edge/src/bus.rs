@@ -179,20 +179,22 @@ fn err(stream: Stream, e: impl std::fmt::Debug) -> BusError {
 /// The kernel drops the lock when its holder dies, so a killed node never holds it.
 struct CreationLock(#[allow(dead_code)] std::fs::File);
 
-/// Where the lock lives: the temp directory, machine-wide like iceoryx2's own files (/tmp/iceoryx2).
-fn creation_lock_path() -> std::path::PathBuf {
-    std::env::temp_dir().join("sonotrack-bus.lock")
+/// Where the lock lives: in iceoryx2's own root (/tmp/iceoryx2 by default), so that every process
+/// that shares the bus shares the lock, whatever its TMPDIR.
+fn creation_lock_path(node: &Node<ipc::Service>) -> std::path::PathBuf {
+    std::path::PathBuf::from(node.config().global.root_path().to_string()).join("sonotrack-bus.lock")
 }
 
-fn creation_lock(service: &'static str) -> Result<CreationLock, BusError> {
+fn creation_lock(node: &Node<ipc::Service>, service: &'static str) -> Result<CreationLock, BusError> {
     use std::os::fd::AsRawFd;
-    let path = creation_lock_path();
+    let path = creation_lock_path(node);
     let failed = |what: String| BusError::Service { service, what };
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&path)
+    let open = || std::fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path);
+    // Another user's lock file cannot be opened for writing (nor created over, in a sticky /tmp),
+    // but flock works on a descriptor opened for reading.
+    let file = open()
+        .or_else(|_| std::fs::File::open(&path))
+        .or_else(|_| std::fs::create_dir_all(path.parent().unwrap_or(std::path::Path::new("/"))).and_then(|()| open()))
         .map_err(|e| failed(format!("creation lock {}: {e}", path.display())))?;
     // Creating a service takes microseconds: a lock held for seconds is a holder that hangs.
     let until = std::time::Instant::now() + std::time::Duration::from_secs(10);
@@ -218,7 +220,7 @@ fn open_or_create<T, E: std::fmt::Debug>(
     mut open: impl FnMut() -> Result<T, E>,
 ) -> Result<T, BusError> {
     let failed = |what: String| BusError::Service { service, what };
-    let _lock = creation_lock(service)?;
+    let _lock = creation_lock(node, service)?;
     match open() {
         Err(e) if stuck(&e) => {
             tracing::warn!(
@@ -230,39 +232,39 @@ fn open_or_create<T, E: std::fmt::Debug>(
             unsafe { node.force_remove_service(&name, pattern) }.map_err(|x| failed(format!("removing the half-made service: {x:?}")))?;
             // iceoryx2 0.10 removes nothing when the static config was never finalized, which is
             // the half-made case: that file goes by hand.
-            remove_half_made_config(node, service, pattern).map_err(|x| failed(format!("removing the half-made service: {x}")))?;
+            let config = static_config_path(node, &name, pattern);
+            remove_half_made_config(&config).map_err(|x| failed(format!("removing the half-made service's {}: {x}", config.display())))?;
             open().map_err(|x| failed(format!("{x:?}")))
         }
         r => r.map_err(|x| failed(format!("{x:?}"))),
     }
 }
 
-/// Removes the static config files of `service` (of `pattern`) that iceoryx2 left
-/// unfinalized (still writable by their owner: the creator died before making them read-only).
-/// Returns how many.
-fn remove_half_made_config(
+/// The file iceoryx2 keeps a service's static config in: the service dir, the global prefix,
+/// the hash of the pattern and name, the static config suffix.
+fn static_config_path(
     node: &Node<ipc::Service>,
-    service: &str,
+    name: &ServiceName,
     pattern: iceoryx2::service::messaging_pattern::MessagingPattern,
-) -> std::io::Result<usize> {
-    use std::os::unix::fs::PermissionsExt;
+) -> std::path::PathBuf {
+    use iceoryx2::service::service_hash::ServiceHash;
     let global = &node.config().global;
-    let dir = std::path::PathBuf::from(global.service_dir().to_string());
-    let suffix = global.service.static_config_storage_suffix.to_string();
-    let (name_line, pattern_table) = (format!("service_name = \"{service}\""), format!("[messaging_pattern.{pattern:?}]"));
-    let mut removed = 0;
-    for entry in std::fs::read_dir(&dir)? {
-        let path = entry?.path();
-        if !path.to_string_lossy().ends_with(&suffix) || std::fs::metadata(&path)?.permissions().mode() & 0o200 == 0 {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).unwrap_or_default();
-        if text.lines().any(|l| l == name_line) && text.lines().any(|l| l == pattern_table) {
-            std::fs::remove_file(&path)?;
-            removed += 1;
-        }
+    let hash = ServiceHash::new::<<ipc::Service as iceoryx2::service::Service>::ServiceNameHasher>(name, pattern);
+    let file = format!("{}{}{}", global.prefix, hash.as_str(), global.service.static_config_storage_suffix);
+    std::path::PathBuf::from(global.service_dir().to_string()).join(file)
+}
+
+/// Removes a static config file that iceoryx2 left unfinalized: still writable by its owner
+/// (the creator died before making it read-only), empty or not, since the creator writes the
+/// contents only when it finishes. A finished (read-only) one is never touched.
+fn remove_half_made_config(path: &std::path::Path) -> std::io::Result<bool> {
+    use std::os::unix::fs::PermissionsExt;
+    match std::fs::metadata(path) {
+        Ok(m) if m.permissions().mode() & 0o200 != 0 => std::fs::remove_file(path).map(|()| true),
+        Ok(_) => Ok(false),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e),
     }
-    Ok(removed)
 }
 
 /// A service's companion event service (same name): publishers notify it after each send.
@@ -737,7 +739,7 @@ fn open_sample_service<T: std::fmt::Debug + ZeroCopySend>(
         node.service_builder(&name)
             .publish_subscribe::<T>()
             .enable_safe_overflow(true)
-            // Poses are small: a consumer may fall a second behind before it loses one.
+            // Poses are small: a consumer may fall about three seconds behind (96 poses at 30 Hz) before it loses one.
             .subscriber_max_buffer_size(qos.subscriber_buffer * 8)
             .history_size(0)
             .max_subscribers(qos.max_subscribers)
@@ -803,36 +805,27 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> SampleSubscriber<T> {
 mod tests {
     use super::*;
 
-    /// The static config files of `service` as iceoryx2 wrote them.
-    fn static_configs(node: &Node<ipc::Service>, service: &str) -> Vec<(std::path::PathBuf, String)> {
-        let dir = std::path::PathBuf::from(node.config().global.service_dir().to_string());
-        let line = format!("service_name = \"{service}\"");
-        std::fs::read_dir(dir)
-            .unwrap()
-            .flatten()
-            .filter_map(|e| Some((e.path(), std::fs::read_to_string(e.path()).ok()?)))
-            .filter(|(_, text)| text.lines().any(|l| l == line))
-            .collect()
-    }
-
     #[test]
     fn a_service_left_half_made_by_a_dead_creator_is_made_again() {
         use std::os::unix::fs::PermissionsExt;
         const SERVICE: &str = "sonotrack/test/half_made";
         let node = node("sonotrack-test-half-made").unwrap();
         let qos = BusQos::default();
-        // A service exactly as iceoryx2 leaves it when its creator dies between writing the
-        // static config and finalizing it (read-only): the same file, still writable.
+        let name: ServiceName = SERVICE.try_into().unwrap();
+        let path = static_config_path(&node, &name, MessagingPattern::Event);
+        // The file is where iceoryx2 keeps it: made, finalized, and gone with its last user.
         let made = open_event(&node, SERVICE, &qos).unwrap();
-        let [(path, text)] = static_configs(&node, SERVICE).try_into().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains(&format!("service_name = \"{SERVICE}\"")), "{}: {text}", path.display());
         drop(made);
         assert!(!path.exists(), "the last user's drop removes the service");
-        std::fs::write(&path, text).unwrap();
+        // The service as iceoryx2 leaves it when its creator dies before finishing: the static
+        // config made (writable) but its contents never written.
+        std::fs::write(&path, b"").unwrap();
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
 
         let again = open_event(&node, SERVICE, &qos).expect("made again");
-        let [(remade, _)] = static_configs(&node, SERVICE).try_into().unwrap();
-        assert_eq!(std::fs::metadata(&remade).unwrap().permissions().mode() & 0o777, 0o400, "finalized");
+        assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o400, "finalized");
         // It works: a notifier reaches a listener.
         let listener = again.listener_builder().create().unwrap();
         again.notifier_builder().create().unwrap().notify().unwrap();

@@ -128,6 +128,13 @@ pub fn replay(
         std::thread::sleep(Duration::from_millis(5));
     }
     let mut summary = ReplaySummary { subscribers: subscribed(&publishers, &mjpeg), ..Default::default() };
+    if summary.subscribers < subscribers {
+        tracing::warn!(
+            "beginning with {} of the {subscribers} subscriptions waited for ({:.0} s): the late readers miss the start",
+            summary.subscribers,
+            wait.as_secs_f64()
+        );
+    }
     let mut pace = Pace::new(speed);
     for f in &frames {
         pace.wait_for(f.log_time);

@@ -22,10 +22,14 @@ fn spawn(bin: &str, args: &[&str], calibration: &Path, log: &Path, watchdog: &Wa
     Command::new(bin).args(args).arg("--calibration").arg(calibration).stdout(Stdio::piped()).stderr(stderr).spawn().unwrap()
 }
 
-/// Waits for `line` in a node's log, for up to a minute.
-fn wait_for_line(log: &Path, line: &str) {
+/// Waits for `line` in a node's log, for up to a minute; fails at once if the node exits first.
+fn wait_for_line(node: &mut Child, log: &Path, line: &str) {
     let until = Instant::now() + Duration::from_secs(60);
-    while !std::fs::read_to_string(log).unwrap_or_default().lines().any(|l| l.starts_with(line)) {
+    let said = || std::fs::read_to_string(log).unwrap_or_default();
+    while !said().lines().any(|l| l.starts_with(line)) {
+        if let Some(status) = node.try_wait().unwrap() {
+            panic!("{} exited ({status}) before saying {line:?}:\n{}", log.display(), said());
+        }
         assert!(Instant::now() < until, "no {line:?} in {}", log.display());
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -47,8 +51,8 @@ fn refine_node_gives_the_poses_process_refine_gives() {
     let mut trackers: Vec<Child> = ["left", "right"]
         .iter()
         .map(|cam| {
-            let child = spawn(bin, &["tracker", "--camera", cam], &input, &log(cam), &watchdog);
-            wait_for_line(&log(cam), "listening");
+            let mut child = spawn(bin, &["tracker", "--camera", cam], &input, &log(cam), &watchdog);
+            wait_for_line(&mut child, &log(cam), "listening");
             child
         })
         .collect();
@@ -57,7 +61,7 @@ fn refine_node_gives_the_poses_process_refine_gives() {
     let refine = spawn(bin, &["refine", "--json", "--models", &models_arg], &input, &log("refine"), &watchdog);
     let replay = Command::new(bin).arg("replay").arg(&input).args(["--wait-subscribers", "4", "--speed", "1.0"]).output().unwrap();
     let said = String::from_utf8_lossy(&replay.stderr);
-    assert!(replay.status.success() && !said.contains("missed the start"), "{said}");
+    assert!(replay.status.success() && !said.contains("miss the start"), "{said}");
     let refine = refine.wait_with_output().unwrap();
     let report = std::fs::read_to_string(log("refine")).unwrap();
     assert!(refine.status.success(), "{report}");

@@ -485,6 +485,13 @@ fn a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behi
     let pids: Vec<i32> = seen.iter().filter(|(_, l)| l.starts_with("started ")).map(|(_, l)| pid_of(l)).collect();
     assert_eq!(pids.len(), 6, "{seen:?}");
     let tracker = seen.iter().find(|(_, l)| l.starts_with("started tracker-left")).map(|(_, l)| pid_of(l)).unwrap();
+    // Once the recorder has begun its file: a graph stopped before then has nothing to keep.
+    let recording = || std::fs::read_dir(&rec).ok()?.filter_map(|e| e.ok()).find(|e| e.path().extension().is_some_and(|x| x == "mcap"));
+    let begun = Instant::now() + Duration::from_secs(60);
+    while recording().is_none() {
+        assert!(Instant::now() < begun, "the recorder began no file in 60 s: {seen:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     std::fs::remove_file(&copy).unwrap();
     // SAFETY: kill only signals the process the run started.
     unsafe { libc::kill(tracker, libc::SIGKILL) };
@@ -502,9 +509,7 @@ fn a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behi
         assert!(!alive, "node pid {pid} outlived the run");
     }
     // The recording it made up to then is whole.
-    let recorded =
-        std::fs::read_dir(&rec).unwrap().filter_map(|e| e.ok()).find(|e| e.path().extension().is_some_and(|x| x == "mcap")).unwrap();
-    Session::open(&recorded.path()).unwrap();
+    Session::open(&recording().unwrap().path()).unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
 

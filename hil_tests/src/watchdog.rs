@@ -7,6 +7,8 @@
 //! killed, the stuck test is named on stderr, and the test binary exits with a failure, so the
 //! rest of the suite runs and the summary counts it. The test's captured output dies with its
 //! binary, so a test can name log files (its nodes' stderr) to be shown when the limit passes.
+//! The watchdog writes to the process's stderr itself, past libtest's capture, which a thread
+//! spawned by a test inherits and which `exit` would throw away with the watchdog's words.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -37,16 +39,17 @@ pub fn arm(name: &'static str, limit: Duration) -> Watchdog {
             let left = until.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 let killed = kill_below(std::process::id() as i32);
-                eprintln!(
-                    "{EXPIRED} {name} still running after {} s: killed the {killed} processes it started; ending the test binary",
+                let mut report = format!(
+                    "{EXPIRED} {name} still running after {} s: killed the {killed} processes it started; ending the test binary\n",
                     limit.as_secs()
                 );
                 for log in shown.lock().unwrap_or_else(|e| e.into_inner()).iter() {
                     let text = std::fs::read_to_string(log).unwrap_or_else(|e| format!("(unreadable: {e})"));
                     let tail: Vec<&str> = text.lines().rev().take(40).collect();
-                    eprintln!("--- last {} lines of {}:", tail.len(), log.display());
-                    tail.iter().rev().for_each(|l| eprintln!("  {l}"));
+                    report += &format!("--- last {} lines of {}:\n", tail.len(), log.display());
+                    tail.iter().rev().for_each(|l| report += &format!("  {l}\n"));
                 }
+                say(&report);
                 std::process::exit(101);
             }
             finished = cvar.wait_timeout(finished, left).unwrap_or_else(|e| e.into_inner()).0;
@@ -75,7 +78,7 @@ impl Drop for Watchdog {
         if self.kill_on_failure && std::thread::panicking() {
             let killed = kill_below(std::process::id() as i32);
             if killed > 0 {
-                eprintln!("watchdog: the failed test's {killed} processes killed");
+                say(&format!("watchdog: the failed test's {killed} processes killed\n"));
             }
         }
         let (lock, cvar) = &*self.done;
@@ -84,8 +87,38 @@ impl Drop for Watchdog {
     }
 }
 
-/// SIGKILLs every process below `root` (read from /proc); returns how many.
+/// Straight to the process's stderr, not through the test's capture.
+fn say(text: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
+}
+
+/// Stops, then SIGKILLs, every process below `root` (read from /proc); returns how many.
+/// Stopped first, and /proc read again until no new one appears, so that a supervisor cannot
+/// start a node between the reading and the killing.
 fn kill_below(root: i32) -> usize {
+    let mut stopped: Vec<i32> = Vec::new();
+    loop {
+        let new: Vec<i32> = processes_below(root).into_iter().filter(|p| !stopped.contains(p)).collect();
+        if new.is_empty() {
+            break;
+        }
+        for &pid in &new {
+            // SAFETY: kill only sends a signal; every pid is one this process started (or theirs).
+            unsafe { libc::kill(pid, libc::SIGSTOP) };
+        }
+        stopped.extend(new);
+    }
+    for &pid in &stopped {
+        // SAFETY: as above.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+    }
+    stopped.len()
+}
+
+/// The processes below `root`, children and theirs, from /proc.
+fn processes_below(root: i32) -> Vec<i32> {
     let mut children: HashMap<i32, Vec<i32>> = HashMap::new();
     for entry in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
         let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else { continue };
@@ -105,16 +138,25 @@ fn kill_below(root: i32) -> usize {
             todo.push(c);
         }
     }
-    for &pid in &below {
-        // SAFETY: kill only sends a signal; every pid is one this process started (or theirs).
-        unsafe { libc::kill(pid, libc::SIGKILL) };
-    }
-    below.len()
+    below
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Write;
+
+    /// Killed: gone, or a zombie until whoever adopted it reaps it (waits up to 5 s for it).
+    fn dies(pid: i32) -> bool {
+        let alive = || {
+            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.rsplit_once(')').unwrap().1.trim_start().starts_with('Z'))
+        };
+        let gone = Instant::now() + Duration::from_secs(5);
+        while alive() && Instant::now() < gone {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        !alive()
+    }
 
     #[test]
     fn finds_and_kills_the_processes_below_a_process() {
@@ -147,7 +189,8 @@ mod tests {
         std::fs::write(&log, "first\nlast words\n").unwrap();
         w.show_on_expiry(&log);
         let child = std::process::Command::new("sleep").arg("60").spawn().unwrap();
-        println!("child {}", child.id());
+        // Past the capture, as the watchdog writes: the parent test reads it.
+        writeln!(std::io::stdout(), "child {}", child.id()).unwrap();
         std::thread::sleep(Duration::from_secs(60));
     }
 
@@ -155,7 +198,7 @@ mod tests {
     fn a_stuck_test_is_named_its_processes_killed_and_its_binary_ended() {
         let started = Instant::now();
         let out = std::process::Command::new(std::env::current_exe().unwrap())
-            .args(["--ignored", "--exact", "watchdog::tests::stuck", "--nocapture"])
+            .args(["--ignored", "--exact", "watchdog::tests::stuck"])
             .output()
             .unwrap();
         assert!(started.elapsed() < Duration::from_secs(30));
@@ -167,15 +210,7 @@ mod tests {
         std::fs::remove_file(log).unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
         let pid: i32 = stdout.lines().find_map(|l| l.strip_prefix("child ")).unwrap().parse().unwrap();
-        // Killed: gone, or a zombie until whoever adopted it reaps it.
-        let alive = || {
-            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.rsplit_once(')').unwrap().1.trim_start().starts_with('Z'))
-        };
-        let gone = Instant::now() + Duration::from_secs(5);
-        while alive() && Instant::now() < gone {
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        assert!(!alive(), "sleep {pid} outlived its test");
+        assert!(dies(pid), "sleep {pid} outlived its test");
     }
 
     /// Run only by the test below, in a test binary of its own.
@@ -184,14 +219,15 @@ mod tests {
     fn fails_with_a_child() {
         let _w = arm("fails_with_a_child", Duration::from_secs(60)).kills_on_failure();
         let child = std::process::Command::new("sleep").arg("60").spawn().unwrap();
-        println!("child {}", child.id());
+        // Past the capture, as the watchdog writes: the parent test reads it.
+        writeln!(std::io::stdout(), "child {}", child.id()).unwrap();
         panic!("failed");
     }
 
     #[test]
     fn a_failed_test_takes_its_processes_with_it() {
         let out = std::process::Command::new(std::env::current_exe().unwrap())
-            .args(["--ignored", "--exact", "watchdog::tests::fails_with_a_child", "--nocapture"])
+            .args(["--ignored", "--exact", "watchdog::tests::fails_with_a_child"])
             .output()
             .unwrap();
         assert_eq!(out.status.code(), Some(101));
@@ -199,8 +235,6 @@ mod tests {
         assert!(stderr.contains("watchdog: the failed test's 1 processes killed"), "{stderr}");
         let stdout = String::from_utf8_lossy(&out.stdout);
         let pid: i32 = stdout.lines().find_map(|l| l.strip_prefix("child ")).unwrap().parse().unwrap();
-        let alive = std::fs::read_to_string(format!("/proc/{pid}/stat"))
-            .is_ok_and(|s| !s.rsplit_once(')').unwrap().1.trim_start().starts_with('Z'));
-        assert!(!alive, "sleep {pid} outlived its failed test");
+        assert!(dies(pid), "sleep {pid} outlived its failed test");
     }
 }

@@ -103,16 +103,19 @@ pub struct HolderEvent {
 pub struct NodeRestarted {
     /// How often this node has been restarted since the graph started.
     pub restarts: u32,
-    /// The node's name (`tracker-left`, `recorder`, ...), zero-padded; longer names are cut.
+    /// The node's name (`tracker-left`, `recorder`, ...), UTF-8 (the graph's names are ASCII),
+    /// zero-padded; longer names are cut at a character boundary.
     pub node: [u8; NODE_NAME_LEN],
 }
 
 impl NodeRestarted {
     pub fn new(node: &str, restarts: u32) -> Self {
         let mut name = [0u8; NODE_NAME_LEN];
-        let b = node.as_bytes();
-        let n = b.len().min(NODE_NAME_LEN);
-        name[..n].copy_from_slice(&b[..n]);
+        let mut n = node.len().min(NODE_NAME_LEN);
+        while !node.is_char_boundary(n) {
+            n -= 1;
+        }
+        name[..n].copy_from_slice(&node.as_bytes()[..n]);
         NodeRestarted { restarts, node: name }
     }
 
@@ -424,6 +427,8 @@ mod tests {
         assert_eq!((r.node_name(), r.restarts), (Some("capture-cam_right"), 3));
         // A name longer than the field is cut, not refused.
         assert_eq!(NodeRestarted::new("a-node-with-a-very-long-name", 1).node_name(), Some("a-node-with-a-very-l"));
+        // 19 bytes of ASCII and a two-byte character: the character is not cut in half.
+        assert_eq!(NodeRestarted::new("tracker-left-camera\u{e9}", 1).node_name(), Some("tracker-left-camera"));
     }
 
     #[test]

@@ -134,13 +134,6 @@ pub(crate) fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize, rep
         s.seconds,
         s.undecodable.iter().sum::<u64>()
     );
-    if s.subscribers < wait_subscribers {
-        tracing::warn!(
-            "{}: began with {} of the {wait_subscribers} subscriptions waited for (10 s): the late readers missed the start",
-            input.display(),
-            s.subscribers
-        );
-    }
     if let Some(p) = report_to {
         let json = serde_json::json!({"frames": s.frames, "undecodable": s.undecodable, "seconds": s.seconds, "subscribers": s.subscribers, "cpu_s": sonotrack_edge::supervisor::cpu_seconds()});
         std::fs::write(p, json.to_string()).map_err(|e| format!("{}: {e}", p.display()))?;

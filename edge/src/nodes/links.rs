@@ -71,7 +71,10 @@ pub struct LinksReport {
     pub serial_write_timeouts: u64,
     pub serial_damaged_frames: u64,
     pub holder_events: u64,
-    /// Node restarts told over the links (each once, to both).
+    /// Node restarts read from the graph's status and told over the links that are up: broadcast
+    /// to the OpenIGTLink clients connected then, and sent on the serial link (one whose write
+    /// timed out is counted in `serial_write_timeouts` too). A restarted links node tells the
+    /// earlier restarts again.
     pub node_restarts_reported: u64,
     pub us_missed: u64,
 }
