@@ -183,6 +183,8 @@ mod tests {
     /// Run only by the test below, in a test binary of its own.
     #[test]
     #[ignore]
+    // Never waited for: the watchdog kills it and the binary ends, as in the case it stands for.
+    #[allow(clippy::zombie_processes)]
     fn stuck() {
         let w = arm("stuck", Duration::from_secs(1));
         let log = std::env::temp_dir().join(format!("sonotrack-watchdog-{}.log", std::process::id()));
@@ -216,6 +218,8 @@ mod tests {
     /// Run only by the test below, in a test binary of its own.
     #[test]
     #[ignore]
+    // Never waited for: the failing test's watchdog kills it.
+    #[allow(clippy::zombie_processes)]
     fn fails_with_a_child() {
         let _w = arm("fails_with_a_child", Duration::from_secs(60)).kills_on_failure();
         let child = std::process::Command::new("sleep").arg("60").spawn().unwrap();

@@ -362,6 +362,8 @@ pub(crate) mod tests {
     }
 
     #[test]
+    // 0.7071 is typed to four decimals on purpose, as a user would: not FRAC_1_SQRT_2.
+    #[allow(clippy::approx_constant)]
     fn a_rotation_that_is_not_a_unit_quaternion_is_named() {
         let mut cal = example();
         cal.cameras.get_mut("left").unwrap().t_probe_cam.rotation_xyzw = [0.0, 0.0, 0.0, 1.01];
