@@ -42,6 +42,18 @@ pub struct GraphStatus {
     pub last_death: BTreeMap<String, String>,
 }
 
+/// Why the graph status file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum GraphStatusError {
+    #[error("graph status {}: {source}", path.display())]
+    Unreadable { path: PathBuf, source: std::io::Error },
+    #[error(
+        "graph status {}: not a graph status ({source}); expected JSON {{\"restarts\": {{NODE: COUNT}}, \"last_death\": {{NODE: TEXT}}}}",
+        path.display()
+    )]
+    NotAGraphStatus { path: PathBuf, source: serde_json::Error },
+}
+
 impl GraphStatus {
     /// Written whole or not at all (a reader never sees half a file): a new file renamed over
     /// the old one.
@@ -51,9 +63,9 @@ impl GraphStatus {
         std::fs::rename(&tmp, path)
     }
 
-    pub fn read(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a graph status ({e})", path.display()))
+    pub fn read(path: &Path) -> Result<Self, GraphStatusError> {
+        let bytes = std::fs::read(path).map_err(|source| GraphStatusError::Unreadable { path: path.to_path_buf(), source })?;
+        serde_json::from_slice(&bytes).map_err(|source| GraphStatusError::NotAGraphStatus { path: path.to_path_buf(), source })
     }
 
     /// The restarts in `self` that `seen` has not had, as (node, restarts, how it last died);
@@ -495,6 +507,40 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_graph_status_round_trips_and_bad_files_are_named() {
+        let dir = std::env::temp_dir().join(format!("sonotrack-graph-status-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(GRAPH_STATUS_FILE);
+        let mut status = GraphStatus::default();
+        status.restarts.insert("tracker-left".into(), 2);
+        status.last_death.insert("tracker-left".into(), "signal: 9 (SIGKILL)".into());
+        status.write(&path).unwrap();
+        assert_eq!(GraphStatus::read(&path).unwrap(), status);
+        let mut seen = BTreeMap::from([("tracker-left".to_string(), 1)]);
+        assert_eq!(status.new_restarts(&mut seen), vec![("tracker-left".into(), 2, "signal: 9 (SIGKILL)".into())]);
+        assert!(status.new_restarts(&mut seen).is_empty(), "each restart once");
+
+        let whole = std::fs::read(&path).unwrap();
+        let bad: [(&str, &[u8]); 4] = [
+            ("garbage", b"\x89PNG\r\n\x1a\n not json"),
+            ("truncated", &whole[..whole.len() / 2]),
+            ("a count that is no count", br#"{"restarts": {"tracker-left": "two"}, "last_death": {}}"#),
+            ("a negative count", br#"{"restarts": {"tracker-left": -1}, "last_death": {}}"#),
+        ];
+        for (what, bytes) in bad {
+            std::fs::write(&path, bytes).unwrap();
+            let e = GraphStatus::read(&path).unwrap_err();
+            assert!(matches!(e, GraphStatusError::NotAGraphStatus { .. }), "{what}: {e:?}");
+            let text = e.to_string();
+            assert!(text.contains(&path.display().to_string()) && text.contains("not a graph status"), "{what}: {text}");
+        }
+        let missing = dir.join("none.json");
+        let e = GraphStatus::read(&missing).unwrap_err();
+        assert!(matches!(e, GraphStatusError::Unreadable { .. }) && e.to_string().contains("none.json"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     #[test]
     fn the_packaged_edge_toml_loads_and_runs_the_whole_graph_on_the_udev_names() {

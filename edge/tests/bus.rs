@@ -23,11 +23,7 @@ fn fnv(bytes: impl Iterator<Item = u8>, mut h: u64) -> u64 {
 
 #[test]
 fn replay_reaches_another_process_whole_at_the_recorded_pace() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "replay_reaches_another_process_whole_at_the_recorded_pace",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = std::env::temp_dir().join(format!("sonotrack-bus-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("c.mcap");

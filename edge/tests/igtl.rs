@@ -23,10 +23,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 
 #[test]
 fn igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hold_it() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hold_it",
-        std::time::Duration::from_secs(300),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-igtl-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (input, tracked) = (dir.join("s.mcap"), dir.join("s_tracked.mcap"));
@@ -127,7 +124,7 @@ fn igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hol
 
 #[test]
 fn igtl_replay_names_what_it_cannot_serve() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("igtl_replay_names_what_it_cannot_serve", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");
     let talker = std::env::current_dir().unwrap().join("../testdata/rosbag2/talker.mcap");
     let out = Command::new(bin).arg("igtl-replay").arg(&talker).args(["--port", "0"]).output().unwrap();

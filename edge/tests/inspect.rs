@@ -9,7 +9,7 @@ use sonotrack_hil_tests::session::simulate;
 
 #[test]
 fn inspect_reports_topics_drops_and_damage() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("inspect_reports_topics_drops_and_damage", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-edge-inspect-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("linear.mcap");

@@ -15,10 +15,7 @@ use sonotrack_vision::recorded::DetectorChoice;
 
 #[test]
 fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate",
-        std::time::Duration::from_secs(300),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-process-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("c.mcap");
@@ -124,7 +121,7 @@ fn serial_replay_sends_every_frame(tracked: &Path, us_frames: usize, valid_frame
 
 #[test]
 fn process_reports_a_session_without_cameras() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("process_reports_a_session_without_cameras", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-process-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bin = env!("CARGO_BIN_EXE_sonotrack-edge");

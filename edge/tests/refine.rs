@@ -83,8 +83,7 @@ fn cpu_class() -> String {
 
 #[test]
 fn tract_equals_the_references_on_stored_vectors() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("tract_equals_the_references_on_stored_vectors", std::time::Duration::from_secs(400));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(400));
     let dir = std::env::temp_dir().join(format!("sonotrack-refine-ort-{}", std::process::id()));
     let us = vector("us_encoder.us");
     let tokens3 = vector("us_frame.tokens");
@@ -152,8 +151,7 @@ fn tract_equals_the_references_on_stored_vectors() {
 
 #[test]
 fn process_refine_refines_flags_and_declares_its_lag() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("process_refine_refines_flags_and_declares_its_lag", std::time::Duration::from_secs(400));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(400));
     let dir = std::env::temp_dir().join(format!("sonotrack-refine-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("s.mcap");
@@ -239,7 +237,7 @@ fn process_refine_refines_flags_and_declares_its_lag() {
 
 #[test]
 fn a_missing_model_is_named() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("a_missing_model_is_named", std::time::Duration::from_secs(400));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(400));
     let dir = std::env::temp_dir().join(format!("sonotrack-refine-missing-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let Err(e) = RefineModel::load(&dir, Precision::Int8) else { panic!("loaded a model from an empty folder") };

@@ -37,7 +37,7 @@ fn wait_for_line(node: &mut Child, log: &Path, line: &str) {
 
 #[test]
 fn refine_node_gives_the_poses_process_refine_gives() {
-    let watchdog = watchdog::arm("refine_node_gives_the_poses_process_refine_gives", Duration::from_secs(300)).kills_on_failure();
+    let watchdog = watchdog::arm(Duration::from_secs(300)).kills_on_failure();
     let dir = std::env::temp_dir().join(format!("sonotrack-refine-node-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (input, refined) = (dir.join("c.mcap"), dir.join("c_refined.mcap"));

@@ -143,11 +143,7 @@ fn holder_poses(
 #[test]
 fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "run_replay_gives_process_poses_records_the_session_and_serves_pyigtl",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("same");
     let (input, tracked, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::Zigzag, 21, 3.0), &[]);
 
@@ -229,11 +225,7 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
 #[test]
 fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("kill");
     let (input, rec) = (dir.join("c.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::C, 22, 6.0), &input, None).unwrap();
@@ -296,8 +288,7 @@ fn a_killed_tracker_or_recorder_is_back_within_a_second_and_nothing_else_stops()
 #[test]
 fn run_names_what_it_cannot_start() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("run_names_what_it_cannot_start", std::time::Duration::from_secs(300)).kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let out = Command::new(bin()).args(["run"]).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("--replay"), "{err}");
@@ -325,11 +316,7 @@ fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recor
     use serialport::SerialPort;
     use sonotrack_shared::wire::{encode, EventKind, HolderEvent, Message};
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recording",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("serial");
     let (input, tracked, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::Linear, 23, 4.0), &[]);
     let (mut holder, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
@@ -378,11 +365,7 @@ fn run_streams_poses_over_the_serial_link_and_the_record_button_splits_the_recor
 #[test]
 fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "sigterm_stops_every_node_and_the_recording_is_closed_whole",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("term");
     let (input, rec) = (dir.join("b.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::Backforth, 24, 3.0), &input, None).unwrap();
@@ -411,11 +394,7 @@ fn sigterm_stops_every_node_and_the_recording_is_closed_whole() {
 #[test]
 fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "run_with_the_refinement_sends_the_poses_process_refine_gives",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("refine");
     let models = std::env::current_dir().unwrap().join("../models").display().to_string();
     let (input, refined, rec) = simulated_and_processed(&dir, SimConfig::new(Pattern::C, 47, 3.0), &["--refine", &models]);
@@ -456,11 +435,7 @@ fn run_with_the_refinement_sends_the_poses_process_refine_gives() {
 #[test]
 fn a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behind() {
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_node_that_cannot_be_restarted_stops_the_whole_graph_and_leaves_no_node_behind",
-        std::time::Duration::from_secs(300),
-    )
-    .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("gone");
     let (input, rec) = (dir.join("c.mcap"), dir.join("rec"));
     simulate(&SimConfig::new(Pattern::C, 23, 8.0), &input, None).unwrap();
@@ -519,8 +494,7 @@ fn the_links_node_tells_both_sides_of_every_node_restart() {
     use sonotrack_edge::supervisor::GraphStatus;
     use sonotrack_shared::wire::{FrameDecoder, Message};
     let _bus = BUS.lock().unwrap_or_else(|e| e.into_inner());
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("the_links_node_tells_both_sides_of_every_node_restart", Duration::from_secs(300))
-        .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(Duration::from_secs(300)).kills_on_failure();
     let dir = temp_dir("restarts");
     let input = dir.join("c.mcap");
     simulate(&SimConfig::new(Pattern::Linear, 24, 1.0), &input, None).unwrap();

@@ -14,9 +14,7 @@ use sonotrack_shared::session::{topics, Session};
 
 #[test]
 fn tracker_nodes_fed_by_replay_give_the_poses_process_gives() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("tracker_nodes_fed_by_replay_give_the_poses_process_gives", std::time::Duration::from_secs(300))
-            .kills_on_failure();
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300)).kills_on_failure();
     let dir = std::env::temp_dir().join(format!("sonotrack-runtime-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (input, tracked) = (dir.join("z.mcap"), dir.join("z_tracked.mcap"));

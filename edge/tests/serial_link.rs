@@ -22,8 +22,7 @@ fn pose(seq: u32) -> ImagePose {
 
 #[test]
 fn poses_out_and_events_in_through_noise_and_a_cut_cable() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("poses_out_and_events_in_through_noise_and_a_cut_cable", std::time::Duration::from_secs(120));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(120));
     let (mut edge_end, mut holder_end) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     edge_end.set_timeout(Duration::from_millis(20)).unwrap();
     holder_end.set_timeout(Duration::from_millis(20)).unwrap();
@@ -100,7 +99,7 @@ fn poses_out_and_events_in_through_noise_and_a_cut_cable() {
 
 #[test]
 fn a_port_that_does_not_exist_is_named() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("a_port_that_does_not_exist_is_named", std::time::Duration::from_secs(120));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(120));
     let err = sonotrack_edge::transport::serial::open_port(std::path::Path::new("/dev/no-such-tty"), 115_200, Duration::from_millis(10))
         .err()
         .expect("no such port");
@@ -109,10 +108,7 @@ fn a_port_that_does_not_exist_is_named() {
 
 #[test]
 fn a_holder_that_stops_reading_times_writes_out_and_the_link_goes_on_when_it_reads_again() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_holder_that_stops_reading_times_writes_out_and_the_link_goes_on_when_it_reads_again",
-        std::time::Duration::from_secs(120),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(120));
     let (mut edge_end, mut holder_end) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     edge_end.set_timeout(Duration::from_millis(5)).unwrap();
     holder_end.set_timeout(Duration::from_millis(20)).unwrap();

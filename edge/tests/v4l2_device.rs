@@ -5,8 +5,7 @@ use sonotrack_edge::capture::{check_applied, choose_mode, video_devices, Role, V
 
 #[test]
 fn real_devices_list_their_modes_and_take_the_chosen_one() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("real_devices_list_their_modes_and_take_the_chosen_one", std::time::Duration::from_secs(120));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(120));
     let devices = video_devices();
     if devices.is_empty() {
         println!("skipped: no /dev/video* device on this machine");
@@ -29,10 +28,7 @@ fn real_devices_list_their_modes_and_take_the_chosen_one() {
 
 #[test]
 fn a_real_camera_streams_into_the_bus_through_the_capture_node() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_real_camera_streams_into_the_bus_through_the_capture_node",
-        std::time::Duration::from_secs(120),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(120));
     let Some(camera) = video_devices()
         .into_iter()
         .find(|p| V4l2Device::open(p).and_then(|d| d.modes()).is_ok_and(|m| choose_mode("", Role::Camera, &m).is_ok()))
@@ -67,10 +63,7 @@ fn a_real_camera_streams_into_the_bus_through_the_capture_node() {
 
 #[test]
 fn a_missing_device_is_named_and_retried_with_backoff_never_a_crash() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_missing_device_is_named_and_retried_with_backoff_never_a_crash",
-        std::time::Duration::from_secs(120),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(120));
     let dir = std::env::temp_dir().join(format!("sonotrack-v4l2-missing-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let calibration = dir.join("calibration.toml");

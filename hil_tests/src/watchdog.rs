@@ -25,9 +25,11 @@ pub struct Watchdog {
     kill_on_failure: bool,
 }
 
-/// Arms a limit for the test `name`. Choose it several times what the test takes on a slow
+/// Arms a limit for the test that calls it, named as libtest names it (the name of the thread
+/// libtest runs each test on). Choose the limit several times what the test takes on a slow
 /// machine: it is there to end a hang, not to time the test.
-pub fn arm(name: &'static str, limit: Duration) -> Watchdog {
+pub fn arm(limit: Duration) -> Watchdog {
+    let name = std::thread::current().name().unwrap_or("(a test on an unnamed thread)").to_string();
     let done = Arc::new((Mutex::new(false), Condvar::new()));
     let logs: Arc<Mutex<Vec<PathBuf>>> = Arc::default();
     let (watched, shown) = (done.clone(), logs.clone());
@@ -176,7 +178,7 @@ mod tests {
 
     #[test]
     fn a_disarmed_watchdog_lets_the_test_binary_go_on() {
-        drop(arm("disarmed", Duration::from_millis(50)));
+        drop(arm(Duration::from_millis(50)));
         std::thread::sleep(Duration::from_millis(150));
     }
 
@@ -186,7 +188,7 @@ mod tests {
     // Never waited for: the watchdog kills it and the binary ends, as in the case it stands for.
     #[allow(clippy::zombie_processes)]
     fn stuck() {
-        let w = arm("stuck", Duration::from_secs(1));
+        let w = arm(Duration::from_secs(1));
         let log = std::env::temp_dir().join(format!("sonotrack-watchdog-{}.log", std::process::id()));
         std::fs::write(&log, "first\nlast words\n").unwrap();
         w.show_on_expiry(&log);
@@ -206,7 +208,7 @@ mod tests {
         assert!(started.elapsed() < Duration::from_secs(30));
         assert_eq!(out.status.code(), Some(101));
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(stderr.contains("watchdog: test stuck still running after 1 s: killed the 1 processes"), "{stderr}");
+        assert!(stderr.contains("watchdog: test watchdog::tests::stuck still running after 1 s: killed the 1 processes"), "{stderr}");
         assert!(stderr.contains("--- last 2 lines of") && stderr.contains("  last words"), "{stderr}");
         let log = stderr.split("--- last 2 lines of ").nth(1).unwrap().split(':').next().unwrap();
         std::fs::remove_file(log).unwrap();
@@ -221,7 +223,7 @@ mod tests {
     // Never waited for: the failing test's watchdog kills it.
     #[allow(clippy::zombie_processes)]
     fn fails_with_a_child() {
-        let _w = arm("fails_with_a_child", Duration::from_secs(60)).kills_on_failure();
+        let _w = arm(Duration::from_secs(60)).kills_on_failure();
         let child = std::process::Command::new("sleep").arg("60").spawn().unwrap();
         // Past the capture, as the watchdog writes: the parent test reads it.
         writeln!(std::io::stdout(), "child {}", child.id()).unwrap();

@@ -45,7 +45,7 @@ fn eval(session: &Path) -> serde_json::Value {
 
 #[test]
 fn eval_scores_known_pose_errors_as_they_are() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("eval_scores_known_pose_errors_as_they_are", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-eval-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("s.mcap");

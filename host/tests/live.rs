@@ -55,8 +55,7 @@ fn start_live(name: &str, config: SimConfig, args: &[&str]) -> Live {
 
 #[test]
 fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("live_compounds_a_30_fps_stream_with_snapshots_on_request", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let Live { dir, out, sf, spacing, mut client, mut socket } = start_live("stream", SimConfig::new(Pattern::C, 7, 3.0), &[]);
     assert!(sf.pixels.len() > 80);
     let begun = Instant::now();
@@ -119,10 +118,7 @@ fn live_compounds_a_30_fps_stream_with_snapshots_on_request() {
 
 #[test]
 fn live_can_place_frames_by_their_image_to_reference_transform() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "live_can_place_frames_by_their_image_to_reference_transform",
-        std::time::Duration::from_secs(300),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let Live { dir, out, sf, spacing, client, mut socket } =
         start_live("transform", SimConfig::new(Pattern::Linear, 9, 2.0), &["--placement", "transform"]);
     let mut expected = LiveVolume::new(0.3, Interpolation::Linear);
@@ -160,8 +156,7 @@ fn live_can_place_frames_by_their_image_to_reference_transform() {
 
 #[test]
 fn live_can_place_frames_by_the_serial_pose_link() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("live_can_place_frames_by_the_serial_pose_link", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     use serialport::SerialPort;
     use sonotrack_shared::wire::{encode, ImagePose, Message};
     // The holder's end of the serial link is a real pseudo-terminal; `live` opens the other end
@@ -232,7 +227,7 @@ fn live_can_place_frames_by_the_serial_pose_link() {
 
 #[test]
 fn live_names_a_serial_placement_it_cannot_take() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm("live_names_a_serial_placement_it_cannot_take", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let bin = env!("CARGO_BIN_EXE_sonotrack-host");
     let out = std::env::temp_dir().join(format!("sonotrack-live-bad-{}", std::process::id()));
     let run = |args: &[&str]| {
@@ -251,10 +246,7 @@ fn live_names_a_serial_placement_it_cannot_take() {
 
 #[test]
 fn a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_volume() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_volume",
-        std::time::Duration::from_secs(300),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-live-claims-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();

@@ -10,10 +10,7 @@ use sonotrack_hil_tests::session::simulate;
 
 #[test]
 fn a_session_with_true_poses_becomes_a_volume_simpleitk_reads() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(
-        "a_session_with_true_poses_becomes_a_volume_simpleitk_reads",
-        std::time::Duration::from_secs(300),
-    );
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-session-volume-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("l.mcap");
@@ -60,8 +57,7 @@ fn a_session_with_true_poses_becomes_a_volume_simpleitk_reads() {
 
 #[test]
 fn user_masks_in_png_become_a_label_volume_and_a_surface() {
-    let _watchdog =
-        sonotrack_hil_tests::watchdog::arm("user_masks_in_png_become_a_label_volume_and_a_surface", std::time::Duration::from_secs(300));
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     use sonotrack_shared::session::msgs::Image;
     use sonotrack_shared::session::{topics, Session};
     let dir = std::env::temp_dir().join(format!("sonotrack-masks-{}", std::process::id()));

@@ -431,6 +431,35 @@ mod tests {
         assert_eq!(NodeRestarted::new("tracker-left-camera\u{e9}", 1).node_name(), Some("tracker-left-camera"));
     }
 
+    /// `raw` (type and body) framed as `encode` frames a message: CRC, COBS, delimiters.
+    fn frame_raw(raw: &[u8]) -> Vec<u8, MAX_FRAME> {
+        let mut with_crc: Vec<u8, MAX_MESSAGE> = Vec::new();
+        with_crc.extend_from_slice(raw).unwrap();
+        with_crc.extend_from_slice(&crc32(raw).to_le_bytes()).unwrap();
+        let mut frame: Vec<u8, MAX_FRAME> = Vec::new();
+        frame.push(0).unwrap();
+        cobs_encode(&with_crc, &mut frame).unwrap();
+        frame.push(0).unwrap();
+        frame
+    }
+
+    #[test]
+    fn a_node_restart_of_the_wrong_size_or_an_unknown_type_is_damage_and_the_next_frame_arrives() {
+        let good = encode(&Message::NodeRestarted(NodeRestarted::new("recorder", 2)));
+        let mut body = [0u8; NODE_RESTARTED_LEN + 1];
+        body[0] = TYPE_NODE_RESTARTED;
+        let mut bytes: Vec<u8, 256> = Vec::new();
+        // One byte short, one byte long, and a type nobody defined; each with a valid CRC.
+        for raw in [&body[..NODE_RESTARTED_LEN - 1], &body[..], &[0x7Fu8, 1, 2, 3][..]] {
+            bytes.extend_from_slice(&frame_raw(raw)).unwrap();
+        }
+        bytes.extend_from_slice(&good).unwrap();
+        let (d, out, n) = decode_all(&bytes);
+        assert_eq!((n, d.stats.unknown, d.stats.crc_errors, d.stats.framing_errors), (1, 3, 0, 0), "{:?}", d.stats);
+        let Some(Message::NodeRestarted(r)) = out[0] else { panic!("{:?}", out[0]) };
+        assert_eq!((r.node_name(), r.restarts), (Some("recorder"), 2));
+    }
+
     #[test]
     fn noise_and_a_cut_cost_only_the_damaged_frame() {
         let mut bytes: Vec<u8, 256> = Vec::new();
