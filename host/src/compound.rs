@@ -18,7 +18,10 @@ use nalgebra::{Matrix4, Vector4};
 use rayon::prelude::*;
 
 use crate::plus::{Compounding, HoleFilling, Interpolation};
-use crate::splat::{linear_value, nearest_value, paste_linear, paste_nearest, Block, LinearVoxel, NearestVoxel, Planes, Rows, VoxelStore};
+use crate::splat::{
+    linear_value, nearest_value, paste_linear, paste_linear_fixed, paste_nearest, plus_linear_value, Block, LinearVoxel, NearestVoxel, Planes,
+    PlusLinearVoxel, Rows, VoxelStore,
+};
 
 /// The output lattice: voxel (i, j, k) sits at `origin + (i, j, k) * spacing` in the reference frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,22 +94,22 @@ impl Clip {
         }
         let yy = y as f64 - f.origin[1];
         let ox = f.origin[0];
-        start = start.max((left * yy + ox + 1.0).ceil() as i64);
-        end = end.min((right * yy + ox - 1.0).floor() as i64);
+        start = start.max(plus_ceil(left * yy + ox + 1.0));
+        end = end.min(plus_floor(right * yy + ox - 1.0));
         let stop = f.radius_stop * f.radius_stop - yy * yy;
         if stop < 0.0 {
             return [None, None];
         }
         let stop = stop.sqrt();
-        start = start.max((ox - stop + 1.0).ceil() as i64);
-        end = end.min((ox + stop - 1.0).floor() as i64);
+        start = start.max(plus_ceil(ox - stop + 1.0));
+        end = end.min(plus_floor(ox + stop - 1.0));
         let run = |a: i64, b: i64| (a <= b && b >= 0).then(|| (a.max(0) as usize, b as usize));
         let inner = f.radius_start * f.radius_start - yy * yy;
         if inner <= 0.0 {
             return [run(start, end), None];
         }
         let inner = inner.sqrt();
-        let (skip_a, skip_b) = ((ox - inner + 1.0).ceil() as i64, (ox + inner - 1.0).floor() as i64);
+        let (skip_a, skip_b) = (plus_ceil(ox - inner + 1.0), plus_floor(ox + inner - 1.0));
         if skip_a < start {
             [run(start.max(skip_b + 1), end), None]
         } else if skip_b > end {
@@ -122,6 +125,19 @@ impl Clip {
     }
 }
 
+/// PLUS's floor of a double: the value first rounded to a multiple of 2^-16 (ties to even, by
+/// adding 1.5 * 2^36), so that a value a hair under a whole number counts as it. The fan's edges
+/// need it: tan 45 deg is 0.9999999999999999, and an exact floor moves such an edge by a pixel.
+fn plus_floor(x: f64) -> i64 {
+    const SHIFT: f64 = 103_079_215_104.0;
+    (x + SHIFT) as i64 - SHIFT as i64
+}
+
+/// PLUS's ceiling, as it writes it: `-floor(-x)` with its floor.
+fn plus_ceil(x: f64) -> i64 {
+    -plus_floor(-x)
+}
+
 /// How pixel positions in the grid are computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Positions {
@@ -130,7 +146,8 @@ pub enum Positions {
     /// PLUS's `Optimization="FULL"`: the pixel-to-voxel matrix in fixed point with 14 fraction
     /// bits (each entry rounded to 1/16384 voxel), positions stepped in integers, rounded half up.
     /// Over an 820-pixel row that moves a position by up to 0.025 voxel, enough to send a few
-    /// percent of the pixels to another voxel than exact arithmetic would.
+    /// percent of the pixels to another voxel than exact arithmetic would. A trilinear paste then
+    /// also keeps PLUS's weights and running mean ([`crate::splat::paste_linear_fixed`]).
     Fixed14,
 }
 
@@ -185,15 +202,15 @@ pub fn compound_volume(
 ) -> Volume {
     let plane = grid.dims[0] * grid.dims[1];
     let threads = threads.max(1);
-    let per = slab_planes(grid, interpolation, threads);
+    let per = slab_planes(grid, interpolation, positions, threads);
     let mut values = vec![0u8; grid.voxels()];
     let reached: Vec<AtomicU64> = (0..grid.voxels().div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
     let slabs = Mutex::new(values.chunks_mut(per * plane).enumerate());
     let work = Slabs { slabs: &slabs, reached: &reached, per, plane, nz: grid.dims[2] };
     std::thread::scope(|scope| {
         for _ in 0..threads.min(grid.dims[2].div_ceil(per)) {
-            scope.spawn(|| match interpolation {
-                Interpolation::NearestNeighbor => work.run(
+            scope.spawn(|| match (interpolation, positions) {
+                (Interpolation::NearestNeighbor, _) => work.run(
                     |voxels: &mut [NearestVoxel], z0, z1| {
                         let mut slab = Slab::new(grid, voxels, z0, z1);
                         for f in frames {
@@ -203,7 +220,17 @@ pub fn compound_volume(
                     },
                     nearest_value,
                 ),
-                Interpolation::Linear => work.run(
+                (Interpolation::Linear, Positions::Fixed14) => work.run(
+                    |voxels: &mut [PlusLinearVoxel], z0, z1| {
+                        let mut slab = Slab::new(grid, voxels, z0, z1);
+                        for f in frames {
+                            let rows = Rows::new(grid.origin, grid.spacing, f);
+                            paste_linear_fixed(&rows, f, clip, compounding, slab.planes(), grid.dims, &mut slab);
+                        }
+                    },
+                    plus_linear_value,
+                ),
+                (Interpolation::Linear, Positions::Double) => work.run(
                     |voxels: &mut [LinearVoxel], z0, z1| {
                         let mut slab = Slab::new(grid, voxels, z0, z1);
                         for f in frames {
@@ -219,11 +246,13 @@ pub fn compound_volume(
     Volume { grid: *grid, values, hit: VoxelMask { words, len: grid.voxels() } }
 }
 
-/// The bytes a voxel takes while it is being pasted ([`NearestVoxel`], [`LinearVoxel`]).
-fn accumulator_bytes(interpolation: Interpolation) -> usize {
-    match interpolation {
-        Interpolation::NearestNeighbor => std::mem::size_of::<NearestVoxel>(),
-        Interpolation::Linear => std::mem::size_of::<LinearVoxel>(),
+/// The bytes a voxel takes while it is being pasted ([`NearestVoxel`], [`LinearVoxel`],
+/// [`PlusLinearVoxel`]).
+fn accumulator_bytes(interpolation: Interpolation, positions: Positions) -> usize {
+    match (interpolation, positions) {
+        (Interpolation::NearestNeighbor, _) => std::mem::size_of::<NearestVoxel>(),
+        (Interpolation::Linear, Positions::Double) => std::mem::size_of::<LinearVoxel>(),
+        (Interpolation::Linear, Positions::Fixed14) => std::mem::size_of::<PlusLinearVoxel>(),
     }
 }
 
@@ -231,18 +260,18 @@ fn accumulator_bytes(interpolation: Interpolation) -> usize {
 /// that with the 8-bit volume and its 1-bit mask the memory stays within 2.5 times the volume;
 /// and at least three slabs a thread, so that a sweep that crowds some slabs does not leave a core
 /// idle. Thinner slabs cost time: a cell cut by a slab's edge is pasted by both slabs.
-fn slab_planes(grid: &Grid, interpolation: Interpolation, threads: usize) -> usize {
+fn slab_planes(grid: &Grid, interpolation: Interpolation, positions: Positions, threads: usize) -> usize {
     let nz = grid.dims[2];
-    let by_memory = 5 * nz / (4 * threads * accumulator_bytes(interpolation));
+    let by_memory = 5 * nz / (4 * threads * accumulator_bytes(interpolation, positions));
     by_memory.min(nz.div_ceil(threads * 3)).max(1)
 }
 
 /// The accumulation buffer's bytes [`compound_volume`] needs for `grid` on `threads` threads,
 /// besides the volume and its mask.
-pub fn working_bytes(grid: &Grid, interpolation: Interpolation, threads: usize) -> usize {
+pub fn working_bytes(grid: &Grid, interpolation: Interpolation, positions: Positions, threads: usize) -> usize {
     let threads = threads.max(1);
-    let per = slab_planes(grid, interpolation, threads);
-    threads.min(grid.dims[2].div_ceil(per)) * per * grid.dims[0] * grid.dims[1] * accumulator_bytes(interpolation)
+    let per = slab_planes(grid, interpolation, positions, threads);
+    threads.min(grid.dims[2].div_ceil(per)) * per * grid.dims[0] * grid.dims[1] * accumulator_bytes(interpolation, positions)
 }
 
 /// The slabs still to paste, shared by the threads.
@@ -464,11 +493,13 @@ pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
                 }
             }
         });
+        // As PLUS: a hole no kernel fills is 0, even where a pixel of weight too small to count
+        // left a value.
         let base = z0 * plane;
         for (i, &v) in out.iter().enumerate() {
-            if !volume.hit.get(base + i) && v > 0 {
+            if !volume.hit.get(base + i) {
                 volume.values[base + i] = v;
-                filled += 1;
+                filled += (v > 0) as usize;
             }
         }
     }
@@ -530,7 +561,8 @@ fn stick(
         let total = (fwd + rvs + 1) as f64;
         let w_fwd = (rvs + 1) as f64 / total;
         let length = total * ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt();
-        scored.push((1.0 / length, (1.0 - w_fwd) * rvs_value + w_fwd * fwd_value));
+        // PLUS casts each stick's value to the voxel type (truncating) before it is weighed.
+        scored.push((1.0 / length, ((1.0 - w_fwd) * rvs_value + w_fwd * fwd_value).trunc()));
     }
     // The best-scoring sticks (all of those tied), until enough are used.
     let (mut used, mut sum, mut weight) = (0, 0.0, 0.0);

@@ -354,8 +354,13 @@ impl PlusConfig {
             fill_holes,
             fixed_point,
             fan: {
-                // The older names PLUS still reads, under the newer ones.
-                let angles = numbers("FanAnglesDeg", 2)?.or(numbers("FanAngles", 2)?);
+                // The older names PLUS still reads, under the newer ones. `FanAngles` is read
+                // and then overwritten by `FanAnglesDeg` (0 0 when absent) for every frame: in
+                // PLUS it never turns a fan on.
+                let angles = numbers("FanAnglesDeg", 2)?;
+                if numbers("FanAngles", 2)?.is_some() && angles.is_none() {
+                    tracing::warn!("{file}: FanAngles has no effect in PLUS (only FanAnglesDeg sets the fan): no fan, as PLUS");
+                }
                 let origin = numbers("FanOriginPixel", 2)?.or(numbers("FanOrigin", 2)?).unwrap_or(vec![0.0, 0.0]);
                 let radius = |names: &[&str], default: f64| -> Result<f64, PlusError> {
                     for n in names {

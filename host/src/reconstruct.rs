@@ -85,8 +85,8 @@ fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, t
         Some(f) => clip.with_fan(f),
         None => clip,
     };
-    check_memory(&grid, r, threads)?;
     let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
+    check_memory(&grid, r, positions, threads)?;
     let mut volume = compound_volume(&grid, pasted, &clip, r.interpolation, r.compounding, positions, threads);
     let voxels_hit = volume.hit.count();
     let holes_filled = if r.fill_holes.is_empty() { 0 } else { fill_holes(&mut volume, &r.fill_holes) };
@@ -103,8 +103,8 @@ fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, t
 
 /// Refuses a grid the machine cannot hold: the 8-bit volume, its 1-bit mask and the threads'
 /// accumulation buffers.
-fn check_memory(grid: &Grid, r: &ReconstructionConfig, threads: usize) -> Result<(), String> {
-    let need = (grid.voxels() + grid.voxels().div_ceil(8) + working_bytes(grid, r.interpolation, threads)) as u64;
+fn check_memory(grid: &Grid, r: &ReconstructionConfig, positions: Positions, threads: usize) -> Result<(), String> {
+    let need = (grid.voxels() + grid.voxels().div_ceil(8) + working_bytes(grid, r.interpolation, positions, threads)) as u64;
     let available = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|m| m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))

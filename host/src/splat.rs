@@ -6,7 +6,9 @@
 //!
 //! A pixel's position is its row's start plus its column times the row's step (no matrix product
 //! per pixel). A nearest-neighbour voxel keeps PLUS's integer running mean (or the maximum or the
-//! latest value) and a pixel count; a trilinear voxel keeps a weighted sum and a weight in f32.
+//! latest value) and a pixel count; a trilinear voxel keeps a weighted sum and a weight in f32,
+//! or, where PLUS's own arithmetic is asked for ([`paste_linear_fixed`]), PLUS's 8-bit running
+//! mean and 16-bit accumulation.
 
 use nalgebra::Matrix4;
 
@@ -18,6 +20,9 @@ use crate::plus::Compounding;
 pub type NearestVoxel = [u8; 2];
 /// A trilinear voxel while it is pasted: the weighted sum of its pixels and their weight.
 pub type LinearVoxel = [f32; 2];
+/// A trilinear voxel as PLUS keeps it: the value so far (8-bit, held in 16) and the accumulation
+/// buffer's 16-bit weight, in 1/256 of a whole pixel.
+pub type PlusLinearVoxel = [u16; 2];
 
 /// Where pasted pixels accumulate: one accumulator a voxel, addressed by its integer index on the
 /// lattice the frame was put on ([`Rows::new`]).
@@ -79,6 +84,12 @@ pub fn linear_value(compounding: Compounding, &[s, w]: &LinearVoxel) -> (u8, boo
         (Compounding::Mean, true) => ((s / w).round().clamp(0.0, 255.0) as u8, true),
         (_, true) => (s.clamp(0.0, 255.0) as u8, true),
     }
+}
+
+/// A PLUS trilinear voxel's value, and whether it counts as reached: PLUS's rule, a non-zero
+/// accumulation. A voxel only ever touched by weights under 1/512 has a value and no weight.
+pub fn plus_linear_value(v: &PlusLinearVoxel) -> (u8, bool) {
+    (v[0] as u8, v[1] != 0)
 }
 
 /// A frame's rows in index space: row `y` starts at `origin + y * dy` and steps `dx` a pixel.
@@ -186,9 +197,7 @@ pub fn paste_nearest(
     planes: Planes,
     store: &mut impl VoxelStore<Voxel = NearestVoxel>,
 ) {
-    // Fixed point: round(value * 2^14), ties to even, as PLUS's `fixed` takes a double.
-    let fixed = |v: f64| (v * 16384.0).round_ties_even() as i64;
-    let (fdx, fdy, fo) = (rows.dx.map(fixed), rows.dy.map(fixed), rows.origin.map(fixed));
+    let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
     // Fixed-point positions may differ from the doubles the columns are chosen with by half a
     // 2^-14 step per row and per column stepped.
     let margin = match positions {
@@ -237,6 +246,97 @@ pub fn paste_nearest(
             }
         }
     }
+}
+
+/// PLUS's `fixed` from a double: round(value * 2^14), ties to even (its conversion adds 1.5 * 2^38
+/// and keeps the low bits, which is that rounding).
+#[inline(always)]
+fn fixed14(v: f64) -> i64 {
+    (v * 16384.0).round_ties_even() as i64
+}
+
+/// Pastes the clip's pixels of `f` that reach `planes` as PLUS's trilinear paste does with
+/// `Optimization="FULL"`, bit for bit. Positions are 14-bit fixed point, stepped in integers. A
+/// pixel any of whose eight voxels lies outside `dims` (the whole grid, not the store's part of
+/// it) is dropped whole. Weights are 14-bit products rounded half up, and a weight of 0 leaves
+/// its voxel alone. MEAN blends each pixel into each voxel's value at once, rounded, weighing
+/// what is there by its accumulation; MAXIMUM and LATEST take a pixel only where its weight is at
+/// least 1/8, and keep its weight, not a sum. PLUS writes no division at the end: the value is final.
+pub fn paste_linear_fixed(
+    rows: &Rows,
+    f: &Frame,
+    clip: &Clip,
+    compounding: Compounding,
+    planes: Planes,
+    dims: [usize; 3],
+    store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
+) {
+    let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
+    // Fixed-point positions may differ from the doubles the columns are chosen with by half a
+    // 2^-14 step per row and per column stepped.
+    let margin = (f.width + f.height + 2) as f64 / 32768.0;
+    let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 1.0, z1 as f64));
+    let top = dims.map(|d| d as i64 - 1);
+    for (y, xa, xb) in runs_in(clip, rows, zl, zh, margin) {
+        let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        let mut p: [i64; 3] = std::array::from_fn(|a| fo[a] + y as i64 * fdy[a] + xa as i64 * fdx[a]);
+        for &value in &row[xa..=xb] {
+            if value as u16 >= clip.min_value {
+                splat_fixed(store, p, value, compounding, top);
+            }
+            p = std::array::from_fn(|a| p[a] + fdx[a]);
+        }
+    }
+}
+
+/// One pixel at fixed-point index position `p` into its eight voxels, PLUS's way (see
+/// [`paste_linear_fixed`]); `top` is the grid's last index on each axis.
+#[inline(always)]
+fn splat_fixed(store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>, p: [i64; 3], value: u8, compounding: Compounding, top: [i64; 3]) {
+    let b = p.map(|q| q >> 14);
+    let f = p.map(|q| q & 16383);
+    // The upper neighbour is the voxel itself where the position is whole: a frame lying on the
+    // last plane is still pasted.
+    if (0..3).any(|a| b[a] < 0 || b[a] + (f[a] != 0) as i64 > top[a]) {
+        return;
+    }
+    let m = |a: i64, b: i64| (a * b + 8192) >> 14;
+    let g = f.map(|q| 16384 - q);
+    let (gy_gz, gy_fz, fy_gz, fy_fz) = (m(g[1], g[2]), m(g[1], f[2]), m(f[1], g[2]), m(f[1], f[2]));
+    // Corner c at offset (c & 1, c >> 1 & 1, c >> 2); PLUS rounds the y-z product first.
+    let w = [m(g[0], gy_gz), m(f[0], gy_gz), m(g[0], fy_gz), m(f[0], fy_gz), m(g[0], gy_fz), m(f[0], gy_fz), m(g[0], fy_fz), m(f[0], fy_fz)];
+    cell(store, b, |voxel, c| {
+        if w[c] != 0 {
+            plus_update(voxel, w[c], value, compounding);
+        }
+    });
+}
+
+/// One voxel's update by a pixel of `value` at raw 14-bit weight `w` (PLUS's arithmetic: the
+/// accumulation read as a fixed-point weight of acc/256, the blend rounded to 2^-14 ties to even
+/// and then to an integer half up, the new weight rounded half up and held at 65535).
+#[inline(always)]
+fn plus_update(voxel: &mut PlusLinearVoxel, w: i64, value: u8, compounding: Compounding) {
+    let (out, acc, v) = (voxel[0] as i64, voxel[1] as i64, value as i64);
+    let weight = match compounding {
+        Compounding::Mean => {
+            let old = acc * 64;
+            let total = w + old;
+            let q = fixed14((w * v + old * out) as f64 / total as f64);
+            voxel[0] = ((q + 8192) >> 14) as u16;
+            total * 256
+        }
+        Compounding::Maximum if w >= 2048 && v > out => {
+            voxel[0] = value as u16;
+            w * 256
+        }
+        Compounding::Latest if w >= 2048 => {
+            voxel[0] = value as u16;
+            w * 256
+        }
+        Compounding::Maximum | Compounding::Latest => acc << 14,
+    };
+    voxel[1] = if weight < 65535 << 14 { ((weight + 8192) >> 14) as u16 } else { 65535 };
 }
 
 /// The lowest index a paste places correctly: positions are floored and rounded by truncating

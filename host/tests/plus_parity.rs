@@ -1,8 +1,9 @@
-//! PLUS parity on PLUS's own test data (copied into testdata/plus): the spine phantom's freehand
-//! sequence reconstructed with PLUS's NN_MEAN device set matches PLUS's own output volume, checked
-//! by SimpleITK (`hil_tests/tools/compare_volumes.py`: same size and spacing, origin within
-//! 1e-3 mm, at least 99.9 % of voxels within 2 grey levels); any thread count gives the very same
-//! volume.
+//! PLUS parity on PLUS's own test data (copied into testdata/plus and testdata/igsio): the spine
+//! phantom's freehand sequence reconstructed with each of PLUS's regression device sets that it
+//! serves (nearest neighbour and trilinear; mean, maximum and latest; a fan, a clip rectangle,
+//! stick hole filling) gives PLUS's own output volume voxel for voxel, checked by SimpleITK
+//! (`hil_tests/tools/compare_volumes.py`: same size, spacing and direction, origin within 1e-3 mm,
+//! every voxel the same grey level); any thread count gives the very same volume.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -31,26 +32,72 @@ fn reconstruct(config: &Path, sequence: &Path, out: &Path, threads: usize) -> st
         .unwrap()
 }
 
-#[test]
-fn nn_mean_matches_plus_and_is_the_same_for_any_thread_count() {
-    let config = data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml");
-    let sequence = data("SpinePhantomFreehand.igs.mha");
-    let (one, two) = (temp("nn_mean_1.mha"), temp("nn_mean_2.mha"));
-    for (out, threads) in [(&one, 1), (&two, 2)] {
-        let o = reconstruct(&config, &sequence, out, threads);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        println!("{}", String::from_utf8_lossy(&o.stdout));
-    }
-    assert!(std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(), "1 and 2 threads give the same bytes");
+/// A volume against a PLUS reference through SimpleITK: `tolerance` grey levels, on at least
+/// `fraction` of the voxels.
+fn compare(test: &Path, reference: &Path, tolerance: f64, fraction: f64) -> Result<String, String> {
     let check = Command::new("python3")
         .arg(std::env::current_dir().unwrap().join("../hil_tests/tools/compare_volumes.py"))
-        .arg(&one)
-        .arg(data("vtkVolumeReconstructorTestNNMEANvolumeRef.mha"))
+        .arg(test)
+        .arg(reference)
+        .args(["--tolerance", &tolerance.to_string(), "--min-fraction", &fraction.to_string()])
         .output()
         .unwrap();
-    let report = String::from_utf8_lossy(&check.stdout);
-    println!("{report}");
-    assert!(check.status.success(), "{report}{}", String::from_utf8_lossy(&check.stderr));
+    let report = format!("{}{}", String::from_utf8_lossy(&check.stdout), String::from_utf8_lossy(&check.stderr));
+    if check.status.success() {
+        Ok(report)
+    } else {
+        Err(report)
+    }
+}
+
+/// PLUS's regression configurations on the spine phantom's sequence, each with PLUS's own output:
+/// (device set, reference volume). NN_MEAN and LN_MAXI are PLUS Toolkit's (testdata/plus); LN_MEAN
+/// (a fan, a clip rectangle and stick hole filling on a trilinear mean) and NN_LATE (the same fan,
+/// nearest neighbour, latest) are IGSIO's, the library PLUS runs its reconstruction in
+/// (testdata/igsio).
+const REFERENCES: [(&str, &str); 4] = [
+    ("plus/PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml", "plus/vtkVolumeReconstructorTestNNMEANvolumeRef.mha"),
+    ("plus/PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml", "plus/vtkVolumeReconstructorTestLNMAXIvolumeRef.mha"),
+    ("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_LN_MEAN.xml", "igsio/VolumeReconstructorTestLNMEANvolumeRef.mha"),
+    ("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_NN_LATE.xml", "igsio/VolumeReconstructorTestNNLATEvolumeRef.mha"),
+];
+
+fn testdata(name: &str) -> PathBuf {
+    std::env::current_dir().unwrap().join("../testdata").join(name)
+}
+
+#[test]
+fn every_plus_reference_is_matched_voxel_for_voxel_on_any_thread_count() {
+    let sequence = data("SpinePhantomFreehand.igs.mha");
+    for (k, (config, reference)) in REFERENCES.iter().enumerate() {
+        let (one, two) = (temp(&format!("ref{k}_1.mha")), temp(&format!("ref{k}_2.mha")));
+        for (out, threads) in [(&one, 1), (&two, 2)] {
+            let o = reconstruct(&testdata(config), &sequence, out, threads);
+            assert!(o.status.success(), "{config}: {}", String::from_utf8_lossy(&o.stderr));
+            println!("{}", String::from_utf8_lossy(&o.stdout));
+        }
+        assert!(std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(), "{config}: 1 and 2 threads give the same bytes");
+        // Every voxel the same grey level as PLUS's (the bar is 99.9 % within 2).
+        match compare(&one, &testdata(reference), 0.0, 1.0) {
+            Ok(report) => println!("{config}\n{report}"),
+            Err(report) => panic!("{config} against {reference}:\n{report}"),
+        }
+    }
+}
+
+#[test]
+fn the_parity_check_fails_on_a_volume_one_grey_level_off() {
+    // The comparison above must be able to fail: the LN_MAXI reference with one voxel in a
+    // thousand raised by a grey level is refused at tolerance 0 and passed within 2.
+    let reference = testdata("plus/vtkVolumeReconstructorTestLNMAXIvolumeRef.mha");
+    let mut image = sonotrack_host::metaimage::MetaImage::read(&reference).unwrap();
+    for v in image.data.iter_mut().step_by(1000) {
+        *v = v.saturating_add(1);
+    }
+    let edited = temp("lnmaxi_edited.mha");
+    sonotrack_host::metaimage::MetaImage::write_volume(&edited, image.dims, image.spacing, image.offset, &image.data).unwrap();
+    assert!(compare(&edited, &reference, 0.0, 1.0).is_err());
+    assert!(compare(&edited, &reference, 2.0, 0.999).is_ok());
 }
 
 #[test]
