@@ -10,9 +10,9 @@ source scripts/apt_install_missing.sh
 packages=(pkg-config clang libclang-dev libopencv-dev libfontconfig1-dev libfreetype6-dev fonts-dejavu-core python3 python3-pip)
 apt_install_missing "${packages[@]}"
 # The reference readers the tests check our files and streams with: MCAP, pyigtl (with crcmod
-# and numpy) as a real OpenIGTLink client, SimpleITK for volumes, onnxruntime for the models and onnx for the exact int8 reference.
+# and numpy) as a real OpenIGTLink client, SimpleITK and pynrrd for volumes, onnxruntime for the models and onnx for the exact int8 reference.
 # Pinned, so that every machine checks against the same readers.
-python_packages=(mcap==1.6.0 mcap-ros2-support==0.6.0 pyigtl==0.3.4 crcmod==1.7 numpy==2.4.6 SimpleITK==2.5.8 onnxruntime==1.32.0 onnx==1.23.2)
+python_packages=(mcap==1.6.0 mcap-ros2-support==0.6.0 pyigtl==0.3.4 crcmod==1.7 numpy==2.4.6 SimpleITK==2.5.8 pynrrd==1.1.3 onnxruntime==1.32.0 onnx==1.23.2)
 have_pinned() {
     python3 - "$@" <<'PY'
 import sys

@@ -4,6 +4,9 @@
 //! beside a plain single-threaded loop measured in the same run (one matrix product per pixel,
 //! float accumulation, what a first C version would do). Medians of several runs. The live
 //! volume (`sonotrack-host live`) is timed on the same frames: the same pixel loops into bricks.
+//! Trilinear is timed in our arithmetic and in PLUS's (`Optimization="FULL"`: fixed point and its
+//! running mean), and each PLUS regression device set in testdata is reconstructed whole, timed
+//! and compared voxel by voxel with PLUS's own volume (the parity of each configuration).
 //!
 //! Memory: the heap's peak while compounding (counted by this program's allocator), against the
 //! 8-bit volume it makes. The frames are the caller's and are not counted.
@@ -154,31 +157,30 @@ fn bench(name: &str, grid: &Grid, frames: &[Frame], clip: &Clip, runs: usize) {
                 })
                 .collect::<Vec<f64>>(),
         );
-        for threads in [1, 2] {
-            let ours = median(
-                &(0..runs)
-                    .map(|_| {
-                        let t = Instant::now();
-                        std::hint::black_box(compound_volume(
-                            grid,
-                            frames,
-                            clip,
-                            interpolation,
-                            Compounding::Mean,
-                            Positions::Double,
-                            threads,
-                        ));
-                        t.elapsed().as_secs_f64()
-                    })
-                    .collect::<Vec<f64>>(),
-            );
-            println!(
-                "| {interpolation:?} | {threads} | {:.1} | {:.0} | {:.1} | {:.2} |",
-                pixels / ours / 1e6,
-                frames.len() as f64 / ours,
-                pixels / plain / 1e6,
-                plain / ours
-            );
+        // Trilinear also in PLUS's own arithmetic (fixed point, its running mean), as
+        // `reconstruct --plus-config` pastes with Optimization="FULL".
+        let arithmetic: &[Positions] =
+            if interpolation == Interpolation::Linear { &[Positions::Double, Positions::Fixed14] } else { &[Positions::Double] };
+        for &positions in arithmetic {
+            for threads in [1, 2] {
+                let ours = median(
+                    &(0..runs)
+                        .map(|_| {
+                            let t = Instant::now();
+                            std::hint::black_box(compound_volume(grid, frames, clip, interpolation, Compounding::Mean, positions, threads));
+                            t.elapsed().as_secs_f64()
+                        })
+                        .collect::<Vec<f64>>(),
+                );
+                let name = if positions == Positions::Fixed14 { "Linear, PLUS's arithmetic" } else { &format!("{interpolation:?}") };
+                println!(
+                    "| {name} | {threads} | {:.1} | {:.0} | {:.1} | {:.2} |",
+                    pixels / ours / 1e6,
+                    frames.len() as f64 / ours,
+                    pixels / plain / 1e6,
+                    plain / ours
+                );
+            }
         }
         // The live volume: the same pixel loops into bricks, a frame at a time as it comes,
         // every pixel of the frame (no clip); the plain loop's rate is for the clipped pixels.
@@ -224,6 +226,7 @@ fn main() {
     let args = Args::parse();
     if args.only != Some(Only::Session) {
         bench_plus(args.runs);
+        bench_plus_parity(args.runs);
     }
     if args.only != Some(Only::Plus) {
         bench_session(args.session, args.runs);
@@ -260,6 +263,53 @@ fn bench_plus(runs: usize) {
             r.fill_holes.len(),
             peak as f64 / (1 << 20) as f64,
             peak as f64 / out.grid.voxels() as f64
+        );
+    }
+}
+
+/// Each of PLUS's regression device sets the spine sequence serves, reconstructed as
+/// `reconstruct --plus-config` does (hole filling included), timed, and compared voxel by voxel
+/// with PLUS's own output.
+fn bench_plus_parity(runs: usize) {
+    let sequence = TrackedSequence::read(&PathBuf::from("testdata/plus/SpinePhantomFreehand.igs.mha")).unwrap();
+    let pixels = (sequence.width * sequence.height * sequence.frames.len()) as f64;
+    println!("\nPLUS parity: each device set against PLUS's own volume (median of {runs}; input pixels before the clip)");
+    println!("| device set | interpolation, compounding | 1 thread M px/s | 2 threads M px/s | voxels equal | within 2 |");
+    println!("|---|---|---|---|---|---|");
+    for (config, reference) in [
+        ("plus/PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml", "plus/vtkVolumeReconstructorTestNNMEANvolumeRef.mha"),
+        ("plus/PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml", "plus/vtkVolumeReconstructorTestLNMAXIvolumeRef.mha"),
+        ("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_LN_MEAN.xml", "igsio/VolumeReconstructorTestLNMEANvolumeRef.mha"),
+        ("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_NN_LATE.xml", "igsio/VolumeReconstructorTestNNLATEvolumeRef.mha"),
+    ] {
+        let device_set = PlusConfig::read(&PathBuf::from("testdata").join(config)).unwrap();
+        let expected = sonotrack_host::metaimage::MetaImage::read(&PathBuf::from("testdata").join(reference)).unwrap();
+        let rate = |threads: usize| {
+            let t = median(
+                &(0..runs)
+                    .map(|_| {
+                        let t = Instant::now();
+                        std::hint::black_box(sonotrack_host::reconstruct::reconstruct(&sequence, &device_set, threads).unwrap());
+                        t.elapsed().as_secs_f64()
+                    })
+                    .collect::<Vec<f64>>(),
+            );
+            pixels / t / 1e6
+        };
+        let (one, two) = (rate(1), rate(2));
+        let ours = sonotrack_host::reconstruct::reconstruct(&sequence, &device_set, 2).unwrap();
+        assert_eq!(ours.grid.dims, expected.dims, "{config}");
+        let n = ours.values.len() as f64;
+        let equal = ours.values.iter().zip(&expected.data).filter(|(a, b)| a == b).count() as f64;
+        let within = ours.values.iter().zip(&expected.data).filter(|(a, b)| a.abs_diff(**b) <= 2).count() as f64;
+        let r = &device_set.reconstruction;
+        println!(
+            "| {} | {:?}, {:?} | {one:.1} | {two:.1} | {:.3} % | {:.3} % |",
+            config.rsplit('/').next().unwrap(),
+            r.interpolation,
+            r.compounding,
+            100.0 * equal / n,
+            100.0 * within / n
         );
     }
 }

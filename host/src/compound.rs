@@ -19,8 +19,8 @@ use rayon::prelude::*;
 
 use crate::plus::{Compounding, HoleFilling, Interpolation};
 use crate::splat::{
-    linear_value, nearest_value, paste_linear, paste_linear_fixed, paste_nearest, plus_linear_value, Block, LinearVoxel, NearestVoxel, Planes,
-    PlusLinearVoxel, Rows, VoxelStore,
+    linear_value, nearest_value, paste_linear, paste_linear_plus, paste_nearest, paste_nearest_weighted, plus_linear_value, Block,
+    LinearVoxel, NearestVoxel, Planes, PlusLinearVoxel, Rows, VoxelStore,
 };
 
 /// The output lattice: voxel (i, j, k) sits at `origin + (i, j, k) * spacing` in the reference frame.
@@ -125,10 +125,69 @@ impl Clip {
     }
 }
 
+/// PLUS's fan-angle detection on one frame (`EnableFanAnglesAutoDetect`): the angles of the
+/// widest bright sector between `fan`'s angles, or `None` for a frame with no bright sector
+/// (PLUS pastes no pixel of it). On arcs at 15, 30, 50 and 70 % of the way from the start to the
+/// stop radius, sampled a pixel apart, a sector opens where at least half of the last
+/// `2 * filter_radius` samples are at least `brightness_threshold` and closes where at most half
+/// are; the widest over all arcs is taken, widened by 3 degrees each side and kept within `fan`.
+pub fn detect_fan_angles(pixels: &[u8], width: usize, height: usize, fan: &Fan, detection: &crate::plus::FanDetection) -> Option<[f64; 2]> {
+    // PLUS truncates the origin to whole pixels and rounds sample positions half away from 0.
+    let (ox, oy) = (fan.origin[0] as i64 as f64, fan.origin[1] as i64 as f64);
+    let max = fan.angles_deg.map(|a| a * 0.017453292519943295);
+    let n = 2 * detection.filter_radius as usize;
+    let mut best: Option<(f64, f64)> = None;
+    for pct in [15.0, 30.0, 50.0, 70.0] {
+        let radius = fan.radius_start + (fan.radius_stop - fan.radius_start) * pct / 100.0;
+        let step = 1.0 / radius;
+        let count = ((max[1] - max[0]) / step) as i64;
+        let samples: Vec<(f64, f64)> = (0..count.max(0))
+            .filter_map(|k| {
+                let angle = max[0] + k as f64 * step;
+                let round = |v: f64| (v + if v >= 0.0 { 0.5 } else { -0.5 }) as i64;
+                let (x, y) = (round(ox + radius * angle.sin()), round(oy + radius * angle.cos()));
+                (x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height)
+                    .then(|| (angle, pixels[y as usize * width + x as usize] as f64))
+            })
+            .collect();
+        let (mut open, mut lefts, mut rights) = (false, Vec::new(), Vec::new());
+        for j in n..samples.len() {
+            let bright = samples[j - n..j].iter().filter(|s| s.1 >= detection.brightness_threshold).count() as f64;
+            if !open && bright >= n as f64 / 2.0 {
+                lefts.push(samples[j - n].0);
+                open = true;
+            } else if open && bright <= n as f64 / 2.0 {
+                rights.push(samples[j - 1].0);
+                open = false;
+            }
+        }
+        if lefts.len() > rights.len() {
+            rights.push(max[1]);
+        }
+        // The widest sector of this arc (strictly wider than what came before), then of all.
+        let mut arc = (0.0, 0.0);
+        for (l, r) in lefts.iter().zip(&rights) {
+            if r - l > arc.1 - arc.0 {
+                arc = (*l, *r);
+            }
+        }
+        best = match best {
+            Some(b) if arc.1 - arc.0 <= b.1 - b.0 => Some(b),
+            _ => Some(arc),
+        };
+    }
+    let (left, right) = best.unwrap_or((0.0, 0.0));
+    if left == 0.0 && right == 0.0 {
+        return None;
+    }
+    let deg = |r: f64| r * 57.29577951308232;
+    Some([(deg(left) + 3.0).max(fan.angles_deg[0]), (deg(right) - 3.0).min(fan.angles_deg[1])])
+}
+
 /// PLUS's floor of a double: the value first rounded to a multiple of 2^-16 (ties to even, by
 /// adding 1.5 * 2^36), so that a value a hair under a whole number counts as it. The fan's edges
 /// need it: tan 45 deg is 0.9999999999999999, and an exact floor moves such an edge by a pixel.
-fn plus_floor(x: f64) -> i64 {
+pub(crate) fn plus_floor(x: f64) -> i64 {
     const SHIFT: f64 = 103_079_215_104.0;
     (x + SHIFT) as i64 - SHIFT as i64
 }
@@ -147,8 +206,22 @@ pub enum Positions {
     /// bits (each entry rounded to 1/16384 voxel), positions stepped in integers, rounded half up.
     /// Over an 820-pixel row that moves a position by up to 0.025 voxel, enough to send a few
     /// percent of the pixels to another voxel than exact arithmetic would. A trilinear paste then
-    /// also keeps PLUS's weights and running mean ([`crate::splat::paste_linear_fixed`]).
+    /// also keeps PLUS's weights and running mean ([`crate::splat::paste_linear_plus`]).
     Fixed14,
+    /// PLUS's `Optimization="PARTIAL"`: positions in doubles stepped along rows and columns,
+    /// floored and rounded as PLUS does (to 2^-16 first), and PLUS's running mean in doubles.
+    PlusPartial,
+    /// PLUS's `Optimization="NONE"`: a matrix product per pixel, the fan tested pixel by pixel
+    /// (edges not eroded), and otherwise as `PlusPartial`.
+    PlusNone,
+}
+
+impl Positions {
+    /// Whether a trilinear paste keeps PLUS's accumulation (all of PLUS's modes) rather than our
+    /// sums.
+    pub fn is_plus(self) -> bool {
+        self != Positions::Double
+    }
 }
 
 /// One frame to paste: `width x height` pixels, rows packed, and `T_reference_image` taking pixel
@@ -164,6 +237,12 @@ pub struct Frame<'a> {
 /// The grid PLUS would choose: the axis-aligned bounds of every frame's clipped corners in the
 /// reference frame, origin at the minimum, `round(range / spacing) + 1` voxels per axis.
 pub fn grid_around(frames: &[Frame], clip: &Clip, spacing: [f64; 3]) -> Option<Grid> {
+    grid_around_with(frames, clip, spacing, false)
+}
+
+/// [`grid_around`], with PLUS's `RecomputeOutputSpacing`: the z spacing first stretched so that
+/// a whole number of voxels spans the frames' range in z.
+pub fn grid_around_with(frames: &[Frame], clip: &Clip, spacing: [f64; 3], recompute_z_spacing: bool) -> Option<Grid> {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for f in frames {
@@ -178,19 +257,29 @@ pub fn grid_around(frames: &[Frame], clip: &Clip, spacing: [f64; 3]) -> Option<G
     if frames.is_empty() {
         return None;
     }
+    let mut spacing = spacing;
+    let whole = ((hi[2] - lo[2]) / spacing[2]).floor();
+    // Frames thinner than a voxel in z keep the spacing (PLUS would divide by zero).
+    if recompute_z_spacing && whole >= 1.0 {
+        spacing[2] = (hi[2] - lo[2]) / whole;
+    }
     let dims = std::array::from_fn(|a| ((hi[a] - lo[a]) / spacing[a]).round() as usize + 1);
     Some(Grid { origin: lo, spacing, dims })
 }
 
-/// Compounds every frame into `grid`: pastes, normalises (a linear mean: the weighted sum over
-/// the weight, rounded; a nearest-neighbour value is already final) and marks the voxels a pixel
-/// reached; a voxel none reached is 0.
-///
-/// The grid is cut into slabs along z. A thread takes a slab, pastes every frame's pixels that
-/// fall in it, in frame order, into its own accumulation buffer, writes the slab's 8-bit values
-/// and takes the next slab. So no voxel is shared between threads, and each sees its pixels in
-/// the same order whatever the slabs' size: `threads` only changes how fast. Only the threads'
-/// buffers hold sums (see `slab_planes`), never the whole grid.
+/// What a paste takes besides the frames and the clip (PLUS's per-frame fans, its importance
+/// mask), and whether the accumulation is kept for hole filling that weighs by it.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PasteOptions<'a> {
+    /// Each frame's own fan, in frame order (PLUS's fan-angle detection); `None` takes the clip's.
+    pub fans: Option<&'a [Option<Fan>]>,
+    /// PLUS's importance mask: a byte per pixel of a frame, with [`Compounding::ImportanceMask`].
+    pub mask: Option<&'a [u8]>,
+    /// Keep each voxel's accumulation (PLUS's 16-bit buffer, 256 a whole pixel) in the volume.
+    pub keep_accumulation: bool,
+}
+
+/// Compounds every frame into `grid` (see [`compound_volume_with`]).
 pub fn compound_volume(
     grid: &Grid,
     frames: &[Frame],
@@ -200,59 +289,121 @@ pub fn compound_volume(
     positions: Positions,
     threads: usize,
 ) -> Volume {
+    compound_volume_with(grid, frames, clip, interpolation, compounding, positions, PasteOptions::default(), threads)
+}
+
+/// Compounds every frame into `grid`: pastes, normalises (a linear mean: the weighted sum over
+/// the weight, rounded; a nearest-neighbour value, and PLUS's trilinear value, is already final)
+/// and marks the voxels a pixel reached; a voxel none reached is 0 (but for PLUS's trilinear
+/// pixels of weight too small to count, whose value PLUS keeps).
+///
+/// The grid is cut into slabs along z. A thread takes a slab, pastes every frame's pixels that
+/// fall in it, in frame order, into its own accumulation buffer, writes the slab's 8-bit values
+/// and takes the next slab. So no voxel is shared between threads, and each sees its pixels in
+/// the same order whatever the slabs' size: `threads` only changes how fast. Only the threads'
+/// buffers hold sums (see `slab_planes`), never the whole grid.
+#[allow(clippy::too_many_arguments)]
+pub fn compound_volume_with(
+    grid: &Grid,
+    frames: &[Frame],
+    clip: &Clip,
+    interpolation: Interpolation,
+    compounding: Compounding,
+    positions: Positions,
+    options: PasteOptions,
+    threads: usize,
+) -> Volume {
     let plane = grid.dims[0] * grid.dims[1];
     let threads = threads.max(1);
-    let per = slab_planes(grid, interpolation, positions, threads);
+    let per = slab_planes(grid, interpolation, compounding, positions, threads);
     let mut values = vec![0u8; grid.voxels()];
+    let mut accumulation = options.keep_accumulation.then(|| vec![0u16; grid.voxels()]);
     let reached: Vec<AtomicU64> = (0..grid.voxels().div_ceil(64)).map(|_| AtomicU64::new(0)).collect();
-    let slabs = Mutex::new(values.chunks_mut(per * plane).enumerate());
+    let jobs: Vec<SlabOut> = match accumulation.as_mut() {
+        Some(acc) => {
+            values.chunks_mut(per * plane).zip(acc.chunks_mut(per * plane).map(Some)).enumerate().map(|(k, (v, a))| (k, v, a)).collect()
+        }
+        None => values.chunks_mut(per * plane).enumerate().map(|(k, v)| (k, v, None)).collect(),
+    };
+    let slabs = Mutex::new(jobs.into_iter());
     let work = Slabs { slabs: &slabs, reached: &reached, per, plane, nz: grid.dims[2] };
+    let clip_of = |i: usize| options.fans.map_or(*clip, |fans| fans[i].map_or(Clip { fan: None, ..*clip }, |fan| clip.with_fan(fan)));
+    let weighted = compounding == Compounding::ImportanceMask;
     std::thread::scope(|scope| {
         for _ in 0..threads.min(grid.dims[2].div_ceil(per)) {
             scope.spawn(|| match (interpolation, positions) {
+                (Interpolation::NearestNeighbor, _) if weighted => work.run(
+                    |voxels: &mut [PlusLinearVoxel], z0, z1| {
+                        let mut slab = Slab::new(grid, voxels, z0, z1);
+                        let mask = options.mask.expect("an importance mask with IMPORTANCE_MASK");
+                        for (i, f) in frames.iter().enumerate() {
+                            let rows = Rows::new(grid.origin, grid.spacing, f);
+                            paste_nearest_weighted(&rows, f, &clip_of(i), positions, slab.planes(), mask, &mut slab);
+                        }
+                    },
+                    |v| (v[0] as u8, v[1] != 0, v[1]),
+                ),
                 (Interpolation::NearestNeighbor, _) => work.run(
                     |voxels: &mut [NearestVoxel], z0, z1| {
                         let mut slab = Slab::new(grid, voxels, z0, z1);
-                        for f in frames {
+                        for (i, f) in frames.iter().enumerate() {
                             let rows = Rows::new(grid.origin, grid.spacing, f);
-                            paste_nearest(&rows, f, clip, compounding, positions, slab.planes(), &mut slab);
+                            paste_nearest(&rows, f, &clip_of(i), compounding, positions, slab.planes(), &mut slab);
                         }
                     },
-                    nearest_value,
+                    |v| {
+                        let (value, reached) = nearest_value(v);
+                        // PLUS adds 256 a pixel for a mean, and sets 256 for a maximum or latest.
+                        let acc = if compounding == Compounding::Mean { 256 * v[1] as u16 } else { 256 * reached as u16 };
+                        (value, reached, acc)
+                    },
                 ),
-                (Interpolation::Linear, Positions::Fixed14) => work.run(
+                (Interpolation::Linear, _) if positions.is_plus() => work.run(
                     |voxels: &mut [PlusLinearVoxel], z0, z1| {
                         let mut slab = Slab::new(grid, voxels, z0, z1);
-                        for f in frames {
+                        for (i, f) in frames.iter().enumerate() {
                             let rows = Rows::new(grid.origin, grid.spacing, f);
-                            paste_linear_fixed(&rows, f, clip, compounding, slab.planes(), grid.dims, &mut slab);
+                            let place = (positions, slab.planes(), grid.dims);
+                            paste_linear_plus(&rows, f, &clip_of(i), compounding, place, options.mask, &mut slab);
                         }
                     },
-                    plus_linear_value,
+                    |v| {
+                        let (value, reached) = plus_linear_value(v);
+                        (value, reached, v[1])
+                    },
                 ),
-                (Interpolation::Linear, Positions::Double) => work.run(
+                (Interpolation::Linear, _) => work.run(
                     |voxels: &mut [LinearVoxel], z0, z1| {
                         let mut slab = Slab::new(grid, voxels, z0, z1);
-                        for f in frames {
-                            paste_linear(&Rows::new(grid.origin, grid.spacing, f), f, clip, compounding, slab.planes(), &mut slab);
+                        for (i, f) in frames.iter().enumerate() {
+                            let rows = Rows::new(grid.origin, grid.spacing, f);
+                            paste_linear(&rows, f, &clip_of(i), compounding, slab.planes(), options.mask, &mut slab);
                         }
                     },
-                    |v| linear_value(compounding, v),
+                    |v| {
+                        let (value, reached) = linear_value(compounding, v);
+                        (value, reached, (v[1] * 256.0).round().min(65535.0) as u16)
+                    },
                 ),
             });
         }
     });
     let words = reached.into_iter().map(AtomicU64::into_inner).collect();
-    Volume { grid: *grid, values, hit: VoxelMask { words, len: grid.voxels() } }
+    Volume { grid: *grid, values, hit: VoxelMask { words, len: grid.voxels() }, accumulation }
 }
+
+/// A slab's part of the output: its index, its values and (when kept) its accumulation.
+type SlabOut<'v> = (usize, &'v mut [u8], Option<&'v mut [u16]>);
 
 /// The bytes a voxel takes while it is being pasted ([`NearestVoxel`], [`LinearVoxel`],
 /// [`PlusLinearVoxel`]).
-fn accumulator_bytes(interpolation: Interpolation, positions: Positions) -> usize {
+fn accumulator_bytes(interpolation: Interpolation, compounding: Compounding, positions: Positions) -> usize {
     match (interpolation, positions) {
+        // The importance mask's weights need 16 bits.
+        (Interpolation::NearestNeighbor, _) if compounding == Compounding::ImportanceMask => std::mem::size_of::<PlusLinearVoxel>(),
         (Interpolation::NearestNeighbor, _) => std::mem::size_of::<NearestVoxel>(),
         (Interpolation::Linear, Positions::Double) => std::mem::size_of::<LinearVoxel>(),
-        (Interpolation::Linear, Positions::Fixed14) => std::mem::size_of::<PlusLinearVoxel>(),
+        (Interpolation::Linear, _) => std::mem::size_of::<PlusLinearVoxel>(),
     }
 }
 
@@ -260,23 +411,23 @@ fn accumulator_bytes(interpolation: Interpolation, positions: Positions) -> usiz
 /// that with the 8-bit volume and its 1-bit mask the memory stays within 2.5 times the volume;
 /// and at least three slabs a thread, so that a sweep that crowds some slabs does not leave a core
 /// idle. Thinner slabs cost time: a cell cut by a slab's edge is pasted by both slabs.
-fn slab_planes(grid: &Grid, interpolation: Interpolation, positions: Positions, threads: usize) -> usize {
+fn slab_planes(grid: &Grid, interpolation: Interpolation, compounding: Compounding, positions: Positions, threads: usize) -> usize {
     let nz = grid.dims[2];
-    let by_memory = 5 * nz / (4 * threads * accumulator_bytes(interpolation, positions));
+    let by_memory = 5 * nz / (4 * threads * accumulator_bytes(interpolation, compounding, positions));
     by_memory.min(nz.div_ceil(threads * 3)).max(1)
 }
 
 /// The accumulation buffer's bytes [`compound_volume`] needs for `grid` on `threads` threads,
 /// besides the volume and its mask.
-pub fn working_bytes(grid: &Grid, interpolation: Interpolation, positions: Positions, threads: usize) -> usize {
+pub fn working_bytes(grid: &Grid, interpolation: Interpolation, compounding: Compounding, positions: Positions, threads: usize) -> usize {
     let threads = threads.max(1);
-    let per = slab_planes(grid, interpolation, positions, threads);
-    threads.min(grid.dims[2].div_ceil(per)) * per * grid.dims[0] * grid.dims[1] * accumulator_bytes(interpolation, positions)
+    let per = slab_planes(grid, interpolation, compounding, positions, threads);
+    threads.min(grid.dims[2].div_ceil(per)) * per * grid.dims[0] * grid.dims[1] * accumulator_bytes(interpolation, compounding, positions)
 }
 
 /// The slabs still to paste, shared by the threads.
 struct Slabs<'s, 'v> {
-    slabs: &'s Mutex<std::iter::Enumerate<std::slice::ChunksMut<'v, u8>>>,
+    slabs: &'s Mutex<std::vec::IntoIter<SlabOut<'v>>>,
     reached: &'s [AtomicU64],
     per: usize,
     plane: usize,
@@ -285,12 +436,12 @@ struct Slabs<'s, 'v> {
 
 impl Slabs<'_, '_> {
     /// Takes slabs until none is left: `paste(buffer, z0, z1)` accumulates planes `z0..z1`, and
-    /// `value` turns a voxel's accumulator into its value (0 where no pixel reached it) and
-    /// whether a pixel reached it.
-    fn run<V: Copy + Default>(&self, paste: impl Fn(&mut [V], usize, usize), value: impl Fn(&V) -> (u8, bool)) {
+    /// `value` turns a voxel's accumulator into its value (0 where no pixel reached it), whether
+    /// a pixel reached it, and its accumulation.
+    fn run<V: Copy + Default>(&self, paste: impl Fn(&mut [V], usize, usize), value: impl Fn(&V) -> (u8, bool, u16)) {
         let mut buffer: Vec<V> = Vec::new();
         loop {
-            let Some((k, out)) = self.slabs.lock().expect("no thread panics holding the slabs").next() else { return };
+            let Some((k, out, mut acc)) = self.slabs.lock().expect("no thread panics holding the slabs").next() else { return };
             let (z0, z1) = (k * self.per, ((k + 1) * self.per).min(self.nz));
             if buffer.is_empty() {
                 buffer = vec![V::default(); self.per * self.plane];
@@ -310,8 +461,11 @@ impl Slabs<'_, '_> {
                 let n = (64 - first_bit).min(out.len() - i);
                 let mut word = 0u64;
                 for (j, (o, v)) in out[i..i + n].iter_mut().zip(&slab[i..i + n]).enumerate() {
-                    let (x, reached) = value(v);
+                    let (x, reached, weight) = value(v);
                     *o = x;
+                    if let Some(a) = acc.as_deref_mut() {
+                        a[i + j] = weight;
+                    }
                     word |= (reached as u64) << (first_bit + j);
                 }
                 if word != 0 {
@@ -370,11 +524,13 @@ impl<V> VoxelStore for Slab<'_, V> {
     }
 }
 
-/// A compounded volume: 8-bit values and which voxels any pixel reached.
+/// A compounded volume: 8-bit values and which voxels any pixel reached (and, when asked for,
+/// each voxel's accumulation).
 pub struct Volume {
     pub grid: Grid,
     pub values: Vec<u8>,
     pub hit: VoxelMask,
+    pub accumulation: Option<Vec<u16>>,
 }
 
 /// One bit a voxel, in the volume's order (x fastest).
@@ -431,35 +587,19 @@ const STICKS: [[i64; 3]; 13] = [
 ];
 
 /// Fills the voxels no pixel reached, each from the volume as pasted (never from a voxel filled
-/// before it): the kernels are tried in order until one gives a value; a hole none can fill
-/// stays 0. Returns how many holes were filled. The kernels read reached voxels only, so a hole
-/// is filled in place, a few planes at a time, without a copy of the volume.
+/// before it): the kernels are tried in order until one gives a value; a hole none can fill is
+/// 0. Returns how many holes were filled. The kernels read reached voxels only, so a hole is
+/// filled in place, a few planes at a time, without a copy of the volume. Each kernel does its
+/// arithmetic as PLUS's does (single-precision kernels, double sums over x, then y, then z
+/// innermost, a truncating cast), so the filled volume is PLUS's to the bit.
+/// [`HoleFilling::GaussianAccumulation`] needs the volume's accumulation
+/// ([`PasteOptions::keep_accumulation`]).
 pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
     let [nx, ny, nz] = volume.grid.dims;
     let plane = nx * ny;
     let at = |x: i64, y: i64, z: i64| (z as usize * ny + y as usize) * nx + x as usize;
     let inside = |x: i64, y: i64, z: i64| x >= 0 && y >= 0 && z >= 0 && x < nx as i64 && y < ny as i64 && z < nz as i64;
-    // Each Gaussian kernel's weights, as PLUS tabulates them (in single precision).
-    let weights: Vec<Vec<f32>> = kernels
-        .iter()
-        .map(|k| match *k {
-            HoleFilling::Gaussian { size, stdev, .. } => {
-                let range = (size - 1) as f32 / 2.0;
-                let divisor = stdev * stdev * 2.0;
-                let term = (2.0 * std::f32::consts::PI).powf(1.5) * stdev.powi(3);
-                let n = size as usize;
-                (0..n * n * n)
-                    .map(|i| {
-                        let (x, y, z) =
-                            ((i % n) as f64 - range as f64, ((i / n) % n) as f64 - range as f64, (i / (n * n)) as f64 - range as f64);
-                        let e = -(x * x / divisor as f64 + y * y / divisor as f64 + z * z / divisor as f64);
-                        (1.0f32 / term) * e.exp() as f32
-                    })
-                    .collect()
-            }
-            HoleFilling::Stick { .. } => Vec::new(),
-        })
-        .collect();
+    let tables: Vec<Vec<f32>> = kernels.iter().map(kernel_table).collect();
     let batch = 8;
     let mut filled_planes = vec![0u8; batch.min(nz) * plane];
     let mut filled = 0;
@@ -477,13 +617,19 @@ pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
                     }
                     let mut value = None;
                     for (k, kernel) in kernels.iter().enumerate() {
+                        let cube = Cube { volume: pasted, here, at: &at, inside: &inside };
                         value = match *kernel {
                             HoleFilling::Stick { length_limit, sticks_to_use } => {
                                 stick(pasted, here, length_limit, sticks_to_use, &at, &inside)
                             }
-                            HoleFilling::Gaussian { size, min_ratio, .. } => {
-                                gaussian(pasted, here, size, min_ratio, &weights[k], &at, &inside)
+                            HoleFilling::Gaussian { size, min_ratio, .. } | HoleFilling::DistanceWeightInverse { size, min_ratio } => {
+                                cube.weighted(size, min_ratio, &tables[k], None)
                             }
+                            HoleFilling::GaussianAccumulation { size, min_ratio, .. } => {
+                                let acc = pasted.accumulation.as_deref().expect("GAUSSIAN_ACCUMULATION needs the accumulation kept");
+                                cube.weighted(size, min_ratio, &tables[k], Some(acc))
+                            }
+                            HoleFilling::NearestNeighbor { size, min_ratio } => cube.nearest(size, min_ratio),
                         };
                         if value.is_some() {
                             break;
@@ -506,32 +652,103 @@ pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
     filled
 }
 
-fn gaussian(
-    volume: &Volume,
-    (x, y, z): (i64, i64, i64),
-    size: i32,
-    min_ratio: f32,
-    kernel: &[f32],
-    at: &impl Fn(i64, i64, i64) -> usize,
-    inside: &impl Fn(i64, i64, i64) -> bool,
-) -> Option<u8> {
-    let r = ((size - 1) / 2) as i64;
-    let n = size as i64;
-    let (mut sum, mut weight, mut known) = (0.0f64, 0.0f64, 0usize);
-    for c in z - r..=z + r {
-        for b in y - r..=y + r {
-            for a in x - r..=x + r {
-                if !inside(a, b, c) || !volume.hit.get(at(a, b, c)) {
-                    continue;
+/// A kernel's weights over its cube, x fastest, as PLUS tabulates them in single precision: a
+/// Gaussian (`exp` in double, its factor in float) or the inverse distance (0 at the centre).
+fn kernel_table(kernel: &HoleFilling) -> Vec<f32> {
+    let (size, stdev) = match *kernel {
+        HoleFilling::Gaussian { size, stdev, .. } | HoleFilling::GaussianAccumulation { size, stdev, .. } => (size, Some(stdev)),
+        HoleFilling::DistanceWeightInverse { size, .. } => (size, None),
+        HoleFilling::NearestNeighbor { .. } | HoleFilling::Stick { .. } => return Vec::new(),
+    };
+    let n = size as usize;
+    let range = (size - 1) as f32 / 2.0;
+    let offsets = |i: usize| [(i % n) as f32 - range, ((i / n) % n) as f32 - range, (i / (n * n)) as f32 - range];
+    match stdev {
+        Some(stdev) => {
+            let divisor = stdev * stdev * 2.0;
+            let term = ((2.0 * std::f64::consts::PI).powf(1.5) * (stdev as f64).powf(3.0)) as f32;
+            (0..n * n * n)
+                .map(|i| {
+                    let [x, y, z] = offsets(i).map(|d| d as f64);
+                    let e = -(x * x / divisor as f64 + y * y / divisor as f64 + z * z / divisor as f64);
+                    ((1.0f32 / term) as f64 * e.exp()) as f32
+                })
+                .collect()
+        }
+        None => (0..n * n * n)
+            .map(|i| {
+                let [x, y, z] = offsets(i);
+                let distance = (x * x + y * y + z * z).sqrt();
+                if distance != 0.0 {
+                    (1.0f32 / distance).abs()
+                } else {
+                    0.0
                 }
-                let w = kernel[(n * n * (c - z + r) + n * (b - y + r) + (a - x + r)) as usize] as f64;
-                sum += volume.values[at(a, b, c)] as f64 * w;
-                weight += w;
-                known += 1;
+            })
+            .collect(),
+    }
+}
+
+/// The cube of reached voxels around a hole.
+struct Cube<'a, A, I> {
+    volume: &'a Volume,
+    here: (i64, i64, i64),
+    at: &'a A,
+    inside: &'a I,
+}
+
+impl<A: Fn(i64, i64, i64) -> usize, I: Fn(i64, i64, i64) -> bool> Cube<'_, A, I> {
+    /// The reached voxels of the `size`^3 cube weighted by `kernel` (times their accumulation
+    /// when given): their weighted mean, truncated, if the weight is not 0 and more than
+    /// `min_ratio` of the cube is reached.
+    fn weighted(&self, size: i32, min_ratio: f32, kernel: &[f32], accumulation: Option<&[u16]>) -> Option<u8> {
+        let (x, y, z) = self.here;
+        let (r, n) = (((size - 1) / 2) as i64, size as i64);
+        let (mut sum, mut weight, mut known) = (0.0f64, 0.0f64, 0usize);
+        for a in x - r..=x + r {
+            for b in y - r..=y + r {
+                for c in z - r..=z + r {
+                    if !(self.inside)(a, b, c) || !self.volume.hit.get((self.at)(a, b, c)) {
+                        continue;
+                    }
+                    let i = (self.at)(a, b, c);
+                    let k = kernel[(n * n * (c - z + r) + n * (b - y + r) + (a - x + r)) as usize];
+                    let w = match accumulation {
+                        Some(acc) => (acc[i] as f32 * k) as f64,
+                        None => k as f64,
+                    };
+                    sum += self.volume.values[i] as f64 * w;
+                    weight += w;
+                    known += 1;
+                }
             }
         }
+        (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| (sum / weight) as u8)
     }
-    (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| (sum / weight) as u8)
+
+    /// The mean of the reached voxels of the smallest cube (edge 3, 5 ... `size`) that has any,
+    /// truncated, if they are more than `min_ratio` of the `size`^3 cube.
+    fn nearest(&self, size: i32, min_ratio: f32) -> Option<u8> {
+        let (x, y, z) = self.here;
+        for r in 1..=((size - 1) / 2) as i64 {
+            let (mut sum, mut known) = (0.0f64, 0usize);
+            for a in x - r..=x + r {
+                for b in y - r..=y + r {
+                    for c in z - r..=z + r {
+                        if (self.inside)(a, b, c) && self.volume.hit.get((self.at)(a, b, c)) {
+                            sum += self.volume.values[(self.at)(a, b, c)] as f64;
+                            known += 1;
+                        }
+                    }
+                }
+            }
+            if known > 0 {
+                let n = size as f64;
+                return (known as f64 / (n * n * n) > min_ratio as f64).then(|| (sum / known as f64) as u8);
+            }
+        }
+        None
+    }
 }
 
 fn stick(
@@ -609,7 +826,7 @@ mod tests {
             for (k, slab) in voxels.chunks_mut(per * plane).enumerate() {
                 let mut slab = Slab::new(&grid, slab, k * per, ((k + 1) * per).min(grid.dims[2]));
                 for f in &frames {
-                    paste_linear(&Rows::new(grid.origin, grid.spacing, f), f, &clip, Compounding::Mean, slab.planes(), &mut slab);
+                    paste_linear(&Rows::new(grid.origin, grid.spacing, f), f, &clip, Compounding::Mean, slab.planes(), None, &mut slab);
                 }
             }
             voxels
@@ -700,6 +917,65 @@ mod tests {
     }
 
     #[test]
+    fn nearest_and_inverse_distance_kernels_weigh_as_plus_does() {
+        let grid = Grid { origin: [0.0; 3], spacing: [1.0; 3], dims: [5, 5, 5] };
+        let at = |x: usize, y: usize, z: usize| (z * 5 + y) * 5 + x;
+        let mut values = vec![0u8; 125];
+        values[at(2, 2, 3)] = 100; // 1 voxel from the hole at the centre
+        values[at(2, 2, 0)] = 40; // 2 voxels from it
+        let known = [at(2, 2, 3), at(2, 2, 0)];
+        let fill = |kernel: HoleFilling| {
+            let mut v = Volume { grid, values: values.clone(), hit: VoxelMask::from_fn(125, |i| known.contains(&i)), accumulation: None };
+            fill_holes(&mut v, &[kernel]);
+            v.values[at(2, 2, 2)]
+        };
+        // The smallest cube with a known voxel is the 3-cube: 100 alone, 1 of 27 known (0.037).
+        assert_eq!(fill(HoleFilling::NearestNeighbor { size: 5, min_ratio: 0.001 }), 100);
+        // The ratio is over the whole 5-cube (1 of 125): under 0.01, no fill.
+        assert_eq!(fill(HoleFilling::NearestNeighbor { size: 5, min_ratio: 0.01 }), 0);
+        // Weights 1/1 and 1/2: (100 + 20) / 1.5.
+        assert_eq!(fill(HoleFilling::DistanceWeightInverse { size: 5, min_ratio: 0.01 }), 80);
+        // A 3-cube does not reach the voxel 2 away.
+        assert_eq!(fill(HoleFilling::DistanceWeightInverse { size: 3, min_ratio: 0.01 }), 100);
+        // Weighted by the accumulation as well: the far voxel counts 7 times as much.
+        let mut acc = vec![0u16; 125];
+        acc[at(2, 2, 3)] = 256;
+        acc[at(2, 2, 0)] = 7 * 256;
+        let mut v = Volume { grid, values: values.clone(), hit: VoxelMask::from_fn(125, |i| known.contains(&i)), accumulation: Some(acc) };
+        fill_holes(&mut v, &[HoleFilling::GaussianAccumulation { size: 5, stdev: 100.0, min_ratio: 0.01 }]);
+        // A very wide Gaussian is flat: (100 * 1 + 40 * 7) / 8 = 47.5, truncated.
+        assert_eq!(v.values[at(2, 2, 2)], 47);
+    }
+
+    #[test]
+    fn a_fan_is_found_around_the_bright_sector_of_a_frame() {
+        // A sector from -30 to 20 degrees (from the image's y axis, toward +x) around (200, 0).
+        let (w, h) = (400usize, 300usize);
+        let pixels: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64 - 200.0, (i / w) as f64);
+                let angle = x.atan2(y).to_degrees();
+                if (-30.0..=20.0).contains(&angle) && x.hypot(y) < 290.0 {
+                    200
+                } else {
+                    10
+                }
+            })
+            .collect();
+        let fan = Fan { angles_deg: [-45.0, 45.0], origin: [200.0, 0.0], radius_start: 20.0, radius_stop: 280.0 };
+        let detection = crate::plus::FanDetection { brightness_threshold: 30.0, filter_radius: 10 };
+        let [a0, a1] = detect_fan_angles(&pixels, w, h, &fan, &detection).expect("a sector");
+        // PLUS's moving window opens and closes half a window late, ten samples each side: at the
+        // innermost arc (59 px) that is 9.7 degrees, less its 3-degree margin.
+        assert!((-37.0..-29.0).contains(&a0) && (19.0..27.0).contains(&a1), "{a0} {a1}");
+        // A sector bright from edge to edge of the configured angles, less the margin.
+        let narrow = Fan { angles_deg: [-10.0, 10.0], ..fan };
+        let [b0, b1] = detect_fan_angles(&pixels, w, h, &narrow, &detection).expect("a sector");
+        assert!((b0 + 7.0).abs() < 1e-9 && (b1 - 7.0).abs() < 1e-9, "{b0} {b1}");
+        assert_eq!(detect_fan_angles(&vec![10u8; w * h], w, h, &fan, &detection), None);
+    }
+
+    #[test]
     fn a_gaussian_kernel_fills_a_hole_from_enough_known_neighbours() {
         let grid = Grid { origin: [0.0; 3], spacing: [1.0; 3], dims: [5, 5, 5] };
         let values: Vec<u8> = (0..125)
@@ -715,12 +991,12 @@ mod tests {
             .collect();
         let kernel = [HoleFilling::Gaussian { size: 3, stdev: 1.0, min_ratio: 0.5 }];
         // The centre is the hole.
-        let mut volume = Volume { grid, values: values.clone(), hit: VoxelMask::from_fn(125, |i| i != 62) };
+        let mut volume = Volume { grid, values: values.clone(), hit: VoxelMask::from_fn(125, |i| i != 62), accumulation: None };
         assert_eq!(fill_holes(&mut volume, &kernel), 1);
         assert!((100..=110).contains(&volume.values[62]), "{}", volume.values[62]);
         assert_eq!(volume.values.iter().enumerate().filter(|&(i, v)| *v != values[i]).count(), 1, "only the hole changes");
         // Too few known voxels around: left a hole.
-        let mut sparse = Volume { grid, values, hit: VoxelMask::from_fn(125, |i| i % 5 == 0 && i != 62) };
+        let mut sparse = Volume { grid, values, hit: VoxelMask::from_fn(125, |i| i % 5 == 0 && i != 62), accumulation: None };
         assert_eq!(fill_holes(&mut sparse, &kernel), 0);
         assert_eq!(sparse.values[62], 0);
     }

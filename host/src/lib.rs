@@ -1,6 +1,7 @@
 //! The host: where tracked frames become volumes.
 //!
-//! - [`metaimage`]: MetaImage files (PLUS sequences and volumes, 3D Slicer's `.mha`);
+//! - [`metaimage`]: MetaImage and NRRD files (PLUS sequences and volumes, 3D Slicer's `.mha`), and the
+//!   coordinate convention of every file we write (`ReferenceSpace`: a session's board is Slicer's RAS);
 //! - [`plus`]: PLUS's tracked sequences and device-set configuration;
 //! - [`splat`]: the pixel loops (nearest, trilinear) that carry a frame into voxels, for both volumes;
 //! - [`compound`]: forward compounding into a grid, normalisation, hole filling (pure);

@@ -5,6 +5,10 @@
 //! [`crate::splat`]'s loops, the offline compounding's, so a live volume is the offline one of the
 //! same frames on the same lattice. Pure: frames in, snapshots out.
 //!
+//! With PLUS's `OutputOrigin` and `OutputExtent` ([`LiveVolume::on_grid`]) the grid is given
+//! instead, as PLUS's live reconstruction takes it: one array over that extent, pixels outside it
+//! left out, every snapshot that whole grid.
+//!
 //! [`PoseMatcher`] pairs frames with the poses of the serial link, which come on another line.
 
 use std::collections::{HashMap, VecDeque};
@@ -14,7 +18,7 @@ use nalgebra::{Isometry3, Vector4};
 use sonotrack_shared::wire::ImagePose;
 use sonotrack_shared::Nanos;
 
-use crate::compound::{Clip, Frame, Grid, Positions};
+use crate::compound::{Clip, Frame, Grid, Positions, Slab};
 use crate::plus::{Compounding, Interpolation};
 use crate::splat::{
     linear_value, nearest_value, paste_linear, paste_nearest, pixel_to_index, Block, LinearVoxel, NearestVoxel, Rows, VoxelStore,
@@ -174,6 +178,25 @@ impl<V: Copy + Default> VoxelStore for Bricks<V> {
 enum Accumulators {
     Nearest(Bricks<NearestVoxel>),
     Linear(Bricks<LinearVoxel>),
+    /// A given grid, all of it held.
+    FixedNearest(Grid, Vec<NearestVoxel>),
+    FixedLinear(Grid, Vec<LinearVoxel>),
+}
+
+/// PLUS's `OutputOrigin` and `OutputExtent`: voxel (i, j, k) at `origin + (i, j, k) * spacing`,
+/// for i from `extent[0]` to `extent[1]` (both included), j and k likewise.
+pub fn plus_output_grid(origin: [f64; 3], extent: [i64; 6], spacing: [f64; 3]) -> Result<Grid, String> {
+    if (0..3).any(|a| extent[2 * a] > extent[2 * a + 1]) {
+        return Err(format!("OutputExtent {extent:?}: each axis's first index at most its last"));
+    }
+    if !origin.iter().chain(&spacing).all(|v| v.is_finite()) || spacing.iter().any(|&s| s <= 0.0) {
+        return Err(format!("OutputOrigin {origin:?}, spacing {spacing:?}: finite, and the spacing positive"));
+    }
+    let dims: [usize; 3] = std::array::from_fn(|a| (extent[2 * a + 1] - extent[2 * a] + 1) as usize);
+    if dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).is_none_or(|n| n > crate::metaimage::MAX_VOXELS) {
+        return Err(format!("OutputExtent {extent:?}: {dims:?} voxels, more than a volume may have"));
+    }
+    Ok(Grid { origin: std::array::from_fn(|a| origin[a] + extent[2 * a] as f64 * spacing[a]), spacing, dims })
 }
 
 /// The growing volume: MEAN compounding by the offline compounding's pixel loops
@@ -208,11 +231,23 @@ impl LiveVolume {
         LiveVolume { spacing_mm, interpolation, accumulators, anchor: None, frames: 0, refused: 0 }
     }
 
+    /// A live volume on a given grid (PLUS's live reconstruction with `OutputOrigin` and
+    /// `OutputExtent`, see [`plus_output_grid`]): all of it held from the start.
+    pub fn on_grid(grid: Grid, interpolation: Interpolation) -> Self {
+        let accumulators = match interpolation {
+            Interpolation::NearestNeighbor => Accumulators::FixedNearest(grid, vec![NearestVoxel::default(); grid.voxels()]),
+            Interpolation::Linear => Accumulators::FixedLinear(grid, vec![LinearVoxel::default(); grid.voxels()]),
+        };
+        LiveVolume { spacing_mm: grid.spacing[0], interpolation, accumulators, anchor: None, frames: 0, refused: 0 }
+    }
+
     /// Bytes held (the bricks).
     pub fn bytes(&self) -> usize {
         match &self.accumulators {
             Accumulators::Nearest(b) => b.bricks.len() * BRICK_VOXELS * std::mem::size_of::<NearestVoxel>(),
             Accumulators::Linear(b) => b.bricks.len() * BRICK_VOXELS * std::mem::size_of::<LinearVoxel>(),
+            Accumulators::FixedNearest(_, v) => std::mem::size_of_val(&v[..]),
+            Accumulators::FixedLinear(_, v) => std::mem::size_of_val(&v[..]),
         }
     }
 
@@ -228,7 +263,15 @@ impl LiveVolume {
                 let clip = Clip::from_rectangle([0, 0], [0, 0], f.width, f.height);
                 match &mut self.accumulators {
                     Accumulators::Nearest(b) => paste_nearest(rows, f, &clip, Compounding::Mean, Positions::Double, None, b),
-                    Accumulators::Linear(b) => paste_linear(rows, f, &clip, Compounding::Mean, None, b),
+                    Accumulators::Linear(b) => paste_linear(rows, f, &clip, Compounding::Mean, None, None, b),
+                    Accumulators::FixedNearest(grid, v) => {
+                        let mut slab = Slab::new(grid, v, 0, grid.dims[2]);
+                        paste_nearest(rows, f, &clip, Compounding::Mean, Positions::Double, None, &mut slab)
+                    }
+                    Accumulators::FixedLinear(grid, v) => {
+                        let mut slab = Slab::new(grid, v, 0, grid.dims[2]);
+                        paste_linear(rows, f, &clip, Compounding::Mean, None, None, &mut slab)
+                    }
                 }
                 self.frames += 1;
             }
@@ -243,6 +286,10 @@ impl LiveVolume {
         if !f.t_reference_pixel.iter().all(|v| v.is_finite()) {
             return Err(NotCompounded::NotFinite);
         }
+        if let Accumulators::FixedNearest(grid, _) | Accumulators::FixedLinear(grid, _) = &self.accumulators {
+            // Out of the grid is out of the volume: the store takes no voxel outside it.
+            return Ok(Rows::new(grid.origin, grid.spacing, f));
+        }
         let m = pixel_to_index([0.0; 3], [self.spacing_mm; 3], f);
         let corners = [(0, 0), (f.width - 1, 0), (0, f.height - 1), (f.width - 1, f.height - 1)]
             .map(|(x, y)| m * Vector4::new(x as f64, y as f64, 0.0, 1.0));
@@ -254,12 +301,15 @@ impl LiveVolume {
         Ok(Rows::new(anchor.map(|a| a as f64 * self.spacing_mm), [self.spacing_mm; 3], f))
     }
 
-    /// The volume so far on the smallest box of bricks holding it: 8-bit means, 0 where no pixel
-    /// reached. `None` before the first frame.
+    /// The volume so far on the smallest box of bricks holding it (or on the given grid): 8-bit
+    /// means, 0 where no pixel reached. `None` before the first frame.
     pub fn snapshot(&self) -> Option<(Grid, Vec<u8>)> {
         let (lo, dims, values) = match &self.accumulators {
             Accumulators::Nearest(b) => b.snapshot(nearest_value)?,
             Accumulators::Linear(b) => b.snapshot(|v| linear_value(Compounding::Mean, v))?,
+            _ if self.frames == 0 => return None,
+            Accumulators::FixedNearest(grid, v) => return Some((*grid, v.iter().map(|v| nearest_value(v).0).collect())),
+            Accumulators::FixedLinear(grid, v) => return Some((*grid, v.iter().map(|v| linear_value(Compounding::Mean, v).0).collect())),
         };
         let anchor = self.anchor.unwrap_or_default();
         let origin = std::array::from_fn(|i| (anchor[i] + lo[i]) as f64 * self.spacing_mm);
@@ -349,6 +399,37 @@ mod tests {
             assert!(v.iter().filter(|&&x| x > 0).count() > 1000, "{interpolation:?}");
             assert!(v == offline.values, "{interpolation:?}: the live volume differs from the offline one");
         }
+    }
+
+    #[test]
+    fn on_plus_s_output_grid_the_live_volume_is_that_grid_offline() {
+        use crate::compound::compound_volume;
+        let pixels: Vec<u8> = (0..40 * 30).map(|i| (i * 11 % 251) as u8).collect();
+        let frames: Vec<Frame> = (0..8)
+            .map(|k| {
+                let r = nalgebra::Rotation3::from_euler_angles(0.2, 0.15 * k as f64, 0.1).to_homogeneous();
+                let mut m = r * Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(0.3, 0.3, 1.0));
+                m[(0, 3)] = 0.5 * k as f64;
+                m[(2, 3)] = 1.0 + 0.3 * k as f64;
+                Frame { pixels: &pixels, width: 40, height: 30, t_reference_pixel: m }
+            })
+            .collect();
+        // A box that cuts the frames: origin off the spacing's lattice, an extent not from 0.
+        let grid = plus_output_grid([0.13, -0.2, 0.7], [-2, 14, 0, 20, 1, 12], [0.5, 0.5, 0.5]).unwrap();
+        assert_eq!((grid.dims, grid.origin[0]), ([17, 21, 12], 0.13 - 1.0));
+        let clip = Clip::from_rectangle([0, 0], [0, 0], 40, 30);
+        for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
+            let mut live = LiveVolume::on_grid(grid, interpolation);
+            assert!(live.snapshot().is_none(), "no frame yet");
+            for f in &frames {
+                live.add(f).unwrap();
+            }
+            let (g, v) = live.snapshot().unwrap();
+            let offline = compound_volume(&grid, &frames, &clip, interpolation, Compounding::Mean, Positions::Double, 1);
+            assert!(g == grid && v == offline.values, "{interpolation:?}");
+            assert!(v.iter().filter(|&&x| x > 0).count() > 500 && live.bytes() >= grid.voxels() * 2);
+        }
+        assert!(plus_output_grid([0.0; 3], [0, 9, 5, 1, 0, 9], [0.5; 3]).unwrap_err().contains("OutputExtent"));
     }
 
     #[test]

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use sonotrack_host::metaimage::ReferenceSpace;
 use sonotrack_shared::metrics::{pair_by_time, trajectory_metrics, DEFAULT_TAU_MM};
 use sonotrack_shared::session::msgs::PoseStamped;
 use sonotrack_shared::session::Session;
@@ -45,7 +46,9 @@ enum Command {
     /// trilinear; MEAN / MAXIMUM / LATEST; clip rectangle and fan; STICK and GAUSSIAN hole
     /// filling): a PLUS tracked sequence (.igs.mha) with the VolumeReconstruction settings of a
     /// PLUS device set, on PLUS's grid; or a sonotrack session with the edge's or the true poses,
-    /// its B-mode or its segmentation masks (with an isosurface). Writes MetaImage (.mha) or NRRD.
+    /// its B-mode or its segmentation masks (with an isosurface). Writes MetaImage (.mha) or NRRD:
+    /// a session's board frame as 3D Slicer's RAS (as the OpenIGTLink stream declares it), a PLUS
+    /// sequence's reference frame as PLUS writes it (LPS).
     Reconstruct(ReconstructArgs),
     /// Compound frames as they arrive from an OpenIGTLink server (the edge's `run` or
     /// `igtl-replay`, or PLUS): every IMAGE is placed by its own matrix into a volume that grows
@@ -62,6 +65,13 @@ enum Command {
         spacing: f64,
         #[arg(long, value_enum, default_value = "linear")]
         interpolation: InterpolationArg,
+        /// A fixed grid, as PLUS's live reconstruction takes OutputOrigin (mm, the position of
+        /// voxel 0 0 0 in the reference frame) with --output-extent; pixels outside it are left out.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true, requires = "output_extent")]
+        output_origin: Option<Vec<f64>>,
+        /// PLUS's OutputExtent: first and last voxel index on each axis (I0 I1 J0 J1 K0 K1).
+        #[arg(long, num_args = 6, value_names = ["I0", "I1", "J0", "J1", "K0", "K1"], allow_negative_numbers = true, requires = "output_origin")]
+        output_extent: Option<Vec<i64>>,
         /// Where a frame lies: the IMAGE's own matrix; the ImageToReference TRANSFORM sent
         /// with it (same timestamp); or the image pose of the same capture time from the serial
         /// pose link (`--serial`). With the last two the IMAGE gives only the pixel spacing.
@@ -119,6 +129,7 @@ fn live(
     out: &std::path::Path,
     spacing: f64,
     interpolation: InterpolationArg,
+    grid: Option<sonotrack_host::compound::Grid>,
     placement: Placement,
     serial: Option<(&std::path::Path, u32)>,
 ) -> Result<(), String> {
@@ -199,7 +210,10 @@ fn live(
         InterpolationArg::Nn => sonotrack_host::plus::Interpolation::NearestNeighbor,
         InterpolationArg::Linear => sonotrack_host::plus::Interpolation::Linear,
     };
-    let mut volume = sonotrack_host::live::LiveVolume::new(spacing, interpolation);
+    let mut volume = match grid {
+        Some(g) => sonotrack_host::live::LiveVolume::on_grid(g, interpolation),
+        None => sonotrack_host::live::LiveVolume::new(spacing, interpolation),
+    };
     let (mut lags_ms, mut skipped, mut snapshots) = (Vec::new(), 0usize, 0usize);
     let (mut pose_invalid, mut pose_missing) = (0usize, 0usize);
     let mut image_to_reference: Option<(i64, [[f64; 4]; 4])> = None;
@@ -208,7 +222,9 @@ fn live(
     bar.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap());
     let write = |path: &std::path::Path, v: &sonotrack_host::live::LiveVolume| -> Result<bool, String> {
         let Some((g, values)) = v.snapshot() else { return Ok(false) };
-        sonotrack_host::metaimage::write_nrrd(path, g.dims, g.spacing, g.origin, &values).map_err(|e| e.to_string())?;
+        // The IMAGE matrices' coordinates, which OpenIGTLink declares RAS (the edge's board).
+        sonotrack_host::metaimage::write_nrrd(path, g.dims, g.spacing, g.origin, ReferenceSpace::Ras, &values)
+            .map_err(|e| e.to_string())?;
         Ok(true)
     };
     // A frame placed by `pose` (reference from image, mm), the pixel spacing from its own matrix.
@@ -368,10 +384,11 @@ fn eval(
         let g = ev.grid;
         for (name, (volume, mesh)) in [("edge", &ev.edge), ("truth", &ev.truth)] {
             let io = |p: std::path::PathBuf, r: std::io::Result<()>| r.map_err(|e| format!("{}: {e}", p.display()));
-            sonotrack_host::metaimage::write_nrrd(&dir.join(format!("vessels_{name}.nrrd")), g.dims, g.spacing, g.origin, &volume.values)
+            let nrrd = dir.join(format!("vessels_{name}.nrrd"));
+            sonotrack_host::metaimage::write_nrrd(&nrrd, g.dims, g.spacing, g.origin, ReferenceSpace::Ras, &volume.values)
                 .map_err(|e| e.to_string())?;
-            io(dir.join(format!("vessels_{name}.stl")), mesh.write_stl(&dir.join(format!("vessels_{name}.stl"))))?;
-            io(dir.join(format!("vessels_{name}.ply")), mesh.write_ply(&dir.join(format!("vessels_{name}.ply"))))?;
+            io(dir.join(format!("vessels_{name}.stl")), mesh.write_stl(&dir.join(format!("vessels_{name}.stl")), ReferenceSpace::Ras))?;
+            io(dir.join(format!("vessels_{name}.ply")), mesh.write_ply(&dir.join(format!("vessels_{name}.ply")), ReferenceSpace::Ras))?;
         }
     }
     if let Some(dir) = report {
@@ -516,12 +533,13 @@ struct ReconstructArgs {
 fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     use sonotrack_host::plus::{Compounding, HoleFilling, Interpolation, PlusConfig, ReconstructionConfig, TrackedSequence};
     let begun = std::time::Instant::now();
-    let (r, read_s) = match (a.plus_config.as_deref(), a.sequence.as_deref(), a.session.as_deref()) {
+    // PLUS's reference frame is written as PLUS writes it (LPS physical); a session's board is RAS.
+    let (r, read_s, space) = match (a.plus_config.as_deref(), a.sequence.as_deref(), a.session.as_deref()) {
         (Some(config), Some(sequence), None) => {
             let config = PlusConfig::read(config).map_err(|e| e.to_string())?;
             let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
             let read_s = begun.elapsed().as_secs_f64();
-            (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s)
+            (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s, ReferenceSpace::Lps)
         }
         (None, None, Some(session)) => {
             use sonotrack_host::session::{session_frames, PoseSource};
@@ -554,10 +572,15 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
                 },
                 compounding: Compounding::Mean,
                 fill_holes: if a.fill_holes { vec![HoleFilling::Stick { length_limit: 9, sticks_to_use: 1 }] } else { Vec::new() },
-                fixed_point: false,
+                positions: sonotrack_host::compound::Positions::Double,
                 skip_interval: 1,
                 pixel_rejection_threshold: None,
                 fan: None,
+                fan_detection: None,
+                recompute_spacing: false,
+                importance_mask: None,
+                output_origin: None,
+                output_extent: None,
                 image_frame: "us_image".into(),
                 reference_frame: "board".into(),
             };
@@ -565,7 +588,7 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
             let mut r =
                 sonotrack_host::reconstruct::compound(&frames, &settings, a.threads).map_err(|e| format!("{}: {e}", session.display()))?;
             r.frames_skipped = sf.without_pose;
-            (r, read_s)
+            (r, read_s, ReferenceSpace::Ras)
         }
         _ => return Err("reconstruct: give --plus-config and --sequence, or --session and --spacing".into()),
     };
@@ -573,8 +596,8 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     let s = begun.elapsed().as_secs_f64() - read_s;
     let g = r.grid;
     match out.extension().and_then(|e| e.to_str()) {
-        Some("nrrd") => sonotrack_host::metaimage::write_nrrd(out, g.dims, g.spacing, g.origin, &r.values),
-        _ => sonotrack_host::metaimage::MetaImage::write_volume(out, g.dims, g.spacing, g.origin, &r.values),
+        Some("nrrd") => sonotrack_host::metaimage::write_nrrd(out, g.dims, g.spacing, g.origin, space, &r.values),
+        _ => sonotrack_host::metaimage::MetaImage::write_volume_in(out, g.dims, g.spacing, g.origin, space, &r.values),
     }
     .map_err(|e| e.to_string())?;
     if let Some(path) = a.surface.as_deref() {
@@ -583,8 +606,8 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
         let known = sonotrack_host::compound::VoxelMask::from_fn(r.values.len(), |i| r.reached.get(i) || r.values[i] > 0);
         let mesh = sonotrack_host::surface::isosurface(&g, &values, 127.5, Some(&known));
         match path.extension().and_then(|e| e.to_str()) {
-            Some("ply") => mesh.write_ply(path),
-            _ => mesh.write_stl(path),
+            Some("ply") => mesh.write_ply(path, space),
+            _ => mesh.write_stl(path, space),
         }
         .map_err(|e| format!("{}: {e}", path.display()))?;
         println!("{}: {} triangles", path.display(), mesh.triangles.len());
@@ -641,8 +664,16 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
-        Command::Live { connect, out, spacing, interpolation, placement, serial, baud } => {
-            live(connect, out, *spacing, *interpolation, *placement, serial.as_deref().map(|p| (p, *baud)))
+        Command::Live { connect, out, spacing, interpolation, output_origin, output_extent, placement, serial, baud } => {
+            let grid = match (output_origin, output_extent) {
+                (Some(o), Some(e)) => {
+                    sonotrack_host::live::plus_output_grid([o[0], o[1], o[2]], [e[0], e[1], e[2], e[3], e[4], e[5]], [*spacing; 3])
+                        .map(Some)
+                }
+                _ => Ok(None),
+            };
+            grid.map_err(|e| format!("live: {e}"))
+                .and_then(|grid| live(connect, out, *spacing, *interpolation, grid, *placement, serial.as_deref().map(|p| (p, *baud))))
         }
         Command::Eval { sessions, spacing, out_dir, report, json, threads } => {
             eval_all(sessions, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)

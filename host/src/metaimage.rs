@@ -4,6 +4,26 @@
 //! 8-bit volumes. PLUS's other sequence container, NRRD (`.seq.nrrd`, or `.seq.nhdr` with a data
 //! file), is read into the same shape ([`read_sequence_nrrd`]). Bad input is an error naming the
 //! file and the field.
+//!
+//! Coordinates in files ([`ReferenceSpace`]). 3D Slicer shows everything in RAS; it reads
+//! MetaImage (through ITK) as LPS physical coordinates, NRRD by its `space` field, and takes
+//! OpenIGTLink as RAS. Sonotrack's reference frame, the AprilTag board (mm), IS Slicer's RAS: the
+//! edge streams board coordinates as RAS, so every file written from a sonotrack session says the
+//! board in its reader's terms, and a saved volume overlays the live stream of the same scan.
+//! - [`ReferenceSpace::Ras`] (sonotrack sessions: `reconstruct --session`, `live`, `eval`): NRRD
+//!   with `space: right-anterior-superior`, the directions and origin the board's, values as they
+//!   are (ITK and Slicer turn RAS NRRD into LPS themselves); MetaImage with its LPS physical
+//!   coordinates (-x, -y, z) of the board: `TransformMatrix = -1 0 0 0 -1 0 0 0 1`,
+//!   `Offset = -ox -oy oz`, `AnatomicalOrientation = LPI` (what ITK writes for that direction), the
+//!   voxels unchanged.
+//! - [`ReferenceSpace::Lps`] (PLUS sequences, `reconstruct --plus-config`): PLUS's convention,
+//!   its reference frame written as LPS physical: identity direction, `Offset` the origin
+//!   (`AnatomicalOrientation = RAI`, ITK's code for identity), NRRD `left-posterior-superior`; so
+//!   our volumes match PLUS's own in geometry, direction included.
+//!
+//! Surfaces (`crate::surface`) are written in LPS with `SPACE=LPS` in their headers, as Slicer
+//! writes and reads models. `host/tests/slicer_overlay.rs` checks the convention end to end
+//! against the OpenIGTLink stream with SimpleITK and pynrrd (`hil_tests/tools/slicer_overlay.py`).
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -17,6 +37,33 @@ pub enum MetaImageError {
     Field { file: String, field: String, what: String },
     #[error("{file}: pixel data: {what}")]
     Data { file: String, what: String },
+}
+
+/// The space a volume's or a surface's coordinates are given in, for a writer to say them in its
+/// readers' terms (the module's documentation has the convention).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReferenceSpace {
+    /// Right-anterior-superior: 3D Slicer's world, and sonotrack's board frame as it is (the
+    /// OpenIGTLink stream declares it so). Every volume of a sonotrack session.
+    Ras,
+    /// Left-posterior-superior: ITK's and DICOM's physical space, in which PLUS writes its
+    /// reference frame. Volumes reconstructed from PLUS sequences.
+    Lps,
+}
+
+impl ReferenceSpace {
+    /// A point given in this space, in LPS (x and y negated from RAS: a rotation about z).
+    pub fn to_lps(self, p: [f64; 3]) -> [f64; 3] {
+        match self {
+            ReferenceSpace::Ras => [-p[0], -p[1], p[2]],
+            ReferenceSpace::Lps => p,
+        }
+    }
+
+    /// An LPS point in this space's coordinates (the same flip back).
+    pub fn from_lps(self, p: [f64; 3]) -> [f64; 3] {
+        self.to_lps(p)
+    }
 }
 
 /// An 8-bit image of 2 or 3 dimensions (a 3-D one may be a sequence of 2-D frames).
@@ -118,12 +165,60 @@ impl MetaImage {
         Ok(MetaImage { fields, dims, spacing, offset, data })
     }
 
-    /// A 3-D volume as a `.mha` (uncompressed, so any reader takes it).
+    /// The volume's axes as [`MetaImage::write_volume_in`] writes them: [`ReferenceSpace::Lps`]
+    /// for an identity `TransformMatrix` (or none), [`ReferenceSpace::Ras`] for
+    /// `-1 0 0 0 -1 0 0 0 1`; `None` for any other direction or a field that is not 9 numbers.
+    pub fn reference_space(&self) -> Option<ReferenceSpace> {
+        let m: Vec<f64> = match self.field("TransformMatrix") {
+            None => return Some(ReferenceSpace::Lps),
+            Some(v) => v.split_whitespace().map(|x| x.parse::<f64>()).collect::<Result<_, _>>().ok()?,
+        };
+        let is = |d: [f64; 3]| m.len() == 9 && (0..9).all(|k| m[k] == if k % 4 == 0 { d[k / 4] } else { 0.0 });
+        if is([1.0, 1.0, 1.0]) {
+            Some(ReferenceSpace::Lps)
+        } else if is([-1.0, -1.0, 1.0]) {
+            Some(ReferenceSpace::Ras)
+        } else {
+            None
+        }
+    }
+
+    /// The origin in the coordinates of [`MetaImage::reference_space`] (for a sonotrack volume,
+    /// the board's): `offset` for LPS, (-x, -y, z) of it for RAS. `None` where the space is not
+    /// one of the two.
+    pub fn origin(&self) -> Option<[f64; 3]> {
+        let o = self.offset;
+        self.reference_space().map(|s| s.from_lps(o))
+    }
+
+    /// A 3-D volume as a `.mha` (uncompressed, so any reader takes it), `offset` and the axes as
+    /// given: LPS physical coordinates with an identity direction (PLUS's convention; the same as
+    /// [`MetaImage::write_volume_in`] with [`ReferenceSpace::Lps`]).
     pub fn write_volume(path: &Path, dims: [usize; 3], spacing: [f64; 3], offset: [f64; 3], data: &[u8]) -> Result<(), MetaImageError> {
+        Self::write_volume_in(path, dims, spacing, offset, ReferenceSpace::Lps, data)
+    }
+
+    /// A 3-D volume as a `.mha` whose `origin` and axes are in `space`, written as the LPS
+    /// physical coordinates MetaImage readers (ITK, SimpleITK, 3D Slicer) take: for RAS (a
+    /// sonotrack session's board frame), direction diag(-1, -1, 1) and `Offset = -ox -oy oz`, the
+    /// voxels as they are, so voxel (i, j, k) is at board `origin + (i, j, k) * spacing`.
+    pub fn write_volume_in(
+        path: &Path,
+        dims: [usize; 3],
+        spacing: [f64; 3],
+        origin: [f64; 3],
+        space: ReferenceSpace,
+        data: &[u8],
+    ) -> Result<(), MetaImageError> {
         let file = path.display().to_string();
+        let (orientation, matrix) = match space {
+            ReferenceSpace::Lps => ("RAI", "1 0 0 0 1 0 0 0 1"),
+            ReferenceSpace::Ras => ("LPI", "-1 0 0 0 -1 0 0 0 1"),
+        };
+        let offset = space.to_lps(origin);
         let header = format!(
-            "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = RAI\nBinaryData = True\nBinaryDataByteOrderMSB = False\n\
-             CompressedData = False\nTransformMatrix = 1 0 0 0 1 0 0 0 1\nOffset = {} {} {}\nCenterOfRotation = 0 0 0\n\
+            "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = {orientation}\nBinaryData = True\nBinaryDataByteOrderMSB = False\n\
+             CompressedData = False\nTransformMatrix = {matrix}\nOffset = {} {} {}\nCenterOfRotation = 0 0 0\n\
              ElementSpacing = {} {} {}\nDimSize = {} {} {}\nElementNumberOfChannels = 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n",
             offset[0], offset[1], offset[2], spacing[0], spacing[1], spacing[2], dims[0], dims[1], dims[2]
         );
@@ -133,11 +228,23 @@ impl MetaImage {
     }
 }
 
-/// A 3-D 8-bit volume as NRRD (raw, one file: 3D Slicer and pynrrd open it), space in the
-/// reference frame's axes.
-pub fn write_nrrd(path: &Path, dims: [usize; 3], spacing: [f64; 3], origin: [f64; 3], data: &[u8]) -> Result<(), MetaImageError> {
+/// A 3-D 8-bit volume as NRRD (raw, one file: 3D Slicer and pynrrd open it), `origin` and the
+/// axes (along +x, +y, +z, `spacing` apart) in `space`, which the header names
+/// (`right-anterior-superior` or `left-posterior-superior`); the values as they are.
+pub fn write_nrrd(
+    path: &Path,
+    dims: [usize; 3],
+    spacing: [f64; 3],
+    origin: [f64; 3],
+    space: ReferenceSpace,
+    data: &[u8],
+) -> Result<(), MetaImageError> {
+    let name = match space {
+        ReferenceSpace::Ras => "right-anterior-superior",
+        ReferenceSpace::Lps => "left-posterior-superior",
+    };
     let header = format!(
-        "NRRD0004\ntype: uint8\ndimension: 3\nspace: left-posterior-superior\nsizes: {} {} {}\n\
+        "NRRD0004\ntype: uint8\ndimension: 3\nspace: {name}\nsizes: {} {} {}\n\
          space directions: ({},0,0) (0,{},0) (0,0,{})\nkinds: domain domain domain\nendian: little\nencoding: raw\n\
          space origin: ({},{},{})\n\n",
         dims[0], dims[1], dims[2], spacing[0], spacing[1], spacing[2], origin[0], origin[1], origin[2]
@@ -324,7 +431,22 @@ mod tests {
         let data: Vec<u8> = (0..24).collect();
         MetaImage::write_volume(&p, [2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], &data).unwrap();
         let v = MetaImage::read(&p).unwrap();
-        assert_eq!((v.dims, v.spacing, v.offset, v.data.clone()), ([2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], data));
+        assert_eq!((v.dims, v.spacing, v.offset, v.data.clone()), ([2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], data.clone()));
+        assert_eq!((v.reference_space(), v.origin()), (Some(ReferenceSpace::Lps), Some([1.0, -2.0, 3.5])));
+        // A board-frame (RAS) volume: LPS physical coordinates in the file, the board's origin back.
+        let ras = dir.join("ras.mha");
+        MetaImage::write_volume_in(&ras, [2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], ReferenceSpace::Ras, &data).unwrap();
+        let r = MetaImage::read(&ras).unwrap();
+        assert_eq!((r.field("TransformMatrix"), r.field("AnatomicalOrientation")), (Some("-1 0 0 0 -1 0 0 0 1"), Some("LPI")));
+        assert_eq!((r.offset, r.data.clone()), ([-1.0, 2.0, 3.5], data.clone()));
+        assert_eq!((r.reference_space(), r.origin()), (Some(ReferenceSpace::Ras), Some([1.0, -2.0, 3.5])));
+        let mut odd = r.clone();
+        odd.fields.iter_mut().find(|(k, _)| k == "TransformMatrix").unwrap().1 = "0 1 0 1 0 0 0 0 1".into();
+        assert_eq!((odd.reference_space(), odd.origin()), (None, None));
+        let nrrd = dir.join("ras.nrrd");
+        write_nrrd(&nrrd, [2, 3, 4], [0.5, 0.5, 1.0], [1.0, -2.0, 3.5], ReferenceSpace::Ras, &data).unwrap();
+        let text = String::from_utf8_lossy(&std::fs::read(&nrrd).unwrap()).to_string();
+        assert!(text.contains("space: right-anterior-superior\n") && text.contains("space origin: (1,-2,3.5)\n"), "{text}");
         let bytes = std::fs::read(&p).unwrap();
         std::fs::write(&p, &bytes[..bytes.len() - 5]).unwrap();
         let e = MetaImage::read(&p).unwrap_err().to_string();

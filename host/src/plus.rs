@@ -139,6 +139,9 @@ pub enum Compounding {
     Mean,
     Maximum,
     Latest,
+    /// PLUS's IMPORTANCE_MASK: a mean where each pixel weighs as its mask byte says (0 leaves it
+    /// out, 255 a whole pixel).
+    ImportanceMask,
 }
 
 /// A hole-filling kernel, tried in order until one fills the hole.
@@ -150,6 +153,24 @@ pub enum HoleFilling {
     /// The known voxels of a `size`^3 cube around the hole, weighted by a Gaussian of `stdev`
     /// voxels; fills only when more than `min_ratio` of the cube is known.
     Gaussian { size: i32, stdev: f32, min_ratio: f32 },
+    /// As `Gaussian`, each known voxel's weight multiplied by its accumulation (how much of
+    /// the frames reached it).
+    GaussianAccumulation { size: i32, stdev: f32, min_ratio: f32 },
+    /// The known voxels of the cube weighted by the inverse of their distance to the hole.
+    DistanceWeightInverse { size: i32, min_ratio: f32 },
+    /// The mean of the known voxels in the smallest cube around the hole (of edge 3, 5 ... up to
+    /// `size`) that holds any; fills only when they are more than `min_ratio` of the `size`^3 cube.
+    NearestNeighbor { size: i32, min_ratio: f32 },
+}
+
+/// PLUS's `EnableFanAnglesAutoDetect`: each frame's fan found between `FanAnglesDeg` from its
+/// bright pixels, on arcs at 15, 30, 50 and 70 % of the way from the start to the stop radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FanDetection {
+    /// `FanAnglesAutoDetectBrightnessThreshold`: a pixel at least this bright is inside.
+    pub brightness_threshold: f64,
+    /// `FanAnglesAutoDetectFilterRadiusPixel`: half the run of samples an edge is judged over.
+    pub filter_radius: i32,
 }
 
 /// The `VolumeReconstruction` element.
@@ -162,8 +183,9 @@ pub struct ReconstructionConfig {
     pub interpolation: Interpolation,
     pub compounding: Compounding,
     pub fill_holes: Vec<HoleFilling>,
-    /// `Optimization="FULL"` (PLUS's default): fixed-point pixel positions, as PLUS computes them.
-    pub fixed_point: bool,
+    /// PLUS's `Optimization`: FULL (its default, fixed point), PARTIAL or NONE (doubles), each
+    /// computed as PLUS computes it; our own double arithmetic for sonotrack sessions.
+    pub positions: crate::compound::Positions,
     /// PLUS's `SkipInterval`: every n-th frame of the sequence is pasted (the grid still holds
     /// them all).
     pub skip_interval: usize,
@@ -171,6 +193,17 @@ pub struct ReconstructionConfig {
     pub pixel_rejection_threshold: Option<f64>,
     /// A curvilinear probe's sector (pixels).
     pub fan: Option<crate::compound::Fan>,
+    /// The sector found in each frame instead, within `fan`'s angles.
+    pub fan_detection: Option<FanDetection>,
+    /// `RecomputeOutputSpacing`: the z spacing stretched so that whole voxels span the frames.
+    pub recompute_spacing: bool,
+    /// `ImportanceMaskFilename` (with `CompoundingMode="IMPORTANCE_MASK"`), as the
+    /// configuration names it and resolved against the configuration's folder.
+    pub importance_mask: Option<std::path::PathBuf>,
+    /// `OutputOrigin` and `OutputExtent`: a fixed grid for live reconstruction; PLUS's offline
+    /// reconstruction replaces both by the frames' bounds, and so does ours.
+    pub output_origin: Option<[f64; 3]>,
+    pub output_extent: Option<[i64; 6]>,
     pub image_frame: String,
     pub reference_frame: String,
 }
@@ -205,7 +238,23 @@ const ACCEPTED: &[&str] = &[
     "FanRadiusStopPixel",
     "FanDepth",
     "EnableFanAnglesAutoDetect",
+    "FanAnglesAutoDetectBrightnessThreshold",
+    "FanAnglesAutoDetectFilterRadiusPixel",
+    "RecomputeOutputSpacing",
+    "Compounding",
+    "ImportanceMaskFilename",
+    "OutputOrigin",
+    "OutputExtent",
 ];
+
+/// PLUS's reading of a boolean attribute (`XML_READ_BOOL_ATTRIBUTE`): TRUE or FALSE, in any case.
+fn plus_bool(name: &str, v: &str) -> Result<bool, String> {
+    match v.to_ascii_uppercase().as_str() {
+        "TRUE" => Ok(true),
+        "FALSE" => Ok(false),
+        _ => Err(format!("VolumeReconstruction {name}=\"{v}\": expected TRUE or FALSE")),
+    }
+}
 
 impl PlusConfig {
     pub fn read(path: &Path) -> Result<PlusConfig, PlusError> {
@@ -273,16 +322,49 @@ impl PlusConfig {
             "LINEAR" => Interpolation::Linear,
             v => return Err(bad(format!("VolumeReconstruction Interpolation=\"{v}\": expected NEAREST_NEIGHBOR or LINEAR"))),
         };
-        let compounding = match attr("CompoundingMode").or(attr("Calculation")).unwrap_or("MEAN") {
-            "MEAN" | "WEIGHTED_AVERAGE" => Compounding::Mean,
-            "MAXIMUM" => Compounding::Maximum,
-            "LATEST" => Compounding::Latest,
-            v => return Err(bad(format!("VolumeReconstruction CompoundingMode=\"{v}\": expected MEAN, MAXIMUM or LATEST"))),
+        // As PLUS resolves it: CompoundingMode; without it the deprecated Calculation="MAXIMUM",
+        // then Compounding="OFF" (LATEST); else MEAN.
+        let compounding = match attr("CompoundingMode") {
+            Some("MEAN") => Compounding::Mean,
+            Some("MAXIMUM") => Compounding::Maximum,
+            Some("LATEST") => Compounding::Latest,
+            Some("IMPORTANCE_MASK") => Compounding::ImportanceMask,
+            Some(v) => {
+                return Err(bad(format!("VolumeReconstruction CompoundingMode=\"{v}\": expected MEAN, MAXIMUM, LATEST or IMPORTANCE_MASK")))
+            }
+            None => {
+                let calculation = match attr("Calculation") {
+                    None | Some("WEIGHTED_AVERAGE") => Compounding::Mean,
+                    Some("MAXIMUM") => Compounding::Maximum,
+                    Some(v) => return Err(bad(format!("VolumeReconstruction Calculation=\"{v}\": expected WEIGHTED_AVERAGE or MAXIMUM"))),
+                };
+                let compounding_on = match attr("Compounding") {
+                    None | Some("ON") => true,
+                    Some("OFF") => false,
+                    Some(v) => return Err(bad(format!("VolumeReconstruction Compounding=\"{v}\": expected ON or OFF"))),
+                };
+                match (calculation, compounding_on) {
+                    (Compounding::Maximum, _) => Compounding::Maximum,
+                    (_, false) => Compounding::Latest,
+                    _ => Compounding::Mean,
+                }
+            }
         };
-        let fixed_point = match attr("Optimization").unwrap_or("FULL") {
-            "FULL" => true,
-            "PARTIAL" | "NONE" => false,
-            v => return Err(bad(format!("VolumeReconstruction Optimization=\"{v}\": expected FULL, PARTIAL or NONE"))),
+        use crate::compound::Positions;
+        let positions = match attr("Optimization").unwrap_or("FULL").to_ascii_uppercase().as_str() {
+            "FULL" => Positions::Fixed14,
+            "GPU_ACCELERATION_OPENCL" | "OPENCL" => {
+                tracing::warn!("{file}: Optimization=\"{}\": there is no GPU here; computed as FULL", attr("Optimization").unwrap_or(""));
+                Positions::Fixed14
+            }
+            "PARTIAL" => Positions::PlusPartial,
+            "NONE" => Positions::PlusNone,
+            _ => {
+                return Err(bad(format!(
+                    "VolumeReconstruction Optimization=\"{}\": expected FULL, PARTIAL, NONE or GPU_ACCELERATION_OPENCL",
+                    attr("Optimization").unwrap_or("")
+                )))
+            }
         };
         let mut fill_holes = Vec::new();
         if attr("FillHoles").is_some_and(|v| v == "ON") {
@@ -310,29 +392,39 @@ impl PlusConfig {
                             sticks_to_use: int("NumberOfSticksToUse", Some(1))?.max(1) as usize,
                         });
                     }
-                    Some("GAUSSIAN") => {
+                    Some(kind @ ("GAUSSIAN" | "GAUSSIAN_ACCUMULATION" | "DISTANCE_WEIGHT_INVERSE" | "NEAREST_NEIGHBOR")) => {
+                        let gaussian = kind.starts_with("GAUSSIAN");
+                        let allowed: &[&str] =
+                            if gaussian { &["Type", "Size", "Stdev", "MinimumKnownVoxelsRatio"] } else { &["Type", "Size", "MinimumKnownVoxelsRatio"] };
                         for a in e.attributes() {
-                            if !["Type", "Size", "Stdev", "MinimumKnownVoxelsRatio"].contains(&a.name()) {
-                                return Err(bad(format!("HoleFillingElement Type=\"GAUSSIAN\": attribute {} is not supported", a.name())));
+                            if !allowed.contains(&a.name()) {
+                                return Err(bad(format!("HoleFillingElement Type=\"{kind}\": attribute {} is not supported", a.name())));
                             }
                         }
                         let num = |name: &str| -> Result<f64, PlusError> {
-                            let v = e
-                                .attribute(name)
-                                .ok_or_else(|| bad(format!("HoleFillingElement Type=\"GAUSSIAN\": {name} is required")))?;
+                            let v =
+                                e.attribute(name).ok_or_else(|| bad(format!("HoleFillingElement Type=\"{kind}\": {name} is required")))?;
                             v.parse().map_err(|_| bad(format!("HoleFillingElement {name}=\"{v}\": not a number")))
                         };
                         let size = num("Size")?;
                         if size < 1.0 || size.fract() != 0.0 {
                             return Err(bad(format!("HoleFillingElement Size=\"{size}\": a positive whole number of voxels")));
                         }
-                        fill_holes.push(HoleFilling::Gaussian {
-                            size: size as i32,
-                            stdev: num("Stdev")? as f32,
-                            min_ratio: num("MinimumKnownVoxelsRatio")? as f32,
+                        let (size, min_ratio) = (size as i32, num("MinimumKnownVoxelsRatio")? as f32);
+                        fill_holes.push(match kind {
+                            "GAUSSIAN" => HoleFilling::Gaussian { size, stdev: num("Stdev")? as f32, min_ratio },
+                            "GAUSSIAN_ACCUMULATION" => HoleFilling::GaussianAccumulation { size, stdev: num("Stdev")? as f32, min_ratio },
+                            "DISTANCE_WEIGHT_INVERSE" => HoleFilling::DistanceWeightInverse { size, min_ratio },
+                            _ => HoleFilling::NearestNeighbor { size, min_ratio },
                         });
                     }
-                    Some(t) => return Err(bad(format!("HoleFillingElement Type=\"{t}\" is not supported yet (STICK and GAUSSIAN are)"))),
+                    // PLUS logs an unknown type and then fills with its default kernel,
+                    // NEAREST_NEIGHBOR; a misspelt kernel is named here instead.
+                    Some(t) => {
+                        return Err(bad(format!(
+                            "HoleFillingElement Type=\"{t}\": expected GAUSSIAN, GAUSSIAN_ACCUMULATION, DISTANCE_WEIGHT_INVERSE, NEAREST_NEIGHBOR or STICK"
+                        )))
+                    }
                     None => return Err(bad("HoleFillingElement without a Type".into())),
                 }
             }
@@ -352,7 +444,7 @@ impl PlusConfig {
             interpolation,
             compounding,
             fill_holes,
-            fixed_point,
+            positions,
             fan: {
                 // The older names PLUS still reads, under the newer ones. `FanAngles` is read
                 // and then overwritten by `FanAnglesDeg` (0 0 when absent) for every frame: in
@@ -370,9 +462,6 @@ impl PlusConfig {
                     }
                     Ok(default)
                 };
-                if attr("EnableFanAnglesAutoDetect").is_some_and(|v| !["FALSE", "OFF", "false", "0"].contains(&v)) {
-                    return Err(bad("VolumeReconstruction EnableFanAnglesAutoDetect: detecting the fan angles from the images is not supported; give FanAnglesDeg".into()));
-                }
                 angles
                     .map(|a| -> Result<crate::compound::Fan, PlusError> {
                         Ok(crate::compound::Fan {
@@ -383,6 +472,51 @@ impl PlusConfig {
                         })
                     })
                     .transpose()?
+            },
+            fan_detection: match attr("EnableFanAnglesAutoDetect")
+                .map(|v| plus_bool("EnableFanAnglesAutoDetect", v))
+                .transpose()
+                .map_err(bad)?
+            {
+                Some(true) => Some(FanDetection {
+                    brightness_threshold: numbers("FanAnglesAutoDetectBrightnessThreshold", 1)?.map_or(30.0, |v| v[0]),
+                    filter_radius: match numbers("FanAnglesAutoDetectFilterRadiusPixel", 1)? {
+                        None => 10,
+                        Some(v) if v[0] >= 1.0 && v[0].fract() == 0.0 => v[0] as i32,
+                        Some(v) => {
+                            return Err(bad(format!(
+                                "VolumeReconstruction FanAnglesAutoDetectFilterRadiusPixel=\"{}\": a whole number of pixels, at least 1",
+                                v[0]
+                            )))
+                        }
+                    },
+                }),
+                _ => None,
+            },
+            recompute_spacing: attr("RecomputeOutputSpacing")
+                .map(|v| plus_bool("RecomputeOutputSpacing", v))
+                .transpose()
+                .map_err(bad)?
+                .unwrap_or(false),
+            importance_mask: match (compounding, attr("ImportanceMaskFilename")) {
+                (Compounding::ImportanceMask, Some(name)) => Some(path.parent().unwrap_or(Path::new(".")).join(name)),
+                (Compounding::ImportanceMask, None) => {
+                    return Err(bad("CompoundingMode=\"IMPORTANCE_MASK\" needs ImportanceMaskFilename (a PNG of the frame's size)".into()))
+                }
+                // As PLUS: read, and used by no other mode.
+                _ => None,
+            },
+            output_origin: numbers("OutputOrigin", 3)?.map(|v| [v[0], v[1], v[2]]),
+            output_extent: match numbers("OutputExtent", 6)? {
+                None => None,
+                Some(v) if v.iter().all(|x| x.fract() == 0.0) && v[0] <= v[1] && v[2] <= v[3] && v[4] <= v[5] => {
+                    Some([v[0] as i64, v[1] as i64, v[2] as i64, v[3] as i64, v[4] as i64, v[5] as i64])
+                }
+                Some(v) => {
+                    return Err(bad(format!(
+                        "VolumeReconstruction OutputExtent {v:?}: six whole numbers, each minimum at most its maximum"
+                    )))
+                }
             },
             pixel_rejection_threshold: match attr("PixelRejectionThreshold") {
                 None => None,

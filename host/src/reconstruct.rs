@@ -5,8 +5,12 @@
 
 use nalgebra::Matrix4;
 
-use crate::compound::{compound_volume, fill_holes, grid_around, working_bytes, Clip, Frame, Grid, Positions, VoxelMask};
+use crate::compound::{
+    compound_volume_with, detect_fan_angles, fill_holes, grid_around_with, working_bytes, Clip, Fan, Frame, Grid, PasteOptions, Positions,
+    VoxelMask,
+};
 use crate::plus::{resolve, PlusConfig, PlusError, ReconstructionConfig, TrackedSequence};
+use crate::plus::{Compounding, HoleFilling};
 
 /// What a reconstruction made.
 pub struct Reconstruction {
@@ -76,7 +80,11 @@ pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> R
 fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, threads: usize) -> Result<Reconstruction, String> {
     let Some(first) = extent.first() else { return Err("no frames to compound".into()) };
     let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, first.width, first.height);
-    let grid = grid_around(extent, &clip, r.spacing_mm).expect("frames");
+    let grid = grid_around_with(extent, &clip, r.spacing_mm, r.recompute_spacing).expect("frames");
+    if r.output_origin.is_some() || r.output_extent.is_some() {
+        // PLUS's offline reconstruction sets both from the frames, whatever the file says.
+        tracing::info!("OutputOrigin and OutputExtent are for live reconstruction: the grid is the frames' bounds, as PLUS makes it");
+    }
     let clip = match r.pixel_rejection_threshold {
         Some(t) => clip.rejecting_below(t),
         None => clip,
@@ -85,9 +93,36 @@ fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, t
         Some(f) => clip.with_fan(f),
         None => clip,
     };
-    let positions = if r.fixed_point { Positions::Fixed14 } else { Positions::Double };
+    let mask = match &r.importance_mask {
+        Some(path) => Some(read_importance_mask(path, first.width, first.height)?),
+        None if r.compounding == Compounding::ImportanceMask => return Err("IMPORTANCE_MASK compounding without a mask".into()),
+        None => None,
+    };
+    // PLUS's fan-angle detection: each frame's own sector; a frame with none is not pasted.
+    let (pasted, fans): (Vec<Frame>, Option<Vec<Option<Fan>>>) = match (r.fan_detection, r.fan) {
+        (Some(detection), Some(fan)) => {
+            let found: Vec<(Frame, Option<Fan>)> = pasted
+                .iter()
+                .filter_map(|f| {
+                    let angles = detect_fan_angles(f.pixels, f.width, f.height, &fan, &detection)?;
+                    Some((*f, Some(Fan { angles_deg: angles, ..fan })))
+                })
+                .collect();
+            let (frames, fans) = found.into_iter().unzip();
+            (frames, Some(fans))
+        }
+        // Without FanAnglesDeg PLUS finds every frame empty.
+        (Some(_), None) => (Vec::new(), None),
+        (None, _) => (pasted.to_vec(), None),
+    };
+    let positions = r.positions;
     check_memory(&grid, r, positions, threads)?;
-    let mut volume = compound_volume(&grid, pasted, &clip, r.interpolation, r.compounding, positions, threads);
+    let options = PasteOptions {
+        fans: fans.as_deref(),
+        mask: mask.as_deref(),
+        keep_accumulation: r.fill_holes.iter().any(|k| matches!(k, HoleFilling::GaussianAccumulation { .. })),
+    };
+    let mut volume = compound_volume_with(&grid, &pasted, &clip, r.interpolation, r.compounding, positions, options, threads);
     let voxels_hit = volume.hit.count();
     let holes_filled = if r.fill_holes.is_empty() { 0 } else { fill_holes(&mut volume, &r.fill_holes) };
     Ok(Reconstruction {
@@ -101,10 +136,34 @@ fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, t
     })
 }
 
+/// PLUS's importance mask: an 8-bit grey PNG of the frames' size, its rows top to bottom as the
+/// frames' (PLUS reads it and flips it so).
+fn read_importance_mask(path: &std::path::Path, width: usize, height: usize) -> Result<Vec<u8>, String> {
+    let name = path.display();
+    let file = std::fs::File::open(path).map_err(|e| format!("ImportanceMaskFilename {name}: {e}"))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = decoder.read_info().map_err(|e| format!("ImportanceMaskFilename {name}: not a PNG ({e})"))?;
+    let info = reader.info();
+    if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Eight {
+        return Err(format!(
+            "ImportanceMaskFilename {name}: {:?} at {:?} bits; expected 8-bit grey, one channel (PLUS pastes nothing with any other)",
+            info.color_type, info.bit_depth
+        ));
+    }
+    if (info.width as usize, info.height as usize) != (width, height) {
+        return Err(format!("ImportanceMaskFilename {name}: {}x{} pixels; the frames are {width}x{height}", info.width, info.height));
+    }
+    let mut pixels = vec![0u8; reader.output_buffer_size()];
+    let frame = reader.next_frame(&mut pixels).map_err(|e| format!("ImportanceMaskFilename {name}: {e}"))?;
+    pixels.truncate(frame.buffer_size());
+    Ok(pixels)
+}
+
 /// Refuses a grid the machine cannot hold: the 8-bit volume, its 1-bit mask and the threads'
 /// accumulation buffers.
 fn check_memory(grid: &Grid, r: &ReconstructionConfig, positions: Positions, threads: usize) -> Result<(), String> {
-    let need = (grid.voxels() + grid.voxels().div_ceil(8) + working_bytes(grid, r.interpolation, positions, threads)) as u64;
+    let need = (grid.voxels() + grid.voxels().div_ceil(8) + working_bytes(grid, r.interpolation, r.compounding, positions, threads)) as u64;
     let available = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|m| m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))

@@ -12,7 +12,7 @@
 
 use nalgebra::Matrix4;
 
-use crate::compound::{Clip, Frame, Positions};
+use crate::compound::{Clip, Fan, Frame, Positions};
 use crate::plus::Compounding;
 
 /// A nearest-neighbour voxel while it is pasted: the value so far and how many pixels reached it
@@ -81,7 +81,7 @@ pub fn nearest_value(v: &NearestVoxel) -> (u8, bool) {
 pub fn linear_value(compounding: Compounding, &[s, w]: &LinearVoxel) -> (u8, bool) {
     match (compounding, w > 0.0) {
         (_, false) => (0, false),
-        (Compounding::Mean, true) => ((s / w).round().clamp(0.0, 255.0) as u8, true),
+        (Compounding::Mean | Compounding::ImportanceMask, true) => ((s / w).round().clamp(0.0, 255.0) as u8, true),
         (_, true) => (s.clamp(0.0, 255.0) as u8, true),
     }
 }
@@ -100,6 +100,17 @@ pub struct Rows {
 }
 
 impl Rows {
+    /// Pixel (x, y)'s position as PLUS's double paths compute it: the row's start plus the
+    /// column's step (`PARTIAL`), or the matrix's product with the pixel, term by term (`NONE`).
+    #[inline(always)]
+    fn plus_position(&self, positions: Positions, x: usize, y: usize) -> [f64; 3] {
+        let (xf, yf) = (x as f64, y as f64);
+        match positions {
+            Positions::PlusNone => std::array::from_fn(|a| self.dx[a] * xf + self.dy[a] * yf + 0.0 + self.origin[a]),
+            _ => std::array::from_fn(|a| self.origin[a] + yf * self.dy[a] + xf * self.dx[a]),
+        }
+    }
+
     /// `f`'s rows on the lattice whose voxel (i, j, k) sits at `origin + (i, j, k) * spacing`.
     pub fn new(origin: [f64; 3], spacing: [f64; 3], f: &Frame) -> Rows {
         let m = pixel_to_index(origin, spacing, f);
@@ -197,42 +208,82 @@ pub fn paste_nearest(
     planes: Planes,
     store: &mut impl VoxelStore<Voxel = NearestVoxel>,
 ) {
+    visit_nearest(rows, f, clip, positions, planes, |x, y, i| {
+        let v = f.pixels[y * f.width + x];
+        let Some(voxel) = store.voxel(i) else { return };
+        match compounding {
+            Compounding::Mean | Compounding::ImportanceMask => running_mean(voxel, v),
+            Compounding::Maximum => {
+                voxel[0] = if voxel[1] == 0 { v } else { voxel[0].max(v) };
+                voxel[1] = voxel[1].saturating_add(1);
+            }
+            Compounding::Latest => {
+                voxel[0] = v;
+                voxel[1] = voxel[1].saturating_add(1);
+            }
+        }
+    });
+}
+
+/// PLUS's nearest-neighbour IMPORTANCE_MASK: each voxel's integer running mean weighted by the
+/// mask bytes of its pixels (`mask`, one a pixel of the frame), the weights summed in the
+/// accumulation (a [`PlusLinearVoxel`]); a pixel whose mask byte is 0 is left out. Past 65279
+/// the voxel is filtered recursively with weights 255/256 and 1/256, as PLUS does.
+///
+/// PLUS's own loop leaves the rest of a row at its first 0 in the mask and reads the frame's
+/// pixels shifted from then on (its mask pointer stops advancing); here each pixel takes its
+/// own mask byte.
+pub fn paste_nearest_weighted(
+    rows: &Rows,
+    f: &Frame,
+    clip: &Clip,
+    positions: Positions,
+    planes: Planes,
+    mask: &[u8],
+    store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
+) {
+    visit_nearest(rows, f, clip, positions, planes, |x, y, i| {
+        let (v, k) = (f.pixels[y * f.width + x] as u32, mask[y * f.width + x] as u32);
+        if k == 0 {
+            return;
+        }
+        let Some(voxel) = store.voxel(i) else { return };
+        let (out, acc) = (voxel[0] as u32, voxel[1] as u32);
+        if acc <= 65279 {
+            let total = acc + k;
+            voxel[0] = ((v * k + out * acc) / total) as u16;
+            voxel[1] = total.min(65535) as u16;
+        } else {
+            voxel[0] = (v as f64 * (1.0 / 256.0) + out as f64 * (255.0 / 256.0)) as u16;
+        }
+    });
+}
+
+/// Calls `put(column, row, voxel index)` for each pixel of the clip that falls in `planes` and is
+/// bright enough, its index its position rounded half up (in fixed point or in doubles).
+fn visit_nearest(rows: &Rows, f: &Frame, clip: &Clip, positions: Positions, planes: Planes, mut put: impl FnMut(usize, usize, [i64; 3])) {
     let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
     // Fixed-point positions may differ from the doubles the columns are chosen with by half a
     // 2^-14 step per row and per column stepped.
-    let margin = match positions {
-        Positions::Double => 1e-9,
-        Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
-    };
+    let margin = position_margin(positions, f);
     let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 0.5, z1 as f64 - 0.5));
-    for (y, xa, xb) in runs_in(clip, rows, zl, zh, margin) {
+    let (clip, pixel_fan) = fan_of(clip, positions);
+    for (y, xa, xb) in runs_in(&clip, rows, zl, zh, margin) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
         // Positions far outside any grid (a wild matrix) wrap to indices the store refuses, as
         // C's arithmetic would; only in range does arithmetic place a pixel.
         let fs: [i64; 3] = std::array::from_fn(|a| fo[a].wrapping_add((y as i64).wrapping_mul(fdy[a])));
-        let mut put = |x: usize, i: [i64; 3]| {
-            if (row[x] as u16) < clip.min_value {
-                return;
-            }
-            let Some(voxel) = store.voxel(i) else { return };
-            match compounding {
-                Compounding::Mean => running_mean(voxel, row[x]),
-                Compounding::Maximum => {
-                    voxel[0] = if voxel[1] == 0 { row[x] } else { voxel[0].max(row[x]) };
-                    voxel[1] = voxel[1].saturating_add(1);
-                }
-                Compounding::Latest => {
-                    voxel[0] = row[x];
-                    voxel[1] = voxel[1].saturating_add(1);
-                }
+        let mut take = |x: usize, i: [i64; 3]| {
+            if row[x] as u16 >= clip.min_value && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
+                put(x, y, i);
             }
         };
         match positions {
             Positions::Fixed14 => {
                 let mut p: [i64; 3] = std::array::from_fn(|a| fs[a].wrapping_add((xa as i64).wrapping_mul(fdx[a])));
                 for x in xa..=xb {
-                    put(x, p.map(|q| q.wrapping_add(8192) >> 14));
+                    take(x, p.map(|q| q.wrapping_add(8192) >> 14));
                     p = std::array::from_fn(|a| p[a].wrapping_add(fdx[a]));
                 }
             }
@@ -241,58 +292,186 @@ pub fn paste_nearest(
                 let r = |v: f64| ((v + 4096.5) as i64).wrapping_sub(4096);
                 for x in xa..=xb {
                     let xf = x as f64;
-                    put(x, [r(s[0] + xf * rows.dx[0]), r(s[1] + xf * rows.dx[1]), r(s[2] + xf * rows.dx[2])]);
+                    take(x, [r(s[0] + xf * rows.dx[0]), r(s[1] + xf * rows.dx[1]), r(s[2] + xf * rows.dx[2])]);
+                }
+            }
+            Positions::PlusPartial | Positions::PlusNone => {
+                for x in xa..=xb {
+                    take(x, rows.plus_position(positions, x, y).map(plus_round));
                 }
             }
         }
     }
 }
 
-/// PLUS's `fixed` from a double: round(value * 2^14), ties to even (its conversion adds 1.5 * 2^38
-/// and keeps the low bits, which is that rounding).
+/// How far positions computed another way may be from the doubles the columns are chosen with:
+/// half a 2^-14 step per row and per column stepped in fixed point.
+fn position_margin(positions: Positions, f: &Frame) -> f64 {
+    match positions {
+        Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
+        _ => 1e-9,
+    }
+}
+
+/// The clip whose rows a paste walks, and the fan a pixel is tested against on its own (PLUS's
+/// `Optimization="NONE"` tests each pixel, its edges not eroded; the others cut rows).
+fn fan_of(clip: &Clip, positions: Positions) -> (Clip, Option<Fan>) {
+    match positions {
+        Positions::PlusNone => (Clip { fan: None, ..*clip }, clip.fan),
+        _ => (*clip, None),
+    }
+}
+
+impl Fan {
+    /// PLUS's per-pixel fan test (`Optimization="NONE"`): pixel (x, y) lies between the two edge
+    /// lines (by the ratio of its offsets from the origin) and between the two radii, edges
+    /// included. A pixel on the origin's row passes the line test as PLUS's division lets it.
+    fn takes(&self, x: usize, y: usize) -> bool {
+        let (mut left, mut right) = (self.angles_deg[0].to_radians().tan(), self.angles_deg[1].to_radians().tan());
+        if left > right {
+            std::mem::swap(&mut left, &mut right);
+        }
+        let (dx, dy) = (x as f64 - self.origin[0], y as f64 - self.origin[1]);
+        if dy < 0.0 || dx / dy < left || dx / dy > right {
+            return false;
+        }
+        let d2 = dx * dx + dy * dy;
+        !(d2 < self.radius_start * self.radius_start || d2 > self.radius_stop * self.radius_stop)
+    }
+}
+
+/// PLUS's round of a double (`igsioMath::Round`): half up, after the value is rounded to a
+/// multiple of 2^-16 (by adding 1.5 * 2^36 + 0.5).
+#[inline(always)]
+fn plus_round(x: f64) -> i64 {
+    (x + 103_079_215_104.5) as i64 - 103_079_215_104
+}
+
+/// PLUS's `fixed` from a double: round(value * 2^14), ties to even. For a pixel-to-voxel matrix,
+/// whose entries of a wild frame may not fit PLUS's 32 bits (such a frame then lands nowhere
+/// rather than wrapping into the grid).
 #[inline(always)]
 fn fixed14(v: f64) -> i64 {
     (v * 16384.0).round_ties_even() as i64
 }
 
-/// Pastes the clip's pixels of `f` that reach `planes` as PLUS's trilinear paste does with
-/// `Optimization="FULL"`, bit for bit. Positions are 14-bit fixed point, stepped in integers. A
-/// pixel any of whose eight voxels lies outside `dims` (the whole grid, not the store's part of
-/// it) is dropped whole. Weights are 14-bit products rounded half up, and a weight of 0 leaves
-/// its voxel alone. MEAN blends each pixel into each voxel's value at once, rounded, weighing
-/// what is there by its accumulation; MAXIMUM and LATEST take a pixel only where its weight is at
-/// least 1/8, and keep its weight, not a sum. PLUS writes no division at the end: the value is final.
-pub fn paste_linear_fixed(
+/// [`fixed14`] of a blend's quotient (0 to 256), the way PLUS converts: 1.5 * 2^38 added puts the
+/// sum's last bit at 2^-14, and the sum's low 32 bits are the result (an addition, where a
+/// rounding instruction may be a library call on a baseline x86-64).
+#[inline(always)]
+fn fixed14_quotient(v: f64) -> i64 {
+    ((v + 412_316_860_416.0).to_bits() as u32 as i32) as i64
+}
+
+/// Pastes the clip's pixels of `f` that reach the planes of `place` (positions, planes, the
+/// whole grid's dims) as PLUS's trilinear paste does, bit for bit. With `Optimization="FULL"`
+/// (`Positions::Fixed14`) positions are 14-bit fixed point, stepped in integers, and weights
+/// 14-bit products rounded half up; with PARTIAL and NONE they are doubles. A pixel any of whose
+/// eight voxels lies outside `dims` (the whole grid, not the store's part of it) is dropped
+/// whole, and a weight of 0 leaves its voxel alone. MEAN blends each pixel into each voxel's value
+/// at once, rounded, weighing what is there by its accumulation; MAXIMUM and LATEST take a pixel
+/// only where its weight is at least 1/8, and keep its weight, not a sum; IMPORTANCE_MASK weighs
+/// each pixel by its byte of `mask` as well. PLUS writes no division at the end: the value is final.
+pub fn paste_linear_plus(
     rows: &Rows,
     f: &Frame,
     clip: &Clip,
     compounding: Compounding,
-    planes: Planes,
-    dims: [usize; 3],
+    (positions, planes, dims): (Positions, Planes, [usize; 3]),
+    mask: Option<&[u8]>,
     store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
 ) {
     let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
-    // Fixed-point positions may differ from the doubles the columns are chosen with by half a
-    // 2^-14 step per row and per column stepped.
-    let margin = (f.width + f.height + 2) as f64 / 32768.0;
+    let margin = position_margin(positions, f);
     let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 1.0, z1 as f64));
     let top = dims.map(|d| d as i64 - 1);
-    for (y, xa, xb) in runs_in(clip, rows, zl, zh, margin) {
+    let (clip, pixel_fan) = fan_of(clip, positions);
+    for (y, xa, xb) in runs_in(&clip, rows, zl, zh, margin) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        let weights = mask.map(|m| &m[y * f.width..(y + 1) * f.width]);
         let mut p: [i64; 3] = std::array::from_fn(|a| fo[a] + y as i64 * fdy[a] + xa as i64 * fdx[a]);
-        for &value in &row[xa..=xb] {
-            if value as u16 >= clip.min_value {
-                splat_fixed(store, p, value, compounding, top);
+        for x in xa..=xb {
+            let value = row[x];
+            if value as u16 >= clip.min_value && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
+                let importance = weights.map_or(255, |m| m[x]);
+                match positions {
+                    Positions::Fixed14 => splat_fixed(store, p, value, importance, compounding, top),
+                    _ => splat_double(store, rows.plus_position(positions, x, y), value, importance, compounding, top),
+                }
             }
             p = std::array::from_fn(|a| p[a] + fdx[a]);
         }
     }
 }
 
+/// One pixel at index position `p` into its eight voxels, PLUS's way in doubles (`PARTIAL`,
+/// `NONE`): the position floored after PLUS's snap to 2^-16, so that a fraction a hair below 0 is
+/// possible and weighs, as in PLUS.
+#[inline(always)]
+fn splat_double(
+    store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
+    p: [f64; 3],
+    value: u8,
+    importance: u8,
+    compounding: Compounding,
+    top: [i64; 3],
+) {
+    let b = p.map(crate::compound::plus_floor);
+    let f: [f64; 3] = std::array::from_fn(|a| p[a] - b[a] as f64);
+    if (0..3).any(|a| b[a] < 0 || b[a] + (f[a] != 0.0) as i64 > top[a]) {
+        return;
+    }
+    let g = f.map(|q| 1.0 - q);
+    let (gy_gz, gy_fz, fy_gz, fy_fz) = (g[1] * g[2], g[1] * f[2], f[1] * g[2], f[1] * f[2]);
+    let w = [g[0] * gy_gz, f[0] * gy_gz, g[0] * fy_gz, f[0] * fy_gz, g[0] * gy_fz, f[0] * gy_fz, g[0] * fy_fz, f[0] * fy_fz];
+    cell(store, b, |voxel, c| {
+        if w[c] != 0.0 {
+            plus_update_double(voxel, w[c], value, importance, compounding);
+        }
+    });
+}
+
+/// [`plus_update`] in doubles, as PLUS's PARTIAL and NONE paths do it: the value rounded by
+/// PLUS's round, the weight kept in 1/256 of a pixel and rounded when stored.
+#[inline(always)]
+fn plus_update_double(voxel: &mut PlusLinearVoxel, w: f64, value: u8, importance: u8, compounding: Compounding) {
+    let (out, acc, v, k) = (voxel[0] as f64, voxel[1] as f64, value as f64, importance as f64);
+    let weight = match compounding {
+        Compounding::Mean => {
+            let old = acc / 256.0;
+            let total = w + old;
+            voxel[0] = plus_round((w * v + old * out) / total) as u16;
+            total * 256.0
+        }
+        Compounding::Maximum if w >= 0.125 && v > out => {
+            voxel[0] = value as u16;
+            w * 256.0
+        }
+        Compounding::Latest if w >= 0.125 => {
+            voxel[0] = value as u16;
+            w * 256.0
+        }
+        Compounding::ImportanceMask if importance > 0 => {
+            let total = k * w + acc;
+            voxel[0] = plus_round((v * k * w + out * acc) / total) as u16;
+            total
+        }
+        Compounding::Maximum | Compounding::Latest | Compounding::ImportanceMask => acc,
+    };
+    voxel[1] = if weight < 65535.0 { plus_round(weight) as u16 } else { 65535 };
+}
+
 /// One pixel at fixed-point index position `p` into its eight voxels, PLUS's way (see
 /// [`paste_linear_fixed`]); `top` is the grid's last index on each axis.
 #[inline(always)]
-fn splat_fixed(store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>, p: [i64; 3], value: u8, compounding: Compounding, top: [i64; 3]) {
+fn splat_fixed(
+    store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
+    p: [i64; 3],
+    value: u8,
+    importance: u8,
+    compounding: Compounding,
+    top: [i64; 3],
+) {
     let b = p.map(|q| q >> 14);
     let f = p.map(|q| q & 16383);
     // The upper neighbour is the voxel itself where the position is whole: a frame lying on the
@@ -304,25 +483,29 @@ fn splat_fixed(store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>, p: [i64; 3]
     let g = f.map(|q| 16384 - q);
     let (gy_gz, gy_fz, fy_gz, fy_fz) = (m(g[1], g[2]), m(g[1], f[2]), m(f[1], g[2]), m(f[1], f[2]));
     // Corner c at offset (c & 1, c >> 1 & 1, c >> 2); PLUS rounds the y-z product first.
-    let w = [m(g[0], gy_gz), m(f[0], gy_gz), m(g[0], fy_gz), m(f[0], fy_gz), m(g[0], gy_fz), m(f[0], gy_fz), m(g[0], fy_fz), m(f[0], fy_fz)];
+    let w =
+        [m(g[0], gy_gz), m(f[0], gy_gz), m(g[0], fy_gz), m(f[0], fy_gz), m(g[0], gy_fz), m(f[0], gy_fz), m(g[0], fy_fz), m(f[0], fy_fz)];
     cell(store, b, |voxel, c| {
         if w[c] != 0 {
-            plus_update(voxel, w[c], value, compounding);
+            plus_update(voxel, w[c], value, importance, compounding);
         }
     });
 }
 
 /// One voxel's update by a pixel of `value` at raw 14-bit weight `w` (PLUS's arithmetic: the
 /// accumulation read as a fixed-point weight of acc/256, the blend rounded to 2^-14 ties to even
-/// and then to an integer half up, the new weight rounded half up and held at 65535).
+/// and then to an integer half up, the new weight rounded half up and held at 65535). Under
+/// IMPORTANCE_MASK the pixel weighs `importance * w` and the accumulation counts in the mask's
+/// units; PLUS divides the two parts of the blend separately there (so that its 32-bit
+/// arithmetic does not overflow), and so does this.
 #[inline(always)]
-fn plus_update(voxel: &mut PlusLinearVoxel, w: i64, value: u8, compounding: Compounding) {
-    let (out, acc, v) = (voxel[0] as i64, voxel[1] as i64, value as i64);
+fn plus_update(voxel: &mut PlusLinearVoxel, w: i64, value: u8, importance: u8, compounding: Compounding) {
+    let (out, acc, v, k) = (voxel[0] as i64, voxel[1] as i64, value as i64, importance as i64);
     let weight = match compounding {
         Compounding::Mean => {
             let old = acc * 64;
             let total = w + old;
-            let q = fixed14((w * v + old * out) as f64 / total as f64);
+            let q = fixed14_quotient((w * v + old * out) as f64 / total as f64);
             voxel[0] = ((q + 8192) >> 14) as u16;
             total * 256
         }
@@ -334,7 +517,14 @@ fn plus_update(voxel: &mut PlusLinearVoxel, w: i64, value: u8, compounding: Comp
             voxel[0] = value as u16;
             w * 256
         }
-        Compounding::Maximum | Compounding::Latest => acc << 14,
+        Compounding::ImportanceMask if k > 0 => {
+            let total = k * w + (acc << 14);
+            let new = fixed14_quotient((v * k * w) as f64 / total as f64);
+            let old = fixed14_quotient((acc << 14) as f64 / total as f64) * out;
+            voxel[0] = ((new + old + 8192) >> 14) as u16;
+            total
+        }
+        Compounding::Maximum | Compounding::Latest | Compounding::ImportanceMask => acc << 14,
     };
     voxel[1] = if weight < 65535 << 14 { ((weight + 8192) >> 14) as u16 } else { 65535 };
 }
@@ -357,12 +547,14 @@ fn trilinear(p: [f64; 3]) -> ([i64; 3], [f32; 8]) {
 
 /// Pastes the clip's pixels of `f` (its `rows` on the store's lattice) that reach `planes` into
 /// the eight voxels around each, with trilinear weights.
+/// IMPORTANCE_MASK weighs each pixel's weights by its byte of `mask` (over 255).
 pub fn paste_linear(
     rows: &Rows,
     f: &Frame,
     clip: &Clip,
     compounding: Compounding,
     planes: Planes,
+    mask: Option<&[u8]>,
     store: &mut impl VoxelStore<Voxel = LinearVoxel>,
 ) {
     // A pixel reaches the voxels below and above it in z.
@@ -372,6 +564,22 @@ pub fn paste_linear(
         let s = rows.start(y);
         match compounding {
             Compounding::Mean => mean_row(store, row, xa, xb, clip.min_value, s, rows.dx),
+            Compounding::ImportanceMask => {
+                let weights = mask.map(|m| &m[y * f.width..(y + 1) * f.width]);
+                for x in xa..=xb {
+                    let k = weights.map_or(1.0, |m| m[x] as f32 / 255.0);
+                    if (row[x] as u16) < clip.min_value || k == 0.0 {
+                        continue;
+                    }
+                    let xf = x as f64;
+                    let (b, w) = trilinear([s[0] + xf * rows.dx[0], s[1] + xf * rows.dx[1], s[2] + xf * rows.dx[2]]);
+                    let v = row[x] as f32;
+                    cell(store, b, |voxel, c| {
+                        voxel[0] += v * w[c] * k;
+                        voxel[1] += w[c] * k;
+                    });
+                }
+            }
             Compounding::Maximum | Compounding::Latest => {
                 let pixels = (xa..=xb).filter(|&x| row[x] as u16 >= clip.min_value).map(|x| {
                     let xf = x as f64;

@@ -3,13 +3,16 @@
 //! The surface at a level is extracted by marching tetrahedra (each voxel cube split into six
 //! tetrahedra around its main diagonal, so neighbouring cubes share faces and the surface has no
 //! cracks; no ambiguous cases, no case table to get wrong), vertices placed by linear
-//! interpolation on the edges, in millimetres of the grid's frame. Written as binary STL and PLY.
+//! interpolation on the edges, in millimetres of the grid's frame. Written as binary STL and PLY,
+//! in LPS with `SPACE=LPS` in the header (3D Slicer's tag; see `crate::metaimage` for the
+//! convention): a sonotrack session's board (RAS) coordinates have x and y negated on the way out.
 //! Surface distances use a k-d tree over the other surface's vertices.
 
 use std::io::Write;
 use std::path::Path;
 
 use crate::compound::{Grid, VoxelMask};
+use crate::metaimage::ReferenceSpace;
 
 /// A triangle mesh, millimetres.
 #[derive(Clone, Debug, Default)]
@@ -23,11 +26,23 @@ impl Mesh {
         self.triangles.iter().flatten().map(|v| [v[0] as f64, v[1] as f64, v[2] as f64]).collect()
     }
 
-    pub fn write_stl(&self, path: &Path) -> std::io::Result<()> {
+    /// The triangles as a file stores them: in LPS, from coordinates given in `space` (x and y
+    /// negated from RAS, a rotation about z, so the winding and the outward side stay).
+    fn in_lps(&self, space: ReferenceSpace) -> impl Iterator<Item = [[f32; 3]; 3]> + '_ {
+        let flip = if space == ReferenceSpace::Ras { -1.0 } else { 1.0 };
+        self.triangles.iter().map(move |t| t.map(|v| [flip * v[0], flip * v[1], v[2]]))
+    }
+
+    /// Binary STL of the mesh, its vertices given in `space` (a sonotrack session's: the board,
+    /// RAS), written in LPS with `SPACE=LPS` in the 80-byte header, which 3D Slicer (4.11 on)
+    /// reads as the file's coordinate system.
+    pub fn write_stl(&self, path: &Path, space: ReferenceSpace) -> std::io::Result<()> {
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-        w.write_all(&[0u8; 80])?;
+        let mut header = [0u8; 80];
+        header[..STL_HEADER.len()].copy_from_slice(STL_HEADER.as_bytes());
+        w.write_all(&header)?;
         w.write_all(&(self.triangles.len() as u32).to_le_bytes())?;
-        for t in &self.triangles {
+        for t in self.in_lps(space) {
             let (a, b, c) = (t[0], t[1], t[2]);
             let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
             let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
@@ -41,16 +56,18 @@ impl Mesh {
         w.flush()
     }
 
-    pub fn write_ply(&self, path: &Path) -> std::io::Result<()> {
+    /// Binary PLY of the mesh, its vertices given in `space`, written in LPS with a
+    /// `comment SPACE=LPS` line, as 3D Slicer writes and reads PLY models.
+    pub fn write_ply(&self, path: &Path, space: ReferenceSpace) -> std::io::Result<()> {
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
         let n = self.triangles.len();
         write!(
             w,
-            "ply\nformat binary_little_endian 1.0\ncomment sonotrack isosurface, mm\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {n}\nproperty list uchar int vertex_indices\nend_header\n",
+            "ply\nformat binary_little_endian 1.0\ncomment sonotrack isosurface, mm\ncomment SPACE=LPS\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nelement face {n}\nproperty list uchar int vertex_indices\nend_header\n",
             3 * n
         )?;
-        for v in self.triangles.iter().flatten() {
-            for x in v {
+        for t in self.in_lps(space) {
+            for x in t.iter().flatten() {
                 w.write_all(&x.to_le_bytes())?;
             }
         }
@@ -63,6 +80,10 @@ impl Mesh {
         w.flush()
     }
 }
+
+/// The first bytes of an STL's 80-byte header (zero-padded): what it is and the coordinate system
+/// in 3D Slicer's tag. An STL header must not begin with `solid` (the ASCII format's keyword).
+pub const STL_HEADER: &str = "sonotrack isosurface, mm, SPACE=LPS";
 
 /// The six tetrahedra of a cube (corner k at offset (k & 1, k >> 1 & 1, k >> 2 & 1)), around the
 /// diagonal from corner 0 to corner 7.
@@ -285,14 +306,35 @@ mod tests {
         let mesh = isosurface(&grid, &sphere(&grid, [3.0, 3.0, 3.0], 2.0), 127.5, None);
         let dir = std::env::temp_dir().join(format!("sonotrack-mesh-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        mesh.write_stl(&dir.join("s.stl")).unwrap();
-        mesh.write_ply(&dir.join("s.ply")).unwrap();
+        mesh.write_stl(&dir.join("s.stl"), ReferenceSpace::Ras).unwrap();
+        mesh.write_ply(&dir.join("s.ply"), ReferenceSpace::Ras).unwrap();
         let n = mesh.triangles.len() as u64;
         assert!(n > 100);
         assert_eq!(std::fs::metadata(dir.join("s.stl")).unwrap().len(), 84 + 50 * n);
         let ply = std::fs::read(dir.join("s.ply")).unwrap();
         let header_end = ply.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
         assert_eq!((ply.len() - header_end) as u64, 36 * n + 13 * n);
+        // Written in LPS: the first vertex is the board's (RAS) with x and y negated, in both
+        // files, and each header says so; from LPS coordinates the vertices go out as given.
+        let stl = std::fs::read(dir.join("s.stl")).unwrap();
+        let f = |b: &[u8], k: usize| f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
+        let v = mesh.triangles[0][0];
+        assert_eq!([f(&stl[96..], 0), f(&stl[96..], 1), f(&stl[96..], 2)], [-v[0], -v[1], v[2]]);
+        assert_eq!([f(&ply[header_end..], 0), f(&ply[header_end..], 1), f(&ply[header_end..], 2)], [-v[0], -v[1], v[2]]);
+        assert!(stl.starts_with(STL_HEADER.as_bytes()) && !stl.starts_with(b"solid"));
+        assert!(String::from_utf8_lossy(&ply[..header_end]).contains("\ncomment SPACE=LPS\n"));
+        mesh.write_stl(&dir.join("l.stl"), ReferenceSpace::Lps).unwrap();
+        let lps = std::fs::read(dir.join("l.stl")).unwrap();
+        assert_eq!([f(&lps[96..], 0), f(&lps[96..], 1), f(&lps[96..], 2)], v);
+        // The normal of a flipped triangle is the flipped normal (a rotation keeps the winding).
+        let (a, b, c) = (mesh.triangles[0][0], mesh.triangles[0][1], mesh.triangles[0][2]);
+        let (u, w) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
+        let n = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let written = [f(&stl[84..], 0), f(&stl[84..], 1), f(&stl[84..], 2)];
+        for (got, want) in written.iter().zip([-n[0] / len, -n[1] / len, n[2] / len]) {
+            assert!((got - want).abs() < 1e-5, "{written:?} against {n:?}");
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -286,3 +286,53 @@ fn a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_vol
     drop(socket);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn live_on_plus_s_output_origin_and_extent_keeps_that_grid() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
+    // The grid: the lower half (in z) of the scan's bounds, so that frames cross its face.
+    let config = SimConfig::new(Pattern::Linear, 9, 2.0);
+    let probe = std::env::temp_dir().join(format!("sonotrack-live-grid-probe-{}.mcap", std::process::id()));
+    simulate(&config, &probe, None).unwrap();
+    let sf = session_frames(&Session::open(&probe).unwrap(), PoseSource::GroundTruth).unwrap();
+    std::fs::remove_file(&probe).ok();
+    let clip = sonotrack_host::compound::Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
+    let bounds = sonotrack_host::compound::grid_around(&sf.frames(), &clip, [0.3; 3]).unwrap();
+    let origin = bounds.origin.map(|o| format!("{o}"));
+    let extent = [0, bounds.dims[0] - 1, 0, bounds.dims[1] - 1, 0, bounds.dims[2] / 2].map(|e| e.to_string());
+    let mut args: Vec<&str> = vec!["--output-origin"];
+    args.extend(origin.iter().map(|s| s.as_str()));
+    args.push("--output-extent");
+    args.extend(extent.iter().map(|s| s.as_str()));
+    let Live { dir, out, sf, spacing, client, mut socket } = start_live("grid", config, &args);
+    let grid = sonotrack_host::live::plus_output_grid(
+        bounds.origin,
+        [0, bounds.dims[0] as i64 - 1, 0, bounds.dims[1] as i64 - 1, 0, bounds.dims[2] as i64 / 2],
+        [0.3; 3],
+    )
+    .unwrap();
+    let mut expected = LiveVolume::on_grid(grid, Interpolation::Linear);
+    for (k, (pixels, pose)) in sf.pixels.iter().zip(&sf.t_board_image).enumerate() {
+        let frame = igtl::ImageFrame { width: sf.width as u16, height: sf.height as u16, pixels, spacing_mm: spacing };
+        let m = igtl::image("Image_Reference", k as i64 * 33_333_333, k as u32, &frame, pose);
+        socket.write_all(&m).unwrap();
+        let header: [u8; igtl::HEADER_SIZE] = m[..igtl::HEADER_SIZE].try_into().unwrap();
+        let back = igtl::parse_image(&header, &m[igtl::HEADER_SIZE..]).unwrap();
+        let t = nalgebra::Matrix4::from_fn(|r, c| back.t_reference_pixel[r][c]);
+        expected.add(&Frame { pixels: &back.pixels, width: back.width, height: back.height, t_reference_pixel: t }).unwrap();
+    }
+    drop(socket);
+    let o = client.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (g, values) = expected.snapshot().unwrap();
+    assert_eq!(g, grid);
+    let file = std::fs::read(out.join("volume.nrrd")).unwrap();
+    let header_end = file.windows(2).position(|w| w == b"\n\n").unwrap() + 2;
+    let header = String::from_utf8_lossy(&file[..header_end]);
+    assert!(header.contains(&format!("sizes: {} {} {}", g.dims[0], g.dims[1], g.dims[2])), "{header}");
+    assert!(file[header_end..] == values[..], "the live volume on the given grid is the library's");
+    // Half the scan's depth: some of the frames' pixels fell outside and were left out.
+    let reached = values.iter().filter(|&&v| v > 0).count();
+    assert!(reached > 1000 && g.dims[2] < bounds.dims[2], "{reached}");
+    std::fs::remove_dir_all(&dir).ok();
+}

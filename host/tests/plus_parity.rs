@@ -107,7 +107,16 @@ fn what_cannot_be_reconstructed_is_named_before_any_work() {
     let out = temp("never.mha");
     let cases = [
         (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" FanAnglesDeg=\"-30\""), "FanAnglesDeg"),
-        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" EnableFanAnglesAutoDetect=\"TRUE\""), "EnableFanAnglesAutoDetect"),
+        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" EnableFanAnglesAutoDetect=\"maybe\""), "EnableFanAnglesAutoDetect"),
+        (original.replace("Type=\"STICK\"", "Type=\"DISTANCE_WEIGHT_INVERSE_ACCUMULATION\""), "DISTANCE_WEIGHT_INVERSE_ACCUMULATION"),
+        (original.replace("Type=\"STICK\"", "Type=\"NEAREST_NEIGHBOR\""), "attribute StickLengthLimit is not supported"),
+        (original.replace("CompoundingMode=\"MEAN\"", "CompoundingMode=\"IMPORTANCE_MASK\""), "needs ImportanceMaskFilename"),
+        (
+            original.replace("CompoundingMode=\"MEAN\"", "CompoundingMode=\"IMPORTANCE_MASK\" ImportanceMaskFilename=\"no_such_mask.png\""),
+            "no_such_mask.png",
+        ),
+        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" OutputExtent=\"0 10 0 10 5 1\""), "OutputExtent"),
+        (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" RecomputeOutputSpacing=\"yes\""), "RecomputeOutputSpacing"),
         (original.replace("FillHoles=\"ON\"", "FillHoles=\"ON\" PixelRejectionThreshold=\"dark\""), "PixelRejectionThreshold"),
         (original.replace("Type=\"STICK\"", "Type=\"DISTANCE_WEIGHT_INVERSE\""), "DISTANCE_WEIGHT_INVERSE"),
         (original.replace("Type=\"STICK\"", "Type=\"GAUSSIAN\""), "attribute StickLengthLimit is not supported"),
@@ -283,4 +292,154 @@ fn skip_interval_pastes_every_nth_frame_on_the_grid_of_all() {
     let reached = |s: &str| -> usize { s.split(" voxels reached").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap() };
     let every = String::from_utf8_lossy(&o.stdout).to_string();
     assert!(reached(&said) < reached(&every) * 3 / 4, "{said} against {every}");
+}
+
+/// Reconstructs the spine sequence with `config`'s text, returns the volume read back and what
+/// the command printed.
+fn run_config(name: &str, xml: &str) -> (sonotrack_host::metaimage::MetaImage, String) {
+    let config = temp(&format!("{name}.xml"));
+    std::fs::write(&config, xml).unwrap();
+    let out = temp(&format!("{name}.mha"));
+    let o = reconstruct(&config, &data("SpinePhantomFreehand.igs.mha"), &out, 2);
+    assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+    (sonotrack_host::metaimage::MetaImage::read(&out).unwrap(), String::from_utf8_lossy(&o.stdout).to_string())
+}
+
+#[test]
+fn deprecated_and_grid_attributes_behave_as_in_plus() {
+    let lnmaxi = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml")).unwrap();
+    let (reference, _) = run_config("maxi", &lnmaxi);
+    // Calculation="MAXIMUM" without a CompoundingMode is MAXIMUM; Compounding="OFF" is LATEST.
+    let (calculation, _) = run_config("calculation", &lnmaxi.replace("CompoundingMode=\"MAXIMUM\"", "Calculation=\"MAXIMUM\""));
+    assert!(calculation.data == reference.data);
+    let (latest, _) = run_config("latest", &lnmaxi.replace("CompoundingMode=\"MAXIMUM\"", "CompoundingMode=\"LATEST\""));
+    let (off, _) = run_config("off", &lnmaxi.replace("CompoundingMode=\"MAXIMUM\"", "Compounding=\"OFF\""));
+    assert!(off.data == latest.data && latest.data != reference.data);
+    // OutputOrigin and OutputExtent do not move PLUS's offline grid; FanAngles turns no fan on.
+    let (fixed, _) = run_config(
+        "origin",
+        &lnmaxi.replace("FillHoles=\"OFF\"", "FillHoles=\"OFF\" OutputOrigin=\"1 2 3\" OutputExtent=\"0 9 0 9 0 9\" FanAngles=\"-20 20\""),
+    );
+    assert!(fixed.data == reference.data && fixed.offset == reference.offset && fixed.dims == reference.dims);
+    // RecomputeOutputSpacing stretches z so that whole voxels span the frames.
+    let (stretched, said) =
+        run_config("recompute", &lnmaxi.replace("FillHoles=\"OFF\"", "FillHoles=\"OFF\" RecomputeOutputSpacing=\"TRUE\""));
+    let range = (reference.dims[2] - 1) as f64 * 0.5;
+    assert!(stretched.spacing[2] > 0.5 && stretched.spacing[2] < 0.5 + 0.5 / range, "{said}");
+    let span = (stretched.dims[2] - 1) as f64 * stretched.spacing[2];
+    assert!((span - range).abs() < 0.5 && stretched.dims[..2] == reference.dims[..2], "{said}");
+}
+
+#[test]
+fn a_fan_found_in_each_frame_cuts_what_the_configured_fan_would_not() {
+    let lnmean = std::fs::read_to_string(testdata("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_LN_MEAN.xml")).unwrap();
+    let no_fill = lnmean.replace("FillHoles=\"ON\"", "FillHoles=\"OFF\"");
+    let (fixed, _) = run_config("fan_fixed", &no_fill);
+    // A threshold no pixel reaches: every frame is empty and none is pasted (PLUS skips them).
+    let (none, said) = run_config(
+        "fan_dark",
+        &no_fill.replace(
+            "FillHoles=\"OFF\"",
+            "FillHoles=\"OFF\" EnableFanAnglesAutoDetect=\"TRUE\" FanAnglesAutoDetectBrightnessThreshold=\"256\"",
+        ),
+    );
+    assert!(none.data.iter().all(|&v| v == 0) && said.contains(": 0 frames"), "{said}");
+    // Found from the images: a sector within the configured one, so fewer voxels, all of them
+    // inside the fixed fan's volume.
+    let (found, said) =
+        run_config("fan_found", &no_fill.replace("FillHoles=\"OFF\"", "FillHoles=\"OFF\" EnableFanAnglesAutoDetect=\"TRUE\""));
+    let count = |m: &sonotrack_host::metaimage::MetaImage| m.data.iter().filter(|&&v| v > 0).count();
+    assert!(count(&found) > count(&fixed) / 4 && count(&found) <= count(&fixed), "{said}: {} of {}", count(&found), count(&fixed));
+    // (A voxel's mean over fewer pixels can be bright where the fixed fan's darker pixels
+    // brought it to 0, so a few may differ.)
+    let outside = found.data.iter().zip(&fixed.data).filter(|(a, b)| **a > 0 && **b == 0).count();
+    assert!(outside * 100 < count(&found), "{outside} voxels outside the fixed fan's volume");
+}
+
+#[test]
+fn hole_filling_kernels_and_the_importance_mask_are_taken_from_the_device_set() {
+    let nnmean = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_NN_MEAN.xml")).unwrap();
+    let unfilled = nnmean.replace("FillHoles=\"ON\"", "FillHoles=\"OFF\"");
+    let (holes, _) = run_config("unfilled", &unfilled);
+    let element = |e: &str| {
+        let start = nnmean.find("<HoleFillingElement").unwrap();
+        let end = start + nnmean[start..].find("/>").unwrap() + 2;
+        format!("{}{e}{}", &nnmean[..start], &nnmean[end..])
+    };
+    for kernel in [
+        r#"<HoleFillingElement Type="NEAREST_NEIGHBOR" Size="3" MinimumKnownVoxelsRatio="0.1" />"#,
+        r#"<HoleFillingElement Type="DISTANCE_WEIGHT_INVERSE" Size="5" MinimumKnownVoxelsRatio="0.2" />"#,
+        r#"<HoleFillingElement Type="GAUSSIAN_ACCUMULATION" Size="5" Stdev="1.0" MinimumKnownVoxelsRatio="0.2" />"#,
+    ] {
+        let (filled, said) = run_config("kernel", &element(kernel));
+        let filled_count: usize = said.split(" holes filled").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap();
+        assert!(filled_count > 10_000, "{kernel}: {said}");
+        // Reached voxels keep their value; only holes change.
+        assert!(holes.data.iter().zip(&filled.data).all(|(h, f)| *h == 0 || h == f), "{kernel}");
+    }
+    // An importance mask of 255 everywhere gives the plain mean (equal weights); one that is 0
+    // on the left half of the frames leaves those pixels out.
+    let mask = |name: &str, left: u8| {
+        let path = temp(name);
+        let (w, h) = (820usize, 616usize);
+        let pixels: Vec<u8> = (0..w * h).map(|i| if i % w < w / 2 { left } else { 255 }).collect();
+        let mut encoder = png::Encoder::new(std::fs::File::create(&path).unwrap(), w as u32, h as u32);
+        encoder.set_color(png::ColorType::Grayscale);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.write_header().unwrap().write_image_data(&pixels).unwrap();
+        path
+    };
+    let full = mask("full.png", 255);
+    let half = mask("half.png", 0);
+    let with_mask = |p: &Path| {
+        unfilled
+            .replace("CompoundingMode=\"MEAN\"", &format!("CompoundingMode=\"IMPORTANCE_MASK\" ImportanceMaskFilename=\"{}\"", p.display()))
+    };
+    let (weighted, _) = run_config("mask_full", &with_mask(&full));
+    assert!(weighted.data == holes.data, "a uniform mask is the mean");
+    let (halved, _) = run_config("mask_half", &with_mask(&half));
+    let count = |m: &sonotrack_host::metaimage::MetaImage| m.data.iter().filter(|&&v| v > 0).count();
+    assert!(count(&halved) < count(&holes) * 3 / 4 && count(&halved) > count(&holes) / 5, "{} of {}", count(&halved), count(&holes));
+    // Trilinear (PLUS's arithmetic) with the half mask: fewer voxels than without it.
+    let lnmaxi = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml")).unwrap();
+    let linear = |compounding: &str| lnmaxi.replace("CompoundingMode=\"MAXIMUM\"", compounding);
+    let (mean, _) = run_config("ln_mean", &linear("CompoundingMode=\"MEAN\""));
+    let (masked, _) =
+        run_config("ln_mask", &linear(&format!("CompoundingMode=\"IMPORTANCE_MASK\" ImportanceMaskFilename=\"{}\"", half.display())));
+    assert!(count(&masked) < count(&mean) * 3 / 4 && count(&masked) > count(&mean) / 5);
+    // A mask of another size is named.
+    let small = temp("small.png");
+    let mut encoder = png::Encoder::new(std::fs::File::create(&small).unwrap(), 10, 10);
+    encoder.set_color(png::ColorType::Grayscale);
+    encoder.write_header().unwrap().write_image_data(&[0u8; 100]).unwrap();
+    let config = temp("small_mask.xml");
+    std::fs::write(&config, with_mask(&small)).unwrap();
+    let o = reconstruct(&config, &data("SpinePhantomFreehand.igs.mha"), &temp("never.mha"), 1);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("small.png") && err.contains("10x10"), "{err}");
+}
+
+#[test]
+fn partial_and_none_optimizations_compute_in_doubles_as_plus_does() {
+    // PLUS's PARTIAL is the FULL paste in doubles: on LN_MAXI it leaves 0.94 % of the voxels
+    // otherwise than FULL's fixed point (and, in trilinear MEAN with a fan and sticks, 5.7 %),
+    // as an independent re-implementation of PLUS's double path in C++ also found, byte for byte.
+    let lnmaxi = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml")).unwrap();
+    let (full, _) = run_config("full", &lnmaxi);
+    let (partial, _) = run_config("partial", &lnmaxi.replace("Optimization=\"FULL\"", "Optimization=\"PARTIAL\""));
+    let same = |a: &sonotrack_host::metaimage::MetaImage, b: &sonotrack_host::metaimage::MetaImage| {
+        a.data.iter().zip(&b.data).filter(|(x, y)| x == y).count() as f64 / a.data.len() as f64
+    };
+    let s = same(&full, &partial);
+    assert!((0.985..0.996).contains(&s), "PARTIAL against FULL: {s}");
+    // NONE without a fan: a matrix product per pixel, the same doubles to the last bits.
+    let (none, _) = run_config("none", &lnmaxi.replace("Optimization=\"FULL\"", "Optimization=\"none\""));
+    assert!(same(&none, &partial) > 0.9999, "NONE against PARTIAL: {}", same(&none, &partial));
+    // With a fan NONE tests each pixel and keeps the sector's edge pixels that the others erode.
+    let lnmean = std::fs::read_to_string(testdata("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_LN_MEAN.xml")).unwrap();
+    let no_fill = lnmean.replace("FillHoles=\"ON\"", "FillHoles=\"OFF\"");
+    let (eroded, _) = run_config("fan_partial", &no_fill.replace("Optimization=\"FULL\"", "Optimization=\"PARTIAL\""));
+    let (whole, _) = run_config("fan_none", &no_fill.replace("Optimization=\"FULL\"", "Optimization=\"NONE\""));
+    let count = |m: &sonotrack_host::metaimage::MetaImage| m.data.iter().filter(|&&v| v > 0).count();
+    assert!(count(&whole) > count(&eroded) && count(&whole) < count(&eroded) * 11 / 10, "{} against {}", count(&whole), count(&eroded));
 }
