@@ -131,7 +131,13 @@ impl Clip {
 /// stop radius, sampled a pixel apart, a sector opens where at least half of the last
 /// `2 * filter_radius` samples are at least `brightness_threshold` and closes where at most half
 /// are; the widest over all arcs is taken, widened by 3 degrees each side and kept within `fan`.
-pub fn detect_fan_angles(pixels: &[u8], width: usize, height: usize, fan: &Fan, detection: &crate::plus::FanDetection) -> Option<[f64; 2]> {
+pub fn detect_fan_angles<P: Copy + Into<f64>>(
+    pixels: &[P],
+    width: usize,
+    height: usize,
+    fan: &Fan,
+    detection: &crate::plus::FanDetection,
+) -> Option<[f64; 2]> {
     // PLUS truncates the origin to whole pixels and rounds sample positions half away from 0.
     let (ox, oy) = (fan.origin[0] as i64 as f64, fan.origin[1] as i64 as f64);
     let max = fan.angles_deg.map(|a| a * 0.017453292519943295);
@@ -147,7 +153,7 @@ pub fn detect_fan_angles(pixels: &[u8], width: usize, height: usize, fan: &Fan, 
                 let round = |v: f64| (v + if v >= 0.0 { 0.5 } else { -0.5 }) as i64;
                 let (x, y) = (round(ox + radius * angle.sin()), round(oy + radius * angle.cos()));
                 (x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height)
-                    .then(|| (angle, pixels[y as usize * width + x as usize] as f64))
+                    .then(|| (angle, pixels[y as usize * width + x as usize].into()))
             })
             .collect();
         let (mut open, mut lefts, mut rights) = (false, Vec::new(), Vec::new());
@@ -478,7 +484,7 @@ impl Slabs<'_, '_> {
 }
 
 /// One slab's voxels, planes `z0..z1` of the grid: the store a thread pastes into.
-pub(crate) struct Slab<'a, V> {
+pub struct Slab<'a, V> {
     pub voxels: &'a mut [V],
     pub nx: usize,
     pub ny: usize,
@@ -524,13 +530,46 @@ impl<V> VoxelStore for Slab<'_, V> {
     }
 }
 
-/// A compounded volume: 8-bit values and which voxels any pixel reached (and, when asked for,
-/// each voxel's accumulation).
-pub struct Volume {
+/// A compounded volume: its values (8-bit, or float from float frames) and which voxels any pixel
+/// reached (and, when asked for, each voxel's accumulation).
+pub struct Volume<V = u8> {
     pub grid: Grid,
-    pub values: Vec<u8>,
+    pub values: Vec<V>,
     pub hit: VoxelMask,
     pub accumulation: Option<Vec<u16>>,
+}
+
+/// A voxel value hole filling can compute with: 8-bit or float, as PLUS's volumes are.
+pub trait Sample: Copy + Default + Send + Sync {
+    fn to_f64(self) -> f64;
+    /// PLUS's cast of a computed value to the voxel type: truncation for 8-bit (saturating at
+    /// the ends), the nearest float for float.
+    fn from_f64(v: f64) -> Self;
+    fn is_zero(self) -> bool;
+}
+
+impl Sample for u8 {
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    fn from_f64(v: f64) -> Self {
+        v as u8
+    }
+    fn is_zero(self) -> bool {
+        self == 0
+    }
+}
+
+impl Sample for f32 {
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    fn from_f64(v: f64) -> Self {
+        v as f32
+    }
+    fn is_zero(self) -> bool {
+        self == 0.0
+    }
 }
 
 /// One bit a voxel, in the volume's order (x fastest).
@@ -594,14 +633,14 @@ const STICKS: [[i64; 3]; 13] = [
 /// innermost, a truncating cast), so the filled volume is PLUS's to the bit.
 /// [`HoleFilling::GaussianAccumulation`] needs the volume's accumulation
 /// ([`PasteOptions::keep_accumulation`]).
-pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
+pub fn fill_holes<V: Sample>(volume: &mut Volume<V>, kernels: &[HoleFilling]) -> usize {
     let [nx, ny, nz] = volume.grid.dims;
     let plane = nx * ny;
     let at = |x: i64, y: i64, z: i64| (z as usize * ny + y as usize) * nx + x as usize;
     let inside = |x: i64, y: i64, z: i64| x >= 0 && y >= 0 && z >= 0 && x < nx as i64 && y < ny as i64 && z < nz as i64;
     let tables: Vec<Vec<f32>> = kernels.iter().map(kernel_table).collect();
     let batch = 8;
-    let mut filled_planes = vec![0u8; batch.min(nz) * plane];
+    let mut filled_planes = vec![V::default(); batch.min(nz) * plane];
     let mut filled = 0;
     for z0 in (0..nz).step_by(batch) {
         let z1 = (z0 + batch).min(nz);
@@ -635,7 +674,7 @@ pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
                             break;
                         }
                     }
-                    plane[y * nx + x] = value.unwrap_or(0);
+                    plane[y * nx + x] = value.unwrap_or_default();
                 }
             }
         });
@@ -645,7 +684,7 @@ pub fn fill_holes(volume: &mut Volume, kernels: &[HoleFilling]) -> usize {
         for (i, &v) in out.iter().enumerate() {
             if !volume.hit.get(base + i) {
                 volume.values[base + i] = v;
-                filled += (v > 0) as usize;
+                filled += !v.is_zero() as usize;
             }
         }
     }
@@ -690,18 +729,18 @@ fn kernel_table(kernel: &HoleFilling) -> Vec<f32> {
 }
 
 /// The cube of reached voxels around a hole.
-struct Cube<'a, A, I> {
-    volume: &'a Volume,
+struct Cube<'a, V, A, I> {
+    volume: &'a Volume<V>,
     here: (i64, i64, i64),
     at: &'a A,
     inside: &'a I,
 }
 
-impl<A: Fn(i64, i64, i64) -> usize, I: Fn(i64, i64, i64) -> bool> Cube<'_, A, I> {
+impl<V: Sample, A: Fn(i64, i64, i64) -> usize, I: Fn(i64, i64, i64) -> bool> Cube<'_, V, A, I> {
     /// The reached voxels of the `size`^3 cube weighted by `kernel` (times their accumulation
     /// when given): their weighted mean, truncated, if the weight is not 0 and more than
     /// `min_ratio` of the cube is reached.
-    fn weighted(&self, size: i32, min_ratio: f32, kernel: &[f32], accumulation: Option<&[u16]>) -> Option<u8> {
+    fn weighted(&self, size: i32, min_ratio: f32, kernel: &[f32], accumulation: Option<&[u16]>) -> Option<V> {
         let (x, y, z) = self.here;
         let (r, n) = (((size - 1) / 2) as i64, size as i64);
         let (mut sum, mut weight, mut known) = (0.0f64, 0.0f64, 0usize);
@@ -717,18 +756,18 @@ impl<A: Fn(i64, i64, i64) -> usize, I: Fn(i64, i64, i64) -> bool> Cube<'_, A, I>
                         Some(acc) => (acc[i] as f32 * k) as f64,
                         None => k as f64,
                     };
-                    sum += self.volume.values[i] as f64 * w;
+                    sum += self.volume.values[i].to_f64() * w;
                     weight += w;
                     known += 1;
                 }
             }
         }
-        (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| (sum / weight) as u8)
+        (weight != 0.0 && known as f64 / (n * n * n) as f64 > min_ratio as f64).then(|| V::from_f64(sum / weight))
     }
 
     /// The mean of the reached voxels of the smallest cube (edge 3, 5 ... `size`) that has any,
     /// truncated, if they are more than `min_ratio` of the `size`^3 cube.
-    fn nearest(&self, size: i32, min_ratio: f32) -> Option<u8> {
+    fn nearest(&self, size: i32, min_ratio: f32) -> Option<V> {
         let (x, y, z) = self.here;
         for r in 1..=((size - 1) / 2) as i64 {
             let (mut sum, mut known) = (0.0f64, 0usize);
@@ -736,7 +775,7 @@ impl<A: Fn(i64, i64, i64) -> usize, I: Fn(i64, i64, i64) -> bool> Cube<'_, A, I>
                 for b in y - r..=y + r {
                     for c in z - r..=z + r {
                         if (self.inside)(a, b, c) && self.volume.hit.get((self.at)(a, b, c)) {
-                            sum += self.volume.values[(self.at)(a, b, c)] as f64;
+                            sum += self.volume.values[(self.at)(a, b, c)].to_f64();
                             known += 1;
                         }
                     }
@@ -744,21 +783,21 @@ impl<A: Fn(i64, i64, i64) -> usize, I: Fn(i64, i64, i64) -> bool> Cube<'_, A, I>
             }
             if known > 0 {
                 let n = size as f64;
-                return (known as f64 / (n * n * n) > min_ratio as f64).then(|| (sum / known as f64) as u8);
+                return (known as f64 / (n * n * n) > min_ratio as f64).then(|| V::from_f64(sum / known as f64));
             }
         }
         None
     }
 }
 
-fn stick(
-    volume: &Volume,
+fn stick<V: Sample>(
+    volume: &Volume<V>,
     (x, y, z): (i64, i64, i64),
     limit: i32,
     sticks_to_use: usize,
     at: &impl Fn(i64, i64, i64) -> usize,
     inside: &impl Fn(i64, i64, i64) -> bool,
-) -> Option<u8> {
+) -> Option<V> {
     // The nearest reached voxel along `d`, at most `max_steps` away: (steps, value).
     let walk = |d: &[i64; 3], sign: i64, max_steps: i32| -> Option<(i32, f64)> {
         (1..=max_steps).find_map(|j| {
@@ -767,7 +806,7 @@ fn stick(
                 return Some(None);
             }
             let i = at(a, b, c);
-            volume.hit.get(i).then(|| Some((j, volume.values[i] as f64)))
+            volume.hit.get(i).then(|| Some((j, volume.values[i].to_f64())))
         })?
     };
     let mut scored: Vec<(f64, f64)> = Vec::with_capacity(STICKS.len());
@@ -779,7 +818,7 @@ fn stick(
         let w_fwd = (rvs + 1) as f64 / total;
         let length = total * ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) as f64).sqrt();
         // PLUS casts each stick's value to the voxel type (truncating) before it is weighed.
-        scored.push((1.0 / length, ((1.0 - w_fwd) * rvs_value + w_fwd * fwd_value).trunc()));
+        scored.push((1.0 / length, V::from_f64((1.0 - w_fwd) * rvs_value + w_fwd * fwd_value).to_f64()));
     }
     // The best-scoring sticks (all of those tied), until enough are used.
     let (mut used, mut sum, mut weight) = (0, 0.0, 0.0);
@@ -795,7 +834,7 @@ fn stick(
             s.0 = 0.0;
         }
     }
-    (weight > 0.0).then(|| (sum / weight) as u8)
+    (weight > 0.0).then(|| V::from_f64(sum / weight))
 }
 
 #[cfg(test)]

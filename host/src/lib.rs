@@ -14,6 +14,7 @@
 
 pub mod compound;
 pub mod evaluate;
+pub mod float;
 pub mod live;
 pub mod metaimage;
 pub mod plus;

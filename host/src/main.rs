@@ -595,15 +595,20 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     let out = a.out.as_path();
     let s = begun.elapsed().as_secs_f64() - read_s;
     let g = r.grid;
-    match out.extension().and_then(|e| e.to_str()) {
-        Some("nrrd") => sonotrack_host::metaimage::write_nrrd(out, g.dims, g.spacing, g.origin, space, &r.values),
-        _ => sonotrack_host::metaimage::MetaImage::write_volume_in(out, g.dims, g.spacing, g.origin, space, &r.values),
+    match (out.extension().and_then(|e| e.to_str()), &r.float_values) {
+        (Some("nrrd"), None) => sonotrack_host::metaimage::write_nrrd(out, g.dims, g.spacing, g.origin, space, &r.values),
+        (Some("nrrd"), Some(_)) => return Err(format!("{}: a float volume is written as .mha", out.display())),
+        (_, Some(floats)) => sonotrack_host::metaimage::MetaImage::write_float_volume(out, g.dims, g.spacing, g.origin, space, floats),
+        (_, None) => sonotrack_host::metaimage::MetaImage::write_volume_in(out, g.dims, g.spacing, g.origin, space, &r.values),
     }
     .map_err(|e| e.to_string())?;
     if let Some(path) = a.surface.as_deref() {
-        let values: Vec<f32> = r.values.iter().map(|&v| v as f32).collect();
+        let values: Vec<f32> = match &r.float_values {
+            Some(floats) => floats.clone(),
+            None => r.values.iter().map(|&v| v as f32).collect(),
+        };
         // Only where frames reached (or holes were filled): a gap is not a border.
-        let known = sonotrack_host::compound::VoxelMask::from_fn(r.values.len(), |i| r.reached.get(i) || r.values[i] > 0);
+        let known = sonotrack_host::compound::VoxelMask::from_fn(values.len(), |i| r.reached.get(i) || values[i] > 0.0);
         let mesh = sonotrack_host::surface::isosurface(&g, &values, 127.5, Some(&known));
         match path.extension().and_then(|e| e.to_str()) {
             Some("ply") => mesh.write_ply(path, space),

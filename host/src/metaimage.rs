@@ -66,7 +66,8 @@ impl ReferenceSpace {
     }
 }
 
-/// An 8-bit image of 2 or 3 dimensions (a 3-D one may be a sequence of 2-D frames).
+/// An image of 2 or 3 dimensions (a 3-D one may be a sequence of 2-D frames), 8-bit or float
+/// (`MET_FLOAT`, little-endian in `data`, 4 bytes a voxel: [`MetaImage::float_pixels`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MetaImage {
     /// Every header field before `ElementDataFile`, in order.
@@ -83,6 +84,26 @@ impl MetaImage {
     /// A header field's value.
     pub fn field(&self, key: &str) -> Option<&str> {
         self.fields.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+
+    /// The voxels of a `MET_FLOAT` image; `None` for an 8-bit one.
+    pub fn float_pixels(&self) -> Option<Vec<f32>> {
+        (self.field("ElementType") == Some("MET_FLOAT"))
+            .then(|| self.data.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
+    }
+
+    /// A float volume as a `.mha` (`MET_FLOAT`, little-endian), `origin` and axes in `space`
+    /// as [`MetaImage::write_volume_in`] writes them.
+    pub fn write_float_volume(
+        path: &Path,
+        dims: [usize; 3],
+        spacing: [f64; 3],
+        origin: [f64; 3],
+        space: ReferenceSpace,
+        data: &[f32],
+    ) -> Result<(), MetaImageError> {
+        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+        Self::write_volume_typed(path, dims, spacing, origin, space, "MET_FLOAT", &bytes)
     }
 
     pub fn read(path: &Path) -> Result<MetaImage, MetaImageError> {
@@ -151,9 +172,17 @@ impl MetaImage {
             return Err(field_err(key, format!("{v:?}: expected finite numbers")));
         }
         let element = get("ElementType").ok_or_else(|| field_err("ElementType", "missing".into()))?;
-        if element != "MET_UCHAR" {
-            return Err(field_err("ElementType", format!("{element}: only MET_UCHAR (8-bit) images are read")));
+        let bytes_per_voxel = match element {
+            "MET_UCHAR" => 1,
+            "MET_FLOAT" => 4,
+            _ => return Err(field_err("ElementType", format!("{element}: only MET_UCHAR (8-bit) and MET_FLOAT images are read"))),
+        };
+        let msb = get("BinaryDataByteOrderMSB").or(get("ElementByteOrderMSB")).is_some_and(|v| v.eq_ignore_ascii_case("true"));
+        if msb && bytes_per_voxel > 1 {
+            return Err(field_err("BinaryDataByteOrderMSB", "True: only little-endian float data is read".into()));
         }
+        let expected =
+            expected.checked_mul(bytes_per_voxel).ok_or_else(|| field_err("DimSize", format!("{d:?}: more than {MAX_VOXELS} voxels")))?;
         if get("ElementNumberOfChannels").is_some_and(|c| c != "1") {
             return Err(field_err("ElementNumberOfChannels", "only single-channel images are read".into()));
         }
@@ -210,6 +239,18 @@ impl MetaImage {
         space: ReferenceSpace,
         data: &[u8],
     ) -> Result<(), MetaImageError> {
+        Self::write_volume_typed(path, dims, spacing, origin, space, "MET_UCHAR", data)
+    }
+
+    fn write_volume_typed(
+        path: &Path,
+        dims: [usize; 3],
+        spacing: [f64; 3],
+        origin: [f64; 3],
+        space: ReferenceSpace,
+        element: &str,
+        data: &[u8],
+    ) -> Result<(), MetaImageError> {
         let file = path.display().to_string();
         let (orientation, matrix) = match space {
             ReferenceSpace::Lps => ("RAI", "1 0 0 0 1 0 0 0 1"),
@@ -219,7 +260,7 @@ impl MetaImage {
         let header = format!(
             "ObjectType = Image\nNDims = 3\nAnatomicalOrientation = {orientation}\nBinaryData = True\nBinaryDataByteOrderMSB = False\n\
              CompressedData = False\nTransformMatrix = {matrix}\nOffset = {} {} {}\nCenterOfRotation = 0 0 0\n\
-             ElementSpacing = {} {} {}\nDimSize = {} {} {}\nElementNumberOfChannels = 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n",
+             ElementSpacing = {} {} {}\nDimSize = {} {} {}\nElementNumberOfChannels = 1\nElementType = {element}\nElementDataFile = LOCAL\n",
             offset[0], offset[1], offset[2], spacing[0], spacing[1], spacing[2], dims[0], dims[1], dims[2]
         );
         let mut bytes = header.into_bytes();
@@ -336,9 +377,18 @@ pub fn read_sequence_nrrd(path: &Path) -> Result<MetaImage, MetaImageError> {
     let get = |key: &str| header.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str());
     let need = |key: &str| get(key).ok_or_else(|| field_err(key, "missing".into()));
     let kind = need("type")?;
-    if !["unsigned char", "uchar", "uint8", "uint8_t"].contains(&kind) {
-        return Err(field_err("type", format!("{kind}: only 8-bit (unsigned char) frames are read")));
-    }
+    let bytes_per_pixel = if ["unsigned char", "uchar", "uint8", "uint8_t"].contains(&kind) {
+        1
+    } else if kind == "float" {
+        // Read as a MetaImage's float data is (little-endian).
+        if get("endian").is_some_and(|e| e != "little") {
+            return Err(field_err("endian", "only little-endian float frames are read".into()));
+        }
+        fields.push(("ElementType".into(), "MET_FLOAT".into()));
+        4
+    } else {
+        return Err(field_err("type", format!("{kind}: only 8-bit (unsigned char) and float frames are read")));
+    };
     let kinds: Vec<String> = need("kinds")?.split_whitespace().map(|k| k.to_ascii_lowercase()).collect();
     let sizes: Vec<usize> = need("sizes")?
         .split_whitespace()
@@ -374,7 +424,9 @@ pub fn read_sequence_nrrd(path: &Path) -> Result<MetaImage, MetaImageError> {
         Some(name) => beside(path, "data file", name)?,
         None => bytes[data_at.ok_or_else(|| field_err("header", "no blank line ends it: the file is truncated".into()))?..].to_vec(),
     };
-    let expected = voxels(dims).ok_or_else(|| field_err("sizes", format!("{sizes:?}: more than {MAX_VOXELS} voxels")))?;
+    let expected = voxels(dims)
+        .and_then(|n| n.checked_mul(bytes_per_pixel))
+        .ok_or_else(|| field_err("sizes", format!("{sizes:?}: more than {MAX_VOXELS} voxels")))?;
     let data = match need("encoding")? {
         "raw" => raw,
         // PLUS appends its frames to the stream, which may make several gzip members.
@@ -404,6 +456,14 @@ mod tests {
         ok.extend(0..24u8);
         let seq = read("ok.seq.nrrd", ok).unwrap();
         assert_eq!((seq.dims, seq.data.len(), seq.field("Seq_Frame0000_Status")), ([4, 3, 2], 24, Some("OK")));
+        // Float frames (little-endian) are read as a float MetaImage's are.
+        let mut floats = header(&good.replace("unsigned char", "float")).into_bytes();
+        floats.extend((0..24).flat_map(|i| (i as f32 * 0.5).to_le_bytes()));
+        let seq = read("float.seq.nrrd", floats).unwrap();
+        assert_eq!(seq.float_pixels().unwrap(), (0..24).map(|i| i as f32 * 0.5).collect::<Vec<_>>());
+        let big = [header(&good.replace("unsigned char", "float").replace("encoding", "endian: big\nencoding")).into_bytes(), vec![0; 96]]
+            .concat();
+        assert!(read("big.seq.nrrd", big).unwrap_err().to_string().contains("endian"));
         let cases: [(&str, Vec<u8>, &str); 6] = [
             ("garbage.seq.nrrd", b"\x89PNG not a NRRD at all".to_vec(), "magic"),
             ("short.seq.nrrd", [header(&good.replace("unsigned char", "short")).into_bytes(), vec![0; 48]].concat(), "type"),
@@ -451,6 +511,15 @@ mod tests {
         std::fs::write(&p, &bytes[..bytes.len() - 5]).unwrap();
         let e = MetaImage::read(&p).unwrap_err().to_string();
         assert!(e.contains("v.mha") && e.contains("truncated"), "{e}");
+        // A float volume reads back as floats; big-endian float data is named.
+        let f = dir.join("f.mha");
+        let floats: Vec<f32> = (0..24).map(|i| i as f32 / 3.0).collect();
+        MetaImage::write_float_volume(&f, [2, 3, 4], [0.5; 3], [0.0; 3], ReferenceSpace::Lps, &floats).unwrap();
+        assert_eq!(MetaImage::read(&f).unwrap().float_pixels().unwrap(), floats);
+        let text = std::fs::read(&f).unwrap();
+        let swapped = String::from_utf8_lossy(&text).replace("BinaryDataByteOrderMSB = False", "BinaryDataByteOrderMSB = True");
+        std::fs::write(&f, swapped.as_bytes()).unwrap();
+        assert!(MetaImage::read(&f).unwrap_err().to_string().contains("BinaryDataByteOrderMSB"));
         std::fs::write(&p, b"NDims = 3\nDimSize = 2 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n").unwrap();
         let e = MetaImage::read(&p).unwrap_err().to_string();
         assert!(e.contains("DimSize") && e.contains("3 numbers"), "{e}");

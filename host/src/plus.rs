@@ -32,20 +32,41 @@ pub struct TrackedFrame {
     pub image_ok: bool,
 }
 
-/// A PLUS tracked sequence: frames of `width x height` 8-bit pixels, rows along y.
+/// A PLUS tracked sequence: frames of `width x height` pixels, rows along y, 8-bit in `pixels`
+/// or, for a `MET_FLOAT` sequence, float in `float_pixels` (and `pixels` empty).
 #[derive(Clone, Debug)]
 pub struct TrackedSequence {
     pub file: String,
     pub width: usize,
     pub height: usize,
     pub pixels: Vec<u8>,
+    pub float_pixels: Option<Vec<f32>>,
     pub frames: Vec<TrackedFrame>,
+}
+
+/// Flips a frame of `w x h` pixels in place, rows and columns as asked.
+fn flip<T>(frame: &mut [T], w: usize, h: usize, (flip_x, flip_y): (bool, bool)) {
+    if flip_y {
+        for y in 0..h / 2 {
+            let (top, bottom) = frame.split_at_mut((h - 1 - y) * w);
+            top[y * w..(y + 1) * w].swap_with_slice(&mut bottom[..w]);
+        }
+    }
+    if flip_x {
+        frame.chunks_exact_mut(w).for_each(|row| row.reverse());
+    }
 }
 
 impl TrackedSequence {
     pub fn frame_pixels(&self, k: usize) -> &[u8] {
         let n = self.width * self.height;
         &self.pixels[k * n..(k + 1) * n]
+    }
+
+    /// Frame `k` of a float sequence.
+    pub fn frame_floats(&self, k: usize) -> Option<&[f32]> {
+        let n = self.width * self.height;
+        self.float_pixels.as_ref().map(|p| &p[k * n..(k + 1) * n])
     }
 
     pub fn read(path: &Path) -> Result<TrackedSequence, PlusError> {
@@ -72,17 +93,12 @@ impl TrackedSequence {
         };
         let mut image = image;
         let (w, h) = (image.dims[0], image.dims[1]);
-        for frame in image.data.chunks_exact_mut(w * h).filter(|_| flip_x || flip_y) {
-            if flip_y {
-                for y in 0..h / 2 {
-                    let (top, bottom) = frame.split_at_mut((h - 1 - y) * w);
-                    top[y * w..(y + 1) * w].swap_with_slice(&mut bottom[..w]);
-                }
-            }
-            if flip_x {
-                frame.chunks_exact_mut(w).for_each(|row| row.reverse());
-            }
+        let mut float_pixels = image.float_pixels();
+        if let Some(floats) = float_pixels.as_mut() {
+            image.data = Vec::new();
+            floats.chunks_exact_mut(w * h).for_each(|frame| flip(frame, w, h, (flip_x, flip_y)));
         }
+        image.data.chunks_exact_mut(w * h).for_each(|frame| flip(frame, w, h, (flip_x, flip_y)));
         let count = image.dims[2];
         let mut frames: Vec<TrackedFrame> = (0..count)
             .map(|_| TrackedFrame { timestamp_s: f64::NAN, transforms: HashMap::new(), invalid: Vec::new(), image_ok: true })
@@ -122,7 +138,7 @@ impl TrackedSequence {
                 frames[index].invalid.push(name);
             }
         }
-        Ok(TrackedSequence { file, width: image.dims[0], height: image.dims[1], pixels: image.data, frames })
+        Ok(TrackedSequence { file, width: image.dims[0], height: image.dims[1], pixels: image.data, float_pixels, frames })
     }
 }
 

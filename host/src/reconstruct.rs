@@ -9,13 +9,17 @@ use crate::compound::{
     compound_volume_with, detect_fan_angles, fill_holes, grid_around_with, working_bytes, Clip, Fan, Frame, Grid, PasteOptions, Positions,
     VoxelMask,
 };
+use crate::float::{compound_float, FloatFrame};
 use crate::plus::{resolve, PlusConfig, PlusError, ReconstructionConfig, TrackedSequence};
 use crate::plus::{Compounding, HoleFilling};
 
 /// What a reconstruction made.
 pub struct Reconstruction {
     pub grid: Grid,
+    /// The 8-bit volume (empty for float frames).
     pub values: Vec<u8>,
+    /// The float volume of a `MET_FLOAT` sequence, as PLUS makes it.
+    pub float_values: Option<Vec<f32>>,
     /// Voxels a pixel reached.
     pub reached: VoxelMask,
     pub frames_used: usize,
@@ -57,27 +61,47 @@ pub fn reconstruct(sequence: &TrackedSequence, config: &PlusConfig, threads: usi
             sequence.frames.len()
         )));
     }
+    // A float sequence's frames carry their placement here and their pixels beside.
+    let bytes = |k: usize| if sequence.float_pixels.is_some() { &[][..] } else { sequence.frame_pixels(k) };
     let frames: Vec<Frame> = matrices
         .iter()
-        .map(|(k, m)| Frame { pixels: sequence.frame_pixels(*k), width: sequence.width, height: sequence.height, t_reference_pixel: *m })
+        .map(|(k, m)| Frame { pixels: bytes(*k), width: sequence.width, height: sequence.height, t_reference_pixel: *m })
         .collect();
     // As PLUS: the grid from every valid frame, then frames 0, n, 2n ... of the sequence pasted.
-    let pasted: Vec<Frame> = matrices.iter().zip(&frames).filter(|((k, _), _)| k % r.skip_interval == 0).map(|(_, f)| *f).collect();
-    if pasted.is_empty() {
+    let kept: Vec<usize> = (0..matrices.len()).filter(|&i| matrices[i].0 % r.skip_interval == 0).collect();
+    if kept.is_empty() {
         return Err(bad(format!("SkipInterval {} leaves no valid frame to paste", r.skip_interval)));
     }
-    let mut out = compound_into(&frames, &pasted, r, threads).map_err(bad)?;
+    let pasted: Vec<Frame> = kept.iter().map(|&i| frames[i]).collect();
+    let floats: Option<Vec<FloatFrame>> = sequence.float_pixels.as_ref().map(|_| {
+        kept.iter()
+            .map(|&i| FloatFrame {
+                pixels: sequence.frame_floats(matrices[i].0).expect("a float sequence"),
+                width: sequence.width,
+                height: sequence.height,
+                t_reference_pixel: matrices[i].1,
+            })
+            .collect()
+    });
+    let mut out = compound_into(&frames, &pasted, floats.as_deref(), r, threads).map_err(bad)?;
     out.frames_skipped = skipped;
     Ok(out)
 }
 
 /// Compounds frames (all of one size) with the settings of a `VolumeReconstruction` element.
 pub fn compound(frames: &[Frame], r: &ReconstructionConfig, threads: usize) -> Result<Reconstruction, String> {
-    compound_into(frames, frames, r, threads)
+    compound_into(frames, frames, None, r, threads)
 }
 
-/// Compounds `pasted` on the grid around `extent` (PLUS's grid from every frame).
-fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, threads: usize) -> Result<Reconstruction, String> {
+/// Compounds `pasted` on the grid around `extent` (PLUS's grid from every frame); with `floats`
+/// (the same frames' float pixels, in order) into a float volume.
+fn compound_into(
+    extent: &[Frame],
+    pasted: &[Frame],
+    floats: Option<&[FloatFrame]>,
+    r: &ReconstructionConfig,
+    threads: usize,
+) -> Result<Reconstruction, String> {
     let Some(first) = extent.first() else { return Err("no frames to compound".into()) };
     let clip = Clip::from_rectangle(r.clip_origin, r.clip_size, first.width, first.height);
     let grid = grid_around_with(extent, &clip, r.spacing_mm, r.recompute_spacing).expect("frames");
@@ -99,22 +123,27 @@ fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, t
         None => None,
     };
     // PLUS's fan-angle detection: each frame's own sector; a frame with none is not pasted.
-    let (pasted, fans): (Vec<Frame>, Option<Vec<Option<Fan>>>) = match (r.fan_detection, r.fan) {
+    let (kept, fans): (Vec<usize>, Option<Vec<Option<Fan>>>) = match (r.fan_detection, r.fan) {
         (Some(detection), Some(fan)) => {
-            let found: Vec<(Frame, Option<Fan>)> = pasted
-                .iter()
-                .filter_map(|f| {
-                    let angles = detect_fan_angles(f.pixels, f.width, f.height, &fan, &detection)?;
-                    Some((*f, Some(Fan { angles_deg: angles, ..fan })))
+            let found: Vec<(usize, Option<Fan>)> = (0..pasted.len())
+                .filter_map(|i| {
+                    let f = &pasted[i];
+                    let angles = match floats {
+                        Some(floats) => detect_fan_angles(floats[i].pixels, f.width, f.height, &fan, &detection),
+                        None => detect_fan_angles(f.pixels, f.width, f.height, &fan, &detection),
+                    }?;
+                    Some((i, Some(Fan { angles_deg: angles, ..fan })))
                 })
                 .collect();
-            let (frames, fans) = found.into_iter().unzip();
-            (frames, Some(fans))
+            let (kept, fans) = found.into_iter().unzip();
+            (kept, Some(fans))
         }
         // Without FanAnglesDeg PLUS finds every frame empty.
         (Some(_), None) => (Vec::new(), None),
-        (None, _) => (pasted.to_vec(), None),
+        (None, _) => ((0..pasted.len()).collect(), None),
     };
+    let pasted: Vec<Frame> = kept.iter().map(|&i| pasted[i]).collect();
+    let floats: Option<Vec<FloatFrame>> = floats.map(|f| kept.iter().map(|&i| f[i]).collect());
     let positions = r.positions;
     check_memory(&grid, r, positions, threads)?;
     let options = PasteOptions {
@@ -122,12 +151,29 @@ fn compound_into(extent: &[Frame], pasted: &[Frame], r: &ReconstructionConfig, t
         mask: mask.as_deref(),
         keep_accumulation: r.fill_holes.iter().any(|k| matches!(k, HoleFilling::GaussianAccumulation { .. })),
     };
+    if let Some(floats) = floats {
+        let mut volume =
+            compound_float(&grid, &floats, &clip, r.pixel_rejection_threshold, r.interpolation, r.compounding, positions, options);
+        let voxels_hit = volume.hit.count();
+        let holes_filled = if r.fill_holes.is_empty() { 0 } else { fill_holes(&mut volume, &r.fill_holes) };
+        return Ok(Reconstruction {
+            grid,
+            values: Vec::new(),
+            float_values: Some(volume.values),
+            reached: volume.hit,
+            frames_used: pasted.len(),
+            frames_skipped: 0,
+            voxels_hit,
+            holes_filled,
+        });
+    }
     let mut volume = compound_volume_with(&grid, &pasted, &clip, r.interpolation, r.compounding, positions, options, threads);
     let voxels_hit = volume.hit.count();
     let holes_filled = if r.fill_holes.is_empty() { 0 } else { fill_holes(&mut volume, &r.fill_holes) };
     Ok(Reconstruction {
         grid,
         values: volume.values,
+        float_values: None,
         reached: volume.hit,
         frames_used: pasted.len(),
         frames_skipped: 0,

@@ -46,7 +46,7 @@ pub struct Block<'a, V> {
 /// Applies `put(voxel, corner)` to those of the eight voxels of the cell at `b` that the store
 /// holds, corner `c` at offset `(c & 1, c >> 1 & 1, c >> 2)`.
 #[inline(always)]
-fn cell<S: VoxelStore>(store: &mut S, b: [i64; 3], mut put: impl FnMut(&mut S::Voxel, usize)) {
+pub(crate) fn cell<S: VoxelStore>(store: &mut S, b: [i64; 3], mut put: impl FnMut(&mut S::Voxel, usize)) {
     if let Some(Block { voxels, at, row, plane }) = store.block(b) {
         for (c, o) in [0, 1, row, row + 1, plane, plane + 1, plane + row, plane + row + 1].into_iter().enumerate() {
             put(&mut voxels[at + o], c);
@@ -208,7 +208,8 @@ pub fn paste_nearest(
     planes: Planes,
     store: &mut impl VoxelStore<Voxel = NearestVoxel>,
 ) {
-    visit_nearest(rows, f, clip, positions, planes, |x, y, i| {
+    let bright = |x: usize, y: usize| f.pixels[y * f.width + x] as u16 >= clip.min_value;
+    visit_nearest(rows, (f.width, f.height), clip, positions, planes, bright, |x, y, i| {
         let v = f.pixels[y * f.width + x];
         let Some(voxel) = store.voxel(i) else { return };
         match compounding {
@@ -242,7 +243,8 @@ pub fn paste_nearest_weighted(
     mask: &[u8],
     store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
 ) {
-    visit_nearest(rows, f, clip, positions, planes, |x, y, i| {
+    let bright = |x: usize, y: usize| f.pixels[y * f.width + x] as u16 >= clip.min_value;
+    visit_nearest(rows, (f.width, f.height), clip, positions, planes, bright, |x, y, i| {
         let (v, k) = (f.pixels[y * f.width + x] as u32, mask[y * f.width + x] as u32);
         if k == 0 {
             return;
@@ -259,23 +261,31 @@ pub fn paste_nearest_weighted(
     });
 }
 
-/// Calls `put(column, row, voxel index)` for each pixel of the clip that falls in `planes` and is
-/// bright enough, its index its position rounded half up (in fixed point or in doubles).
-fn visit_nearest(rows: &Rows, f: &Frame, clip: &Clip, positions: Positions, planes: Planes, mut put: impl FnMut(usize, usize, [i64; 3])) {
+/// Calls `put(column, row, voxel index)` for each pixel of a `size` (width, height) frame that
+/// the clip takes, that falls in `planes` and that is `bright` enough, its index its position
+/// rounded half up (in fixed point or in doubles).
+pub(crate) fn visit_nearest(
+    rows: &Rows,
+    size: (usize, usize),
+    clip: &Clip,
+    positions: Positions,
+    planes: Planes,
+    bright: impl Fn(usize, usize) -> bool,
+    mut put: impl FnMut(usize, usize, [i64; 3]),
+) {
     let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
     // Fixed-point positions may differ from the doubles the columns are chosen with by half a
     // 2^-14 step per row and per column stepped.
-    let margin = position_margin(positions, f);
+    let margin = position_margin(positions, size);
     let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 0.5, z1 as f64 - 0.5));
     let (clip, pixel_fan) = fan_of(clip, positions);
     for (y, xa, xb) in runs_in(&clip, rows, zl, zh, margin) {
-        let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
         // Positions far outside any grid (a wild matrix) wrap to indices the store refuses, as
         // C's arithmetic would; only in range does arithmetic place a pixel.
         let fs: [i64; 3] = std::array::from_fn(|a| fo[a].wrapping_add((y as i64).wrapping_mul(fdy[a])));
         let mut take = |x: usize, i: [i64; 3]| {
-            if row[x] as u16 >= clip.min_value && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
+            if bright(x, y) && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
                 put(x, y, i);
             }
         };
@@ -306,9 +316,9 @@ fn visit_nearest(rows: &Rows, f: &Frame, clip: &Clip, positions: Positions, plan
 
 /// How far positions computed another way may be from the doubles the columns are chosen with:
 /// half a 2^-14 step per row and per column stepped in fixed point.
-fn position_margin(positions: Positions, f: &Frame) -> f64 {
+fn position_margin(positions: Positions, (width, height): (usize, usize)) -> f64 {
     match positions {
-        Positions::Fixed14 => (f.width + f.height + 2) as f64 / 32768.0,
+        Positions::Fixed14 => (width + height + 2) as f64 / 32768.0,
         _ => 1e-9,
     }
 }
@@ -343,7 +353,7 @@ impl Fan {
 /// PLUS's round of a double (`igsioMath::Round`): half up, after the value is rounded to a
 /// multiple of 2^-16 (by adding 1.5 * 2^36 + 0.5).
 #[inline(always)]
-fn plus_round(x: f64) -> i64 {
+pub(crate) fn plus_round(x: f64) -> i64 {
     (x + 103_079_215_104.5) as i64 - 103_079_215_104
 }
 
@@ -359,7 +369,7 @@ fn fixed14(v: f64) -> i64 {
 /// sum's last bit at 2^-14, and the sum's low 32 bits are the result (an addition, where a
 /// rounding instruction may be a library call on a baseline x86-64).
 #[inline(always)]
-fn fixed14_quotient(v: f64) -> i64 {
+pub(crate) fn fixed14_quotient(v: f64) -> i64 {
     ((v + 412_316_860_416.0).to_bits() as u32 as i32) as i64
 }
 
@@ -377,26 +387,62 @@ pub fn paste_linear_plus(
     f: &Frame,
     clip: &Clip,
     compounding: Compounding,
-    (positions, planes, dims): (Positions, Planes, [usize; 3]),
+    place: (Positions, Planes, [usize; 3]),
     mask: Option<&[u8]>,
     store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
 ) {
+    let bright = |x: usize, y: usize| f.pixels[y * f.width + x] as u16 >= clip.min_value;
+    visit_linear_plus(rows, (f.width, f.height), clip, place, bright, |x, y, spot| {
+        let (value, importance) = (f.pixels[y * f.width + x], mask.map_or(255, |m| m[y * f.width + x]));
+        match spot {
+            Spot::Fixed(b, w) => cell(store, b, |voxel, c| {
+                if w[c] != 0 {
+                    plus_update(voxel, w[c], value, importance, compounding);
+                }
+            }),
+            Spot::Double(b, w) => cell(store, b, |voxel, c| {
+                if w[c] != 0.0 {
+                    plus_update_double(voxel, w[c], value, importance, compounding);
+                }
+            }),
+        }
+    });
+}
+
+/// A pixel's cell in PLUS's trilinear paste: its lowest voxel and its eight weights, 14-bit fixed
+/// point (`FULL`) or doubles (`PARTIAL`, `NONE`); corner c at offset (c & 1, c >> 1 & 1, c >> 2).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Spot {
+    Fixed([i64; 3], [i64; 8]),
+    Double([i64; 3], [f64; 8]),
+}
+
+/// Calls `put(column, row, cell)` for each pixel of a `size` frame that the clip takes, that
+/// reaches the planes of `place` and is `bright` enough, and whose eight voxels all lie in the
+/// grid of `place` (PLUS drops a pixel whole otherwise); in PLUS's row and column order.
+pub(crate) fn visit_linear_plus(
+    rows: &Rows,
+    size: (usize, usize),
+    clip: &Clip,
+    (positions, planes, dims): (Positions, Planes, [usize; 3]),
+    bright: impl Fn(usize, usize) -> bool,
+    mut put: impl FnMut(usize, usize, Spot),
+) {
     let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
-    let margin = position_margin(positions, f);
+    let margin = position_margin(positions, size);
     let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 1.0, z1 as f64));
     let top = dims.map(|d| d as i64 - 1);
     let (clip, pixel_fan) = fan_of(clip, positions);
     for (y, xa, xb) in runs_in(&clip, rows, zl, zh, margin) {
-        let row = &f.pixels[y * f.width..(y + 1) * f.width];
-        let weights = mask.map(|m| &m[y * f.width..(y + 1) * f.width]);
         let mut p: [i64; 3] = std::array::from_fn(|a| fo[a] + y as i64 * fdy[a] + xa as i64 * fdx[a]);
         for x in xa..=xb {
-            let value = row[x];
-            if value as u16 >= clip.min_value && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
-                let importance = weights.map_or(255, |m| m[x]);
-                match positions {
-                    Positions::Fixed14 => splat_fixed(store, p, value, importance, compounding, top),
-                    _ => splat_double(store, rows.plus_position(positions, x, y), value, importance, compounding, top),
+            if bright(x, y) && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
+                let spot = match positions {
+                    Positions::Fixed14 => fixed_cell(p, top),
+                    _ => double_cell(rows.plus_position(positions, x, y), top),
+                };
+                if let Some(spot) = spot {
+                    put(x, y, spot);
                 }
             }
             p = std::array::from_fn(|a| p[a] + fdx[a]);
@@ -404,31 +450,39 @@ pub fn paste_linear_plus(
     }
 }
 
-/// One pixel at index position `p` into its eight voxels, PLUS's way in doubles (`PARTIAL`,
-/// `NONE`): the position floored after PLUS's snap to 2^-16, so that a fraction a hair below 0 is
-/// possible and weighs, as in PLUS.
+/// The cell of fixed-point position `p` and its 14-bit weights (products rounded half up, the
+/// y-z product first, as PLUS), or `None` when a voxel of it is outside `0..=top`. The upper
+/// neighbour is the voxel itself where the position is whole: a frame on the last plane is
+/// still pasted.
 #[inline(always)]
-fn splat_double(
-    store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
-    p: [f64; 3],
-    value: u8,
-    importance: u8,
-    compounding: Compounding,
-    top: [i64; 3],
-) {
+fn fixed_cell(p: [i64; 3], top: [i64; 3]) -> Option<Spot> {
+    let b = p.map(|q| q >> 14);
+    let f = p.map(|q| q & 16383);
+    if (0..3).any(|a| b[a] < 0 || b[a] + (f[a] != 0) as i64 > top[a]) {
+        return None;
+    }
+    let m = |a: i64, b: i64| (a * b + 8192) >> 14;
+    let g = f.map(|q| 16384 - q);
+    let (gy_gz, gy_fz, fy_gz, fy_fz) = (m(g[1], g[2]), m(g[1], f[2]), m(f[1], g[2]), m(f[1], f[2]));
+    Some(Spot::Fixed(
+        b,
+        [m(g[0], gy_gz), m(f[0], gy_gz), m(g[0], fy_gz), m(f[0], fy_gz), m(g[0], gy_fz), m(f[0], gy_fz), m(g[0], fy_fz), m(f[0], fy_fz)],
+    ))
+}
+
+/// The cell of double position `p` and its weights, PLUS's way (`PARTIAL`, `NONE`): the position
+/// floored after PLUS's snap to 2^-16, so that a fraction a hair below 0 is possible and weighs,
+/// as in PLUS.
+#[inline(always)]
+fn double_cell(p: [f64; 3], top: [i64; 3]) -> Option<Spot> {
     let b = p.map(crate::compound::plus_floor);
     let f: [f64; 3] = std::array::from_fn(|a| p[a] - b[a] as f64);
     if (0..3).any(|a| b[a] < 0 || b[a] + (f[a] != 0.0) as i64 > top[a]) {
-        return;
+        return None;
     }
     let g = f.map(|q| 1.0 - q);
     let (gy_gz, gy_fz, fy_gz, fy_fz) = (g[1] * g[2], g[1] * f[2], f[1] * g[2], f[1] * f[2]);
-    let w = [g[0] * gy_gz, f[0] * gy_gz, g[0] * fy_gz, f[0] * fy_gz, g[0] * gy_fz, f[0] * gy_fz, g[0] * fy_fz, f[0] * fy_fz];
-    cell(store, b, |voxel, c| {
-        if w[c] != 0.0 {
-            plus_update_double(voxel, w[c], value, importance, compounding);
-        }
-    });
+    Some(Spot::Double(b, [g[0] * gy_gz, f[0] * gy_gz, g[0] * fy_gz, f[0] * fy_gz, g[0] * gy_fz, f[0] * gy_fz, g[0] * fy_fz, f[0] * fy_fz]))
 }
 
 /// [`plus_update`] in doubles, as PLUS's PARTIAL and NONE paths do it: the value rounded by
@@ -459,37 +513,6 @@ fn plus_update_double(voxel: &mut PlusLinearVoxel, w: f64, value: u8, importance
         Compounding::Maximum | Compounding::Latest | Compounding::ImportanceMask => acc,
     };
     voxel[1] = if weight < 65535.0 { plus_round(weight) as u16 } else { 65535 };
-}
-
-/// One pixel at fixed-point index position `p` into its eight voxels, PLUS's way (see
-/// [`paste_linear_fixed`]); `top` is the grid's last index on each axis.
-#[inline(always)]
-fn splat_fixed(
-    store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
-    p: [i64; 3],
-    value: u8,
-    importance: u8,
-    compounding: Compounding,
-    top: [i64; 3],
-) {
-    let b = p.map(|q| q >> 14);
-    let f = p.map(|q| q & 16383);
-    // The upper neighbour is the voxel itself where the position is whole: a frame lying on the
-    // last plane is still pasted.
-    if (0..3).any(|a| b[a] < 0 || b[a] + (f[a] != 0) as i64 > top[a]) {
-        return;
-    }
-    let m = |a: i64, b: i64| (a * b + 8192) >> 14;
-    let g = f.map(|q| 16384 - q);
-    let (gy_gz, gy_fz, fy_gz, fy_fz) = (m(g[1], g[2]), m(g[1], f[2]), m(f[1], g[2]), m(f[1], f[2]));
-    // Corner c at offset (c & 1, c >> 1 & 1, c >> 2); PLUS rounds the y-z product first.
-    let w =
-        [m(g[0], gy_gz), m(f[0], gy_gz), m(g[0], fy_gz), m(f[0], fy_gz), m(g[0], gy_fz), m(f[0], gy_fz), m(g[0], fy_fz), m(f[0], fy_fz)];
-    cell(store, b, |voxel, c| {
-        if w[c] != 0 {
-            plus_update(voxel, w[c], value, importance, compounding);
-        }
-    });
 }
 
 /// One voxel's update by a pixel of `value` at raw 14-bit weight `w` (PLUS's arithmetic: the

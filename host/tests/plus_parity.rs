@@ -443,3 +443,46 @@ fn partial_and_none_optimizations_compute_in_doubles_as_plus_does() {
     let count = |m: &sonotrack_host::metaimage::MetaImage| m.data.iter().filter(|&&v| v > 0).count();
     assert!(count(&whole) > count(&eroded) && count(&whole) < count(&eroded) * 11 / 10, "{} against {}", count(&whole), count(&eroded));
 }
+
+#[test]
+fn a_float_sequence_gives_a_float_volume_as_plus_makes_one() {
+    // The spine sequence with its pixels as MET_FLOAT (whole grey levels still).
+    let mha = sonotrack_host::metaimage::MetaImage::read(&data("SpinePhantomFreehand.igs.mha")).unwrap();
+    let mut header = String::new();
+    for (k, v) in &mha.fields {
+        match k.as_str() {
+            "ElementType" => header += "ElementType = MET_FLOAT\n",
+            "CompressedData" => header += "CompressedData = False\n",
+            "CompressedDataSize" => {}
+            _ => header += &format!("{k} = {v}\n"),
+        }
+    }
+    header += "ElementDataFile = LOCAL\n";
+    let mut bytes = header.into_bytes();
+    bytes.extend(mha.data.iter().flat_map(|&p| (p as f32).to_le_bytes()));
+    let sequence = temp("SpineFloat.igs.mha");
+    std::fs::write(&sequence, bytes).unwrap();
+    // MAXIMUM takes whole pixels: PLUS's LN_MAXI volume, every voxel, now in float.
+    let out = temp("float_maxi.mha");
+    let o = reconstruct(&data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml"), &sequence, &out, 2);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let written = sonotrack_host::metaimage::MetaImage::read(&out).unwrap();
+    assert_eq!(written.field("ElementType"), Some("MET_FLOAT"));
+    match compare(&out, &testdata("plus/vtkVolumeReconstructorTestLNMAXIvolumeRef.mha"), 0.0, 1.0) {
+        Ok(report) => println!("{report}"),
+        Err(report) => panic!("float LN_MAXI:\n{report}"),
+    }
+    // A mean is not rounded to grey levels: near the 8-bit one, with fractions (PLUS rounds the
+    // 8-bit mean at every pixel, and a voxel many small weights reach drifts by several levels:
+    // 90.5 % of LN_MEAN's voxels within 2 here).
+    let lnmean = testdata("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_LN_MEAN.xml");
+    let out = temp("float_mean.mha");
+    let o = reconstruct(&lnmean, &sequence, &out, 1);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let floats = sonotrack_host::metaimage::MetaImage::read(&out).unwrap().float_pixels().unwrap();
+    assert!(floats.iter().any(|v| v.fract() != 0.0));
+    assert!(compare(&out, &testdata("igsio/VolumeReconstructorTestLNMEANvolumeRef.mha"), 2.0, 0.85).is_ok());
+    // NRRD is 8-bit here: a float volume asked as .nrrd is named.
+    let o = reconstruct(&lnmean, &sequence, &temp("float.nrrd"), 1);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("float volume is written as .mha"));
+}
