@@ -14,7 +14,8 @@ saved volume that hold the same tissue.
 
 `volumes` connects to an OpenIGTLink server (the test's, serving a session's US frames as the
 edge does), reads every message until the server closes (headers parsed and IMAGE bodies decoded by
-pyigtl; an IMAGE's world is RAS or LPS as its coordinate field says, taken to RAS), and samples the
+pyigtl; an IMAGE's matrix taken as RAS whatever its coordinate field says, as Slicer's OpenIGTLinkIO
+takes it), and samples the
 frames' pixels on a grid of every --stride-th column and row. Each VOLUME is read by SimpleITK
 (.mha, .mhd, and .nrrd too, as Slicer reads it) and, for .nrrd, also by pynrrd (its header's
 `space`, `space directions`, `space origin`). For every sampled pixel it finds the pixel's RAS
@@ -86,8 +87,6 @@ def receive_images(host, port):
         message = MessageBase.create_message("IMAGE")
         message.unpack(fields, body)
         m = np.asarray(message.ijk_to_world_matrix, dtype=float)
-        if message.world_coordinate_system == "lps":
-            m = np.diag([-1.0, -1.0, 1.0, 1.0]) @ m
         images.append((m, np.asarray(message.image)[0]))
     return images
 

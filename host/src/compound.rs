@@ -1,8 +1,10 @@
 //! Forward compounding (Rohling 1997), the way PLUS's volume reconstructor does it: every pixel of
 //! every tracked frame is carried into the output grid and its value given to the nearest voxel
-//! (or to the 8 around it, with trilinear weights); values and weights are accumulated and the
-//! volume is normalised at the end (a nearest-neighbour mean keeps PLUS's integer running mean);
-//! voxels no pixel reached are then filled from their neighbourhood. Pure: frames, their
+//! (or to the 8 around it, with trilinear weights). In PLUS's own arithmetic (a device set's
+//! `Optimization`) each pixel is blended into each voxel's value at once, and that value is
+//! final; in ours (sonotrack sessions) a trilinear voxel sums values and weights and is
+//! normalised at the end, while a nearest-neighbour mean keeps PLUS's integer running mean.
+//! Voxels no pixel reached are then filled from their neighbourhood. Pure: frames, their
 //! `ImageToReference` matrices and the settings in; a volume out.
 //!
 //! The pixel loops are [`crate::splat`]'s, shared with the live volume. Each thread owns a slab of the output at a time and takes, in frame order, the
@@ -103,6 +105,11 @@ impl Clip {
         let stop = stop.sqrt();
         start = start.max(plus_ceil(ox - stop + 1.0));
         end = end.min(plus_floor(ox + stop - 1.0));
+        // PLUS empties a row its cuts leave nothing of before its inner radius is cut out
+        // (which, under a pixel wide, could otherwise put a run back).
+        if start > end {
+            return [None, None];
+        }
         let run = |a: i64, b: i64| (a <= b && b >= 0).then(|| (a.max(0) as usize, b as usize));
         let inner = f.radius_start * f.radius_start - yy * yy;
         if inner <= 0.0 {
@@ -279,7 +286,8 @@ pub fn grid_around_with(frames: &[Frame], clip: &Clip, spacing: [f64; 3], recomp
 pub struct PasteOptions<'a> {
     /// Each frame's own fan, in frame order (PLUS's fan-angle detection); `None` takes the clip's.
     pub fans: Option<&'a [Option<Fan>]>,
-    /// PLUS's importance mask: a byte per pixel of a frame, with [`Compounding::ImportanceMask`].
+    /// PLUS's importance mask: a byte per pixel of a frame (255 a whole pixel), with
+    /// [`Compounding::ImportanceMask`].
     pub mask: Option<&'a [u8]>,
     /// Keep each voxel's accumulation (PLUS's 16-bit buffer, 256 a whole pixel) in the volume.
     pub keep_accumulation: bool,
@@ -359,8 +367,10 @@ pub fn compound_volume_with(
                     },
                     |v| {
                         let (value, reached) = nearest_value(v);
-                        // PLUS adds 256 a pixel for a mean, and sets 256 for a maximum or latest.
-                        let acc = if compounding == Compounding::Mean { 256 * v[1] as u16 } else { 256 * reached as u16 };
+                        // PLUS adds 256 a pixel for a mean (and, unoptimised, for any mode), and
+                        // sets 256 for a maximum or latest. The count stops at 255 (65280).
+                        let counted = compounding == Compounding::Mean || positions == Positions::PlusNone;
+                        let acc = if counted { 256 * v[1] as u16 } else { 256 * reached as u16 };
                         (value, reached, acc)
                     },
                 ),

@@ -192,10 +192,13 @@ pub fn plus_output_grid(origin: [f64; 3], extent: [i64; 6], spacing: [f64; 3]) -
     if !origin.iter().chain(&spacing).all(|v| v.is_finite()) || spacing.iter().any(|&s| s <= 0.0) {
         return Err(format!("OutputOrigin {origin:?}, spacing {spacing:?}: finite, and the spacing positive"));
     }
-    let dims: [usize; 3] = std::array::from_fn(|a| (extent[2 * a + 1] - extent[2 * a] + 1) as usize);
-    if dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).is_none_or(|n| n > crate::metaimage::MAX_VOXELS) {
-        return Err(format!("OutputExtent {extent:?}: {dims:?} voxels, more than a volume may have"));
-    }
+    let span = |a: usize| extent[2 * a + 1].checked_sub(extent[2 * a]).and_then(|d| d.checked_add(1)).and_then(|d| usize::try_from(d).ok());
+    let dims: Option<[usize; 3]> = (0..3).map(span).collect::<Option<Vec<usize>>>().map(|d| [d[0], d[1], d[2]]);
+    let Some(dims) =
+        dims.filter(|d| d.iter().try_fold(1usize, |n, &x| n.checked_mul(x)).is_some_and(|n| n <= crate::metaimage::MAX_VOXELS))
+    else {
+        return Err(format!("OutputExtent {extent:?}: more voxels than a volume may have"));
+    };
     Ok(Grid { origin: std::array::from_fn(|a| origin[a] + extent[2 * a] as f64 * spacing[a]), spacing, dims })
 }
 
@@ -430,6 +433,7 @@ mod tests {
             assert!(v.iter().filter(|&&x| x > 0).count() > 500 && live.bytes() >= grid.voxels() * 2);
         }
         assert!(plus_output_grid([0.0; 3], [0, 9, 5, 1, 0, 9], [0.5; 3]).unwrap_err().contains("OutputExtent"));
+        assert!(plus_output_grid([0.0; 3], [i64::MIN, i64::MAX, 0, 1, 0, 1], [0.5; 3]).unwrap_err().contains("more voxels"));
     }
 
     #[test]

@@ -499,6 +499,10 @@ struct ReconstructArgs {
     /// The PLUS tracked sequence (.igs.mha).
     #[arg(long, requires = "plus_config")]
     sequence: Option<PathBuf>,
+    /// The importance mask (8-bit grey PNG of the frames' size) for CompoundingMode="IMPORTANCE_MASK",
+    /// in place of the device set's ImportanceMaskFilename (as PLUS's VolumeReconstructor takes it).
+    #[arg(long, requires = "plus_config")]
+    importance_mask_file: Option<PathBuf>,
     /// Or a sonotrack session (.mcap): its US frames with the edge's or the true poses.
     #[arg(long, requires = "spacing")]
     session: Option<PathBuf>,
@@ -536,7 +540,10 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     // PLUS's reference frame is written as PLUS writes it (LPS physical); a session's board is RAS.
     let (r, read_s, space) = match (a.plus_config.as_deref(), a.sequence.as_deref(), a.session.as_deref()) {
         (Some(config), Some(sequence), None) => {
-            let config = PlusConfig::read(config).map_err(|e| e.to_string())?;
+            let mut config = PlusConfig::read(config).map_err(|e| e.to_string())?;
+            if let Some(mask) = &a.importance_mask_file {
+                config.reconstruction.importance_mask = Some(mask.clone());
+            }
             let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
             let read_s = begun.elapsed().as_secs_f64();
             (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s, ReferenceSpace::Lps)

@@ -263,6 +263,10 @@ const ACCEPTED: &[&str] = &[
     "OutputExtent",
 ];
 
+/// The largest hole-filling kernel or stick taken (voxels a side): far beyond any useful one, and
+/// a kernel's table stays small.
+const MAX_KERNEL: i64 = 101;
+
 /// PLUS's reading of a boolean attribute (`XML_READ_BOOL_ATTRIBUTE`): TRUE or FALSE, in any case.
 fn plus_bool(name: &str, v: &str) -> Result<bool, String> {
     match v.to_ascii_uppercase().as_str() {
@@ -312,6 +316,8 @@ impl PlusConfig {
             }
         }
         let attr = |name: &str| recon.attribute(name);
+        // PLUS reads its enumerations whatever their case ("Linear", "Importance_Mask").
+        let upper = |name: &str| recon.attribute(name).map(|v| v.to_ascii_uppercase());
         let numbers = |name: &str, n: usize| -> Result<Option<Vec<f64>>, PlusError> {
             attr(name)
                 .map(|v| {
@@ -333,14 +339,14 @@ impl PlusConfig {
         }
         let clip_origin = numbers("ClipRectangleOrigin", 2)?.unwrap_or(vec![0.0, 0.0]);
         let clip_size = numbers("ClipRectangleSize", 2)?.unwrap_or(vec![0.0, 0.0]);
-        let interpolation = match attr("Interpolation").unwrap_or("NEAREST_NEIGHBOR") {
+        let interpolation = match upper("Interpolation").as_deref().unwrap_or("NEAREST_NEIGHBOR") {
             "NEAREST_NEIGHBOR" => Interpolation::NearestNeighbor,
             "LINEAR" => Interpolation::Linear,
             v => return Err(bad(format!("VolumeReconstruction Interpolation=\"{v}\": expected NEAREST_NEIGHBOR or LINEAR"))),
         };
         // As PLUS resolves it: CompoundingMode; without it the deprecated Calculation="MAXIMUM",
         // then Compounding="OFF" (LATEST); else MEAN.
-        let compounding = match attr("CompoundingMode") {
+        let compounding = match upper("CompoundingMode").as_deref() {
             Some("MEAN") => Compounding::Mean,
             Some("MAXIMUM") => Compounding::Maximum,
             Some("LATEST") => Compounding::Latest,
@@ -349,12 +355,12 @@ impl PlusConfig {
                 return Err(bad(format!("VolumeReconstruction CompoundingMode=\"{v}\": expected MEAN, MAXIMUM, LATEST or IMPORTANCE_MASK")))
             }
             None => {
-                let calculation = match attr("Calculation") {
+                let calculation = match upper("Calculation").as_deref() {
                     None | Some("WEIGHTED_AVERAGE") => Compounding::Mean,
                     Some("MAXIMUM") => Compounding::Maximum,
                     Some(v) => return Err(bad(format!("VolumeReconstruction Calculation=\"{v}\": expected WEIGHTED_AVERAGE or MAXIMUM"))),
                 };
-                let compounding_on = match attr("Compounding") {
+                let compounding_on = match upper("Compounding").as_deref() {
                     None | Some("ON") => true,
                     Some("OFF") => false,
                     Some(v) => return Err(bad(format!("VolumeReconstruction Compounding=\"{v}\": expected ON or OFF"))),
@@ -383,13 +389,18 @@ impl PlusConfig {
             }
         };
         let mut fill_holes = Vec::new();
-        if attr("FillHoles").is_some_and(|v| v == "ON") {
+        let fill = match upper("FillHoles").as_deref() {
+            None | Some("OFF") => false,
+            Some("ON") => true,
+            Some(v) => return Err(bad(format!("VolumeReconstruction FillHoles=\"{v}\": expected ON or OFF"))),
+        };
+        if fill {
             let hf = recon
                 .children()
                 .find(|n| n.has_tag_name("HoleFilling"))
                 .ok_or_else(|| bad("FillHoles=\"ON\" without a HoleFilling element".into()))?;
             for e in hf.children().filter(|n| n.has_tag_name("HoleFillingElement")) {
-                match e.attribute("Type") {
+                match e.attribute("Type").map(|t| t.to_ascii_uppercase()).as_deref() {
                     Some("STICK") => {
                         let int = |name: &str, default: Option<i64>| -> Result<i64, PlusError> {
                             match (e.attribute(name), default) {
@@ -403,12 +414,17 @@ impl PlusConfig {
                                 return Err(bad(format!("HoleFillingElement Type=\"STICK\": attribute {} is not supported", a.name())));
                             }
                         }
-                        fill_holes.push(HoleFilling::Stick {
-                            length_limit: int("StickLengthLimit", None)? as i32,
-                            sticks_to_use: int("NumberOfSticksToUse", Some(1))?.max(1) as usize,
-                        });
+                        // Both required, as PLUS reads them; no stick (0) fills nothing.
+                        let (length_limit, sticks) = (int("StickLengthLimit", None)?, int("NumberOfSticksToUse", None)?);
+                        if !(0..=MAX_KERNEL).contains(&length_limit) || !(0..=13).contains(&sticks) {
+                            return Err(bad(format!(
+                                "HoleFillingElement Type=\"STICK\": StickLengthLimit {length_limit} (0 to {MAX_KERNEL}) or NumberOfSticksToUse {sticks} (0 to 13) out of range"
+                            )));
+                        }
+                        fill_holes.push(HoleFilling::Stick { length_limit: length_limit as i32, sticks_to_use: sticks as usize });
                     }
                     Some(kind @ ("GAUSSIAN" | "GAUSSIAN_ACCUMULATION" | "DISTANCE_WEIGHT_INVERSE" | "NEAREST_NEIGHBOR")) => {
+                        let kind = kind.to_string();
                         let gaussian = kind.starts_with("GAUSSIAN");
                         let allowed: &[&str] =
                             if gaussian { &["Type", "Size", "Stdev", "MinimumKnownVoxelsRatio"] } else { &["Type", "Size", "MinimumKnownVoxelsRatio"] };
@@ -423,11 +439,11 @@ impl PlusConfig {
                             v.parse().map_err(|_| bad(format!("HoleFillingElement {name}=\"{v}\": not a number")))
                         };
                         let size = num("Size")?;
-                        if size < 1.0 || size.fract() != 0.0 {
-                            return Err(bad(format!("HoleFillingElement Size=\"{size}\": a positive whole number of voxels")));
+                        if size < 1.0 || size.fract() != 0.0 || size > MAX_KERNEL as f64 {
+                            return Err(bad(format!("HoleFillingElement Size=\"{size}\": a whole number of voxels, 1 to {MAX_KERNEL}")));
                         }
                         let (size, min_ratio) = (size as i32, num("MinimumKnownVoxelsRatio")? as f32);
-                        fill_holes.push(match kind {
+                        fill_holes.push(match kind.as_str() {
                             "GAUSSIAN" => HoleFilling::Gaussian { size, stdev: num("Stdev")? as f32, min_ratio },
                             "GAUSSIAN_ACCUMULATION" => HoleFilling::GaussianAccumulation { size, stdev: num("Stdev")? as f32, min_ratio },
                             "DISTANCE_WEIGHT_INVERSE" => HoleFilling::DistanceWeightInverse { size, min_ratio },
@@ -514,12 +530,10 @@ impl PlusConfig {
                 .transpose()
                 .map_err(bad)?
                 .unwrap_or(false),
+            // As PLUS: read, and used by IMPORTANCE_MASK only (which may also be given the mask
+            // on the command line, as PLUS's tool is).
             importance_mask: match (compounding, attr("ImportanceMaskFilename")) {
                 (Compounding::ImportanceMask, Some(name)) => Some(path.parent().unwrap_or(Path::new(".")).join(name)),
-                (Compounding::ImportanceMask, None) => {
-                    return Err(bad("CompoundingMode=\"IMPORTANCE_MASK\" needs ImportanceMaskFilename (a PNG of the frame's size)".into()))
-                }
-                // As PLUS: read, and used by no other mode.
                 _ => None,
             },
             output_origin: numbers("OutputOrigin", 3)?.map(|v| [v[0], v[1], v[2]]),

@@ -118,8 +118,16 @@ fn compound_into(
         None => clip,
     };
     let mask = match &r.importance_mask {
-        Some(path) => Some(read_importance_mask(path, first.width, first.height)?),
-        None if r.compounding == Compounding::ImportanceMask => return Err("IMPORTANCE_MASK compounding without a mask".into()),
+        Some(path) => {
+            let mask = read_importance_mask(path, first.width, first.height)?;
+            if let Some(f) = pasted.iter().find(|f| f.width * f.height != mask.len()) {
+                return Err(format!("ImportanceMaskFilename {}: the mask is {}x{}, a frame {}x{}", path.display(), first.width, first.height, f.width, f.height));
+            }
+            Some(mask)
+        }
+        None if r.compounding == Compounding::ImportanceMask => {
+            return Err("CompoundingMode=\"IMPORTANCE_MASK\" needs ImportanceMaskFilename in the device set or --importance-mask-file (a PNG of the frames' size)".into())
+        }
         None => None,
     };
     // PLUS's fan-angle detection: each frame's own sector; a frame with none is not pasted.

@@ -1,13 +1,14 @@
 //! The splatting core: how one frame's pixels are carried into voxels, for the offline
 //! compounding ([`crate::compound`], a slab of a grid at a time) and the live volume
 //! ([`crate::live`], bricks made on demand) alike. A [`VoxelStore`] says where a voxel's
-//! accumulator lives; [`paste_nearest`] and [`paste_linear`] are the only pixel loops, so both
-//! volumes get the same values from the same frames on the same lattice.
+//! accumulator lives; the pixel walks ([`visit_nearest`], [`visit_linear_plus`] and the rows of
+//! [`paste_linear`]) are shared by every paste, so both volumes get the same values from the same
+//! frames on the same lattice.
 //!
 //! A pixel's position is its row's start plus its column times the row's step (no matrix product
-//! per pixel). A nearest-neighbour voxel keeps PLUS's integer running mean (or the maximum or the
+//! per pixel, but for PLUS's `Optimization="NONE"`, which takes one). A nearest-neighbour voxel keeps PLUS's integer running mean (or the maximum or the
 //! latest value) and a pixel count; a trilinear voxel keeps a weighted sum and a weight in f32,
-//! or, where PLUS's own arithmetic is asked for ([`paste_linear_fixed`]), PLUS's 8-bit running
+//! or, where PLUS's own arithmetic is asked for ([`paste_linear_plus`]), PLUS's 8-bit running
 //! mean and 16-bit accumulation.
 
 use nalgebra::Matrix4;
@@ -229,7 +230,8 @@ pub fn paste_nearest(
 /// PLUS's nearest-neighbour IMPORTANCE_MASK: each voxel's integer running mean weighted by the
 /// mask bytes of its pixels (`mask`, one a pixel of the frame), the weights summed in the
 /// accumulation (a [`PlusLinearVoxel`]); a pixel whose mask byte is 0 is left out. Past 65279
-/// the voxel is filtered recursively with weights 255/256 and 1/256, as PLUS does.
+/// the voxel is filtered recursively with weights 255/256 and 1/256, as PLUS does (whatever the
+/// mask byte).
 ///
 /// PLUS's own loop leaves the rest of a row at its first 0 in the mask and reads the frame's
 /// pixels shifted from then on (its mask pointer stops advancing); here each pixel takes its
@@ -246,12 +248,14 @@ pub fn paste_nearest_weighted(
     let bright = |x: usize, y: usize| f.pixels[y * f.width + x] as u16 >= clip.min_value;
     visit_nearest(rows, (f.width, f.height), clip, positions, planes, bright, |x, y, i| {
         let (v, k) = (f.pixels[y * f.width + x] as u32, mask[y * f.width + x] as u32);
-        if k == 0 {
-            return;
-        }
         let Some(voxel) = store.voxel(i) else { return };
         let (out, acc) = (voxel[0] as u32, voxel[1] as u32);
+        // As PLUS: a full voxel is filtered whatever the pixel's mask byte; otherwise a 0 leaves
+        // the pixel out.
         if acc <= 65279 {
+            if k == 0 {
+                return;
+            }
             let total = acc + k;
             voxel[0] = ((v * k + out * acc) / total) as u16;
             voxel[1] = total.min(65535) as u16;
@@ -315,11 +319,13 @@ pub(crate) fn visit_nearest(
 }
 
 /// How far positions computed another way may be from the doubles the columns are chosen with:
-/// half a 2^-14 step per row and per column stepped in fixed point.
+/// half a 2^-14 step per row and per column stepped in fixed point; PLUS's snap to 2^-16 before
+/// its floor and round in doubles (a value 2^-17 under a whole number counts as it).
 fn position_margin(positions: Positions, (width, height): (usize, usize)) -> f64 {
     match positions {
         Positions::Fixed14 => (width + height + 2) as f64 / 32768.0,
-        _ => 1e-9,
+        Positions::PlusPartial | Positions::PlusNone => 1.0 / 32768.0,
+        Positions::Double => 1e-9,
     }
 }
 
@@ -335,7 +341,9 @@ fn fan_of(clip: &Clip, positions: Positions) -> (Clip, Option<Fan>) {
 impl Fan {
     /// PLUS's per-pixel fan test (`Optimization="NONE"`): pixel (x, y) lies between the two edge
     /// lines (by the ratio of its offsets from the origin) and between the two radii, edges
-    /// included. A pixel on the origin's row passes the line test as PLUS's division lets it.
+    /// included. On the origin's row only the origin's own pixel passes the line test (PLUS
+    /// divides 0 by 0 there, and no comparison with NaN rejects; the rest of the row is
+    /// infinitely far out).
     fn takes(&self, x: usize, y: usize) -> bool {
         let (mut left, mut right) = (self.angles_deg[0].to_radians().tan(), self.angles_deg[1].to_radians().tan());
         if left > right {
@@ -815,6 +823,37 @@ mod tests {
         let reached = portable.iter().filter(|v| v[1] > 0.0).count();
         assert!(reached > 500, "{reached} voxels reached");
         assert!(portable.iter().zip(&avx2).all(|(a, b)| a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()));
+    }
+
+    #[test]
+    fn the_importance_mask_blend_divides_its_two_parts_apart_as_plus_does() {
+        // PLUS's fixed-point IMPORTANCE_MASK: new = RNE14(v k w / total), old = RNE14(acc 2^14 /
+        // total) * out, value (new + old) rounded half up; not the one division (v k w + out acc
+        // 2^14) / total, which rounds otherwise for some voxels.
+        let rne14 = |x: f64| (x * 16384.0).round_ties_even() as i64;
+        let mut lcg = 99u64;
+        let mut next = |n: u64| {
+            lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (lcg >> 33) % n
+        };
+        let mut differ = 0;
+        for _ in 0..20_000 {
+            let (acc, out) = (next(65535) as u16 + 1, next(256) as u16);
+            let (w, v, k) = (next(16384) as i64 + 1, next(256) as u8, next(255) as u8 + 1);
+            let mut voxel: PlusLinearVoxel = [out, acc];
+            plus_update(&mut voxel, w, v, k, Compounding::ImportanceMask);
+            let (a, total) = ((acc as i64) << 14, k as i64 * w + ((acc as i64) << 14));
+            let two = rne14((v as i64 * k as i64 * w) as f64 / total as f64) + rne14(a as f64 / total as f64) * out as i64;
+            let one = rne14((v as i64 * k as i64 * w + out as i64 * a) as f64 / total as f64);
+            assert_eq!(voxel[0] as i64, (two + 8192) >> 14, "acc {acc} out {out} w {w} v {v} k {k}");
+            assert_eq!(voxel[1] as i64, if total < 65535 << 14 { (total + 8192) >> 14 } else { 65535 });
+            differ += ((two + 8192) >> 14 != (one + 8192) >> 14) as usize;
+        }
+        assert!(differ > 0, "no case where the one division would round otherwise");
+        // A mask byte of 0 leaves the voxel as it was.
+        let mut voxel: PlusLinearVoxel = [90, 512];
+        plus_update(&mut voxel, 8000, 10, 0, Compounding::ImportanceMask);
+        assert_eq!(voxel, [90, 512]);
     }
 
     #[test]

@@ -422,8 +422,7 @@ fn hole_filling_kernels_and_the_importance_mask_are_taken_from_the_device_set() 
 #[test]
 fn partial_and_none_optimizations_compute_in_doubles_as_plus_does() {
     // PLUS's PARTIAL is the FULL paste in doubles: on LN_MAXI it leaves 0.94 % of the voxels
-    // otherwise than FULL's fixed point (and, in trilinear MEAN with a fan and sticks, 5.7 %),
-    // as an independent re-implementation of PLUS's double path in C++ also found, byte for byte.
+    // otherwise than FULL's fixed point (and, in trilinear MEAN with a fan and sticks, 5.7 %).
     let lnmaxi = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml")).unwrap();
     let (full, _) = run_config("full", &lnmaxi);
     let (partial, _) = run_config("partial", &lnmaxi.replace("Optimization=\"FULL\"", "Optimization=\"PARTIAL\""));
@@ -432,6 +431,16 @@ fn partial_and_none_optimizations_compute_in_doubles_as_plus_does() {
     };
     let s = same(&full, &partial);
     assert!((0.985..0.996).contains(&s), "PARTIAL against FULL: {s}");
+    // And PARTIAL's voxels are, byte for byte, those of a C++ re-implementation of PLUS's double
+    // path written from PLUS's source apart from ours (its volumes' FNV-1a hashes): LN_MAXI, and
+    // LN_MEAN with its clip, fan and sticks.
+    let fnv = |b: &[u8]| b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3));
+    assert_eq!((partial.data.len(), fnv(&partial.data)), (1_636_110, 0x6ec1_b045_a815_5a2c), "LN_MAXI, PARTIAL");
+    let lnmean_partial = std::fs::read_to_string(testdata("igsio/Config_VolumeReconstruction_SonixRP_TRUS_D70mm_LN_MEAN.xml"))
+        .unwrap()
+        .replace("Optimization=\"FULL\"", "Optimization=\"PARTIAL\"");
+    let (mean_partial, _) = run_config("mean_partial", &lnmean_partial);
+    assert_eq!((mean_partial.data.len(), fnv(&mean_partial.data)), (729_120, 0x7527_5386_169b_6f19), "LN_MEAN, PARTIAL");
     // NONE without a fan: a matrix product per pixel, the same doubles to the last bits.
     let (none, _) = run_config("none", &lnmaxi.replace("Optimization=\"FULL\"", "Optimization=\"none\""));
     assert!(same(&none, &partial) > 0.9999, "NONE against PARTIAL: {}", same(&none, &partial));

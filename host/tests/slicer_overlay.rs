@@ -194,6 +194,17 @@ fn saved_volumes_and_surfaces_overlay_the_openigtlink_stream_in_slicer_ras() {
     let v = verdicts(&report);
     assert!(!ok && v.len() == 1 && !v[0].4 && v[0].1 < 0.5 && v[0].2 == v[0].3, "{report}");
 
+    // Off by one voxel (the origin moved 0.3 mm in x and y, as a pixel-corner against pixel-centre
+    // slip would): still inside, but the tissue no longer correlates enough, and it is refused.
+    let shifted = dir.join("shifted.mha");
+    let moved = [board[0] + image.spacing[0], board[1] + image.spacing[1], board[2]];
+    MetaImage::write_volume_in(&shifted, image.dims, image.spacing, moved, ReferenceSpace::Ras, &image.data).unwrap();
+    let (ok, report) = overlay(&sf, step, &[&shifted]);
+    println!("shifted by a voxel:\n{report}");
+    let r_shifted = verdicts(&report)[0].1;
+    let r_placed = verdicts(&overlay(&sf, step, &[&mha]).1)[0].1;
+    assert!(!ok && r_shifted < r_placed - 0.1, "r {r_shifted} shifted against {r_placed} in place: {report}");
+
     // The vessels' surface from the session's masks, in LPS with SPACE=LPS, lies in the label
     // volume in RAS; the same surface with the board's coordinates and no header (what Slicer
     // reads as LPS, as our old files were) does not.

@@ -214,17 +214,9 @@ pub fn parse_image(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<ReceivedIm
         m[row] = [ax, ay, az, centre - cx * ax - cy * ay];
     }
     m[3] = [0.0, 0.0, 0.0, 1.0];
-    // The coordinate byte: 1 RAS (the reference frame as it is, what we send), 2 LPS (turned to
-    // RAS by negating x and y, as 3D Slicer does), anything else refused.
-    match c[5] {
-        1 => {}
-        2 => {
-            for row in m.iter_mut().take(2) {
-                *row = row.map(|v| -v);
-            }
-        }
-        k => return Err(bad(format!("IMAGE coordinate system {k}: expected 1 (RAS) or 2 (LPS)"))),
-    }
+    // The coordinate byte (c[5]) is not read: 3D Slicer's OpenIGTLinkIO takes every IMAGE as RAS
+    // whatever it declares (pyigtl sends LPS by default, older senders 0), and the live volume
+    // must lie where Slicer shows the stream.
     check_matrix("IMAGE", &m)?;
     for (axis, name) in [(0, "column"), (1, "row")] {
         if (0..3).all(|r| m[r][axis] == 0.0) {
@@ -410,8 +402,8 @@ mod tests {
         let h = pose.to_homogeneous();
         assert!((0..3).all(|r| (0..4).all(|c| (m[r][c] - h[(r, c)]).abs() < 1e-6)), "{m:?}");
         assert!(parse_transform(&th, &t[HEADER_SIZE..HEADER_SIZE + 20]).is_err());
-        // An IMAGE declared LPS (another server's) is turned into RAS as Slicer turns it; an
-        // unknown coordinate system is refused.
+        // We declare RAS; an IMAGE declared otherwise is placed as 3D Slicer places it, by its
+        // matrix alone.
         let placed = Isometry3::translation(5.0, 6.0, 7.0);
         let m = image("Image", 0, 5, &frame, &placed);
         let header: [u8; HEADER_SIZE] = m[..HEADER_SIZE].try_into().unwrap();
@@ -419,10 +411,7 @@ mod tests {
         let mut body = m[HEADER_SIZE..].to_vec();
         assert_eq!(body[12 + 5], 1, "we send RAS");
         body[12 + 5] = 2;
-        let lps = parse_image(&header, &body).unwrap().t_reference_pixel;
-        assert!((0..4).all(|c| lps[0][c] == -ras[0][c] && lps[1][c] == -ras[1][c] && lps[2][c] == ras[2][c]), "{lps:?}");
-        body[12 + 5] = 7;
-        assert!(parse_image(&header, &body).unwrap_err().to_string().contains("coordinate system 7"));
+        assert_eq!(parse_image(&header, &body).unwrap().t_reference_pixel, ras);
         let plain = status("Tracking", 0, 2, 1, "OK", "fine");
         let header: [u8; HEADER_SIZE] = plain[..HEADER_SIZE].try_into().unwrap();
         assert!(parse(&header, &plain[HEADER_SIZE..]).unwrap().metadata.is_empty());
