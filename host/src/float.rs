@@ -48,9 +48,10 @@ pub fn compound_float(
         let importance = |x: usize, y: usize| options.mask.map_or(255, |m| m[at(x, y)]);
         match interpolation {
             Interpolation::NearestNeighbor => {
-                visit_nearest(&rows, (f.width, f.height), &clip, positions, slab.planes(), bright, |x, y, index| {
+                let bright = |v: f32| rejection.is_none_or(|t| v as f64 >= t);
+                visit_nearest(&rows, f.pixels, (f.width, f.height), &clip, positions, slab.planes(), bright, |x, y, v, index| {
                     if let Some(voxel) = slab.voxel(index) {
-                        nearest_update(voxel, f.pixels[at(x, y)], importance(x, y), compounding, positions);
+                        nearest_update(voxel, v, importance(x, y), compounding, positions);
                     }
                 })
             }

@@ -209,9 +209,8 @@ pub fn paste_nearest(
     planes: Planes,
     store: &mut impl VoxelStore<Voxel = NearestVoxel>,
 ) {
-    let bright = |x: usize, y: usize| f.pixels[y * f.width + x] as u16 >= clip.min_value;
-    visit_nearest(rows, (f.width, f.height), clip, positions, planes, bright, |x, y, i| {
-        let v = f.pixels[y * f.width + x];
+    let bright = |v: u8| v as u16 >= clip.min_value;
+    visit_nearest(rows, f.pixels, (f.width, f.height), clip, positions, planes, bright, |_, _, v, i| {
         let Some(voxel) = store.voxel(i) else { return };
         match compounding {
             Compounding::Mean | Compounding::ImportanceMask => running_mean(voxel, v),
@@ -245,9 +244,9 @@ pub fn paste_nearest_weighted(
     mask: &[u8],
     store: &mut impl VoxelStore<Voxel = PlusLinearVoxel>,
 ) {
-    let bright = |x: usize, y: usize| f.pixels[y * f.width + x] as u16 >= clip.min_value;
-    visit_nearest(rows, (f.width, f.height), clip, positions, planes, bright, |x, y, i| {
-        let (v, k) = (f.pixels[y * f.width + x] as u32, mask[y * f.width + x] as u32);
+    let bright = |v: u8| v as u16 >= clip.min_value;
+    visit_nearest(rows, f.pixels, (f.width, f.height), clip, positions, planes, bright, |x, y, v, i| {
+        let (v, k) = (v as u32, mask[y * f.width + x] as u32);
         let Some(voxel) = store.voxel(i) else { return };
         let (out, acc) = (voxel[0] as u32, voxel[1] as u32);
         // As PLUS: a full voxel is filtered whatever the pixel's mask byte; otherwise a 0 leaves
@@ -265,17 +264,19 @@ pub fn paste_nearest_weighted(
     });
 }
 
-/// Calls `put(column, row, voxel index)` for each pixel of a `size` (width, height) frame that
-/// the clip takes, that falls in `planes` and that is `bright` enough, its index its position
-/// rounded half up (in fixed point or in doubles).
-pub(crate) fn visit_nearest(
+/// Calls `put(column, row, value, voxel index)` for each pixel of a `size` (width, height) frame
+/// of `pixels` that the clip takes, that falls in `planes` and whose value is `bright` enough, its
+/// index its position rounded half up (in fixed point or in doubles).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn visit_nearest<P: Copy>(
     rows: &Rows,
+    pixels: &[P],
     size: (usize, usize),
     clip: &Clip,
     positions: Positions,
     planes: Planes,
-    bright: impl Fn(usize, usize) -> bool,
-    mut put: impl FnMut(usize, usize, [i64; 3]),
+    bright: impl Fn(P) -> bool,
+    mut put: impl FnMut(usize, usize, P, [i64; 3]),
 ) {
     let (fdx, fdy, fo) = (rows.dx.map(fixed14), rows.dy.map(fixed14), rows.origin.map(fixed14));
     // Fixed-point positions may differ from the doubles the columns are chosen with by half a
@@ -285,12 +286,14 @@ pub(crate) fn visit_nearest(
     let (clip, pixel_fan) = fan_of(clip, positions);
     for (y, xa, xb) in runs_in(&clip, rows, zl, zh, margin) {
         let s = rows.start(y);
+        let row = &pixels[y * size.0..(y + 1) * size.0];
         // Positions far outside any grid (a wild matrix) wrap to indices the store refuses, as
         // C's arithmetic would; only in range does arithmetic place a pixel.
         let fs: [i64; 3] = std::array::from_fn(|a| fo[a].wrapping_add((y as i64).wrapping_mul(fdy[a])));
         let mut take = |x: usize, i: [i64; 3]| {
-            if bright(x, y) && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
-                put(x, y, i);
+            let v = row[x];
+            if bright(v) && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
+                put(x, y, v, i);
             }
         };
         match positions {
@@ -442,7 +445,9 @@ pub(crate) fn visit_linear_plus(
     let top = dims.map(|d| d as i64 - 1);
     let (clip, pixel_fan) = fan_of(clip, positions);
     for (y, xa, xb) in runs_in(&clip, rows, zl, zh, margin) {
-        let mut p: [i64; 3] = std::array::from_fn(|a| fo[a] + y as i64 * fdy[a] + xa as i64 * fdx[a]);
+        // As in `visit_nearest`: a wild matrix's positions wrap to cells the grid check refuses.
+        let mut p: [i64; 3] =
+            std::array::from_fn(|a| fo[a].wrapping_add((y as i64).wrapping_mul(fdy[a])).wrapping_add((xa as i64).wrapping_mul(fdx[a])));
         for x in xa..=xb {
             if bright(x, y) && pixel_fan.is_none_or(|fan| fan.takes(x, y)) {
                 let spot = match positions {
@@ -453,7 +458,7 @@ pub(crate) fn visit_linear_plus(
                     put(x, y, spot);
                 }
             }
-            p = std::array::from_fn(|a| p[a] + fdx[a]);
+            p = std::array::from_fn(|a| p[a].wrapping_add(fdx[a]));
         }
     }
 }
