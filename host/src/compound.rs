@@ -7,8 +7,8 @@
 //! Voxels no pixel reached are then filled from their neighbourhood. Pure: frames, their
 //! `ImageToReference` matrices and the settings in; a volume out.
 //!
-//! The pixel loops are [`crate::splat`]'s, shared with the live volume. Each thread owns a slab of the output at a time and takes, in frame order, the
-//! pixels that fall in it, so every voxel sees its pixels in the same order whatever the thread
+//! The pixel loops are [`crate::splat`]'s, shared with the live volume. Each thread owns a slab
+//! of the output at a time and takes, in frame order, the pixels that fall in it, so every voxel sees its pixels in the same order whatever the thread
 //! count: any number of threads gives the same volume (PLUS's threads race on shared voxels; ours
 //! never share one). Sums are held only for the slabs being pasted; the volume keeps a byte and a
 //! bit a voxel.

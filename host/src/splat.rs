@@ -6,10 +6,10 @@
 //! frames on the same lattice.
 //!
 //! A pixel's position is its row's start plus its column times the row's step (no matrix product
-//! per pixel, but for PLUS's `Optimization="NONE"`, which takes one). A nearest-neighbour voxel keeps PLUS's integer running mean (or the maximum or the
-//! latest value) and a pixel count; a trilinear voxel keeps a weighted sum and a weight in f32,
-//! or, where PLUS's own arithmetic is asked for ([`paste_linear_plus`]), PLUS's 8-bit running
-//! mean and 16-bit accumulation.
+//! per pixel, but for PLUS's `Optimization="NONE"`, which takes one). A nearest-neighbour voxel
+//! keeps PLUS's integer running mean (or the maximum or the latest value) and a pixel count; a
+//! trilinear voxel keeps a weighted sum and a weight in f32, or, where PLUS's own arithmetic is
+//! asked for ([`paste_linear_plus`]), PLUS's 8-bit running mean and 16-bit accumulation.
 
 use nalgebra::Matrix4;
 
