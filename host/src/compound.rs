@@ -8,10 +8,10 @@
 //! `ImageToReference` matrices and the settings in; a volume out.
 //!
 //! The pixel loops are [`crate::splat`]'s, shared with the live volume. Each thread owns a slab
-//! of the output at a time and takes, in frame order, the pixels that fall in it, so every voxel sees its pixels in the same order whatever the thread
-//! count: any number of threads gives the same volume (PLUS's threads race on shared voxels; ours
-//! never share one). Sums are held only for the slabs being pasted; the volume keeps a byte and a
-//! bit a voxel.
+//! of the output at a time and takes, in frame order, the pixels that fall in it, so every voxel
+//! sees its pixels in the same order whatever the thread count: any number of threads gives the
+//! same volume (PLUS's threads race on shared voxels; ours never share one). Sums are held only
+//! for the slabs being pasted; the volume keeps a byte and a bit a voxel.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
