@@ -153,7 +153,7 @@ fn compound_into(
     let pasted: Vec<Frame> = kept.iter().map(|&i| pasted[i]).collect();
     let floats: Option<Vec<FloatFrame>> = floats.map(|f| kept.iter().map(|&i| f[i]).collect());
     let positions = r.positions;
-    check_memory(&grid, r, positions, threads)?;
+    check_memory(&grid, r, positions, floats.is_some(), threads)?;
     let options = PasteOptions {
         fans: fans.as_deref(),
         mask: mask.as_deref(),
@@ -215,9 +215,15 @@ fn read_importance_mask(path: &std::path::Path, width: usize, height: usize) -> 
 }
 
 /// Refuses a grid the machine cannot hold: the 8-bit volume, its 1-bit mask and the threads'
-/// accumulation buffers.
-fn check_memory(grid: &Grid, r: &ReconstructionConfig, positions: Positions, threads: usize) -> Result<(), String> {
-    let need = (grid.voxels() + grid.voxels().div_ceil(8) + working_bytes(grid, r.interpolation, r.compounding, positions, threads)) as u64;
+/// accumulation buffers (for float frames: the float volume and one float voxel and weight for
+/// every voxel of the grid, pasted at once).
+fn check_memory(grid: &Grid, r: &ReconstructionConfig, positions: Positions, float: bool, threads: usize) -> Result<(), String> {
+    let working = if float {
+        grid.voxels().saturating_mul(4 + std::mem::size_of::<(f32, u16)>())
+    } else {
+        grid.voxels() + working_bytes(grid, r.interpolation, r.compounding, positions, threads)
+    };
+    let need = working.saturating_add(grid.voxels().div_ceil(8)) as u64;
     let available = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|m| m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))

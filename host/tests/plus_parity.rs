@@ -491,6 +491,16 @@ fn a_float_sequence_gives_a_float_volume_as_plus_makes_one() {
     let floats = sonotrack_host::metaimage::MetaImage::read(&out).unwrap().float_pixels().unwrap();
     assert!(floats.iter().any(|v| v.fract() != 0.0));
     assert!(compare(&out, &testdata("igsio/VolumeReconstructorTestLNMEANvolumeRef.mha"), 2.0, 0.85).is_ok());
+    // A float grid larger than the memory is refused before any work, saying how much.
+    let huge = temp("float_huge.xml");
+    let maxi = std::fs::read_to_string(data("PlusDeviceSet_VolumeReconstructionOnly_SpinePhantom_LN_MAXI.xml")).unwrap();
+    std::fs::write(&huge, maxi.replace("OutputSpacing=\"0.5 0.5 0.5\"", "OutputSpacing=\"0.002 0.002 0.002\"")).unwrap();
+    let o = reconstruct(&huge, &sequence, &temp("never_float.mha"), 1);
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("GiB are available"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // NRRD is 8-bit here: a float volume asked as .nrrd is named.
     let o = reconstruct(&lnmean, &sequence, &temp("float.nrrd"), 1);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("float volume is written as .mha"));
