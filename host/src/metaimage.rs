@@ -517,6 +517,10 @@ mod tests {
         MetaImage::write_float_volume(&f, [2, 3, 4], [0.5; 3], [0.0; 3], ReferenceSpace::Lps, &floats).unwrap();
         assert_eq!(MetaImage::read(&f).unwrap().float_pixels().unwrap(), floats);
         let text = std::fs::read(&f).unwrap();
+        // A float volume cut short counts 4 bytes a voxel, and is named.
+        std::fs::write(&f, &text[..text.len() - 3]).unwrap();
+        let e = MetaImage::read(&f).unwrap_err().to_string();
+        assert!(e.contains("f.mha") && e.contains("truncated") && e.contains("96"), "{e}");
         let swapped = String::from_utf8_lossy(&text).replace("BinaryDataByteOrderMSB = False", "BinaryDataByteOrderMSB = True");
         std::fs::write(&f, swapped.as_bytes()).unwrap();
         assert!(MetaImage::read(&f).unwrap_err().to_string().contains("BinaryDataByteOrderMSB"));

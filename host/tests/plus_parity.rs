@@ -417,6 +417,26 @@ fn hole_filling_kernels_and_the_importance_mask_are_taken_from_the_device_set() 
     let o = reconstruct(&config, &data("SpinePhantomFreehand.igs.mha"), &temp("never.mha"), 1);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("small.png") && err.contains("10x10"), "{err}");
+    // Garbage, a cut PNG and an RGB one are named too.
+    let whole = std::fs::read(&full).unwrap();
+    let mut rgb_png = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut rgb_png, 820, 616);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.write_header().unwrap().write_image_data(&vec![0u8; 820 * 616 * 3]).unwrap();
+    }
+    for (name, bytes, expected) in [
+        ("garbage.png", b"not a png at all".to_vec(), "not a PNG"),
+        ("cut.png", whole[..whole.len() / 2].to_vec(), "cut.png"),
+        ("rgb.png", rgb_png, "expected 8-bit grey"),
+    ] {
+        let path = temp(name);
+        std::fs::write(&path, bytes).unwrap();
+        std::fs::write(&config, with_mask(&path)).unwrap();
+        let o = reconstruct(&config, &data("SpinePhantomFreehand.igs.mha"), &temp("never.mha"), 1);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(name) && err.contains(expected), "{name}: {err}");
+    }
 }
 
 #[test]
