@@ -10,7 +10,11 @@
 //! - [`handeye`]: camera to probe (AX = ZB, refined jointly for both cameras on reprojection
 //!   error) and camera to camera;
 //! - [`image_plane`]: the ultrasound image plane on the probe and its pixel spacing from a bead scan;
+//! - [`nwire`]: image to probe with an N-wire phantom as PLUS's fCal does it (phantom
+//!   definitions, the wires' crossings segmented in B-mode, the transform solved from them);
 //! - [`temporal`]: each stream's latency by correlating motion signals;
+//! - [`plus_temporal`]: the tracker's lag from PLUS buffers of a flat reflector moved along the beam;
+//! - [`plus_device_set`]: calibrations read from and written as PLUS device sets;
 //! - [`output`]: calibration.toml blocks and ROS camera_info YAML;
 //! - [`solve`]: the small Levenberg-Marquardt the refinements share;
 //! - [`plots`]: pictures of the results;
@@ -22,8 +26,11 @@ pub mod handeye;
 pub mod image_plane;
 pub mod input;
 pub mod intrinsics;
+pub mod nwire;
 pub mod output;
 pub mod plots;
+pub mod plus_device_set;
+pub mod plus_temporal;
 pub mod solve;
 pub mod temporal;
 pub mod views;

@@ -33,6 +33,8 @@ use sonotrack_vision::detect::quad::QuadDetector;
 use sonotrack_vision::detect::TagDetector;
 use sonotrack_vision::track::CameraFrame;
 
+mod plus_commands;
+
 #[derive(Parser)]
 #[command(
     name = "sonotrack-calib",
@@ -40,8 +42,9 @@ use sonotrack_vision::track::CameraFrame;
     about = "sonotrack calibration toolkit: intrinsics, camera and image-plane extrinsics, latencies",
     long_about = "Calibrates a probe holder from recordings made with its AprilTag board and writes the calibration.toml \
 the edge reads. Calibrate in this order: `intrinsics` and `hand-eye` from a board sweep (the probe held still in 20 or \
-more poses over the board, the optical tracker recording), `image-to-probe` from a bead scan, `temporal` from a scan \
-with lively motion. Each command starts from --calibration (or the calibration the session carries) and writes it \
+more poses over the board, the optical tracker recording), `image-to-probe` from a bead scan (or, with --nwire, an \
+N-wire phantom scan as PLUS's fCal takes it), `temporal` from a scan with lively motion (or PLUS buffers of a water-tank \
+bottom). `export-plus` and `import-plus` carry calibrations to and from PLUS device sets. Each command starts from --calibration (or the calibration the session carries) and writes it \
 back with its part replaced."
 )]
 struct Cli {
@@ -135,20 +138,144 @@ enum Command {
     },
     /// The ultrasound image plane on the probe (T_probe_image) and its pixel spacing, from a
     /// scan of a bead in water held still in many poses, with the optical tracker.
+    ///
+    /// With --nwire, instead: from frames of an N-wire phantom (PLUS's fCal method), the
+    /// session's (--session, the probe poses from its optical tracker, the phantom's registration
+    /// from its phantom_registration.xml or --phantom-registration) or PLUS sequences'
+    /// (--plus-sequence, poses from their ProbeToTracker and ReferenceToTracker, the phantom's
+    /// PhantomToReference from --phantom-registration or the phantom's own device set).
     ImageToProbe {
         #[command(flatten)]
         common: Common,
         /// The bead's peak brightness must reach this (0-255).
         #[arg(long = "min-peak", default_value_t = 120)]
         min_peak: u8,
+        /// Calibrate with this N-wire phantom: a built-in one (fcal2, fcal3, sonotrack-n3) or a
+        /// PLUS device set with a PhantomDefinition and Segmentation.
+        #[arg(long)]
+        nwire: Option<String>,
+        /// PLUS tracked sequences of the phantom (instead of --session).
+        #[arg(long = "plus-sequence", requires = "nwire")]
+        plus_sequence: Vec<PathBuf>,
+        /// A PLUS device set holding the phantom's registration: Phantom to Tracker for a session
+        /// (default: the session's phantom_registration.xml), Phantom to Reference (or Tracker)
+        /// for PLUS sequences (default: the --nwire device set's own).
+        #[arg(long = "phantom-registration", requires = "nwire")]
+        phantom_registration: Option<PathBuf>,
+        /// With --plus-sequence and --calibration: which image the sequences' frames are (the
+        /// edge's output frames, or the grabber's, whole or cut to the crop).
+        #[arg(long, value_enum, default_value = "output", requires = "nwire")]
+        image: PlusImageChoice,
+    },
+    /// Writes a calibration as a PLUS device set: CoordinateDefinitions with ImageToProbe (PLUS's
+    /// pixels to probe mm) and LeftCameraToProbe / RightCameraToProbe, and a VolumeReconstruction
+    /// element, so PLUS, 3D Slicer and `sonotrack-host reconstruct --plus-config` take it.
+    ExportPlus {
+        /// The calibration (calibration.toml, or a session with one attached).
+        #[arg(long)]
+        calibration: PathBuf,
+        /// The device set to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Which image PLUS's Image frame is: the edge's output frames, or the grabber's frame
+        /// (whole, or cut to the crop by PLUS's clip rectangle).
+        #[arg(long, value_enum, default_value = "output")]
+        image: PlusImageChoice,
+    },
+    /// Takes a probe's ImageToProbe (and the cameras' CameraToProbe, when the device set has
+    /// them) from a PLUS device set into a calibration; says how far PLUS's matrix is from a
+    /// rigid plane with its pixel spacing.
+    ImportPlus {
+        /// The PLUS device set.
+        #[arg(long = "plus-config")]
+        plus_config: PathBuf,
+        /// The calibration to update (calibration.toml, or a session with one attached).
+        #[arg(long)]
+        calibration: PathBuf,
+        /// Write the updated calibration.toml here.
+        #[arg(long)]
+        write: Option<PathBuf>,
+        /// Which image the device set's Image frame is: the edge's output frames, or the
+        /// grabber's frame (whole, or cut to the crop by PLUS's clip rectangle).
+        #[arg(long, value_enum, default_value = "output")]
+        image: PlusImageChoice,
+    },
+    /// Finds an N-wire phantom's wire crossings in every B-mode frame of a PLUS sequence
+    /// (.igs.mha, .mhd, .seq.nrrd) or a session (.mcap), as PLUS's fCal does; prints how many
+    /// frames show the pattern and writes, to --out-dir, nwire_segmentation.json (each frame's
+    /// points in the phantom's wire order, pixels, or why it has none) and nwire_frame.png.
+    NwireSegment {
+        /// The recording.
+        sequence: PathBuf,
+        /// A built-in phantom (fcal2, fcal3, sonotrack-n3) or a PLUS device set with a
+        /// PhantomDefinition and Segmentation.
+        #[arg(long, default_value = "fcal3")]
+        phantom: String,
+        #[arg(long = "out-dir")]
+        out_dir: Option<PathBuf>,
+        /// The frame drawn in nwire_frame.png (default: the first with the pattern).
+        #[arg(long = "picture-frame")]
+        picture_frame: Option<usize>,
     },
     /// Latency of the right camera, the frame grabber and the tracker relative to the left
     /// camera, by correlating motion signals (+-0.5 s, then 1 ms); writes the latency offsets:
     /// the ones the session was stamped with, corrected by what was found.
+    ///
+    /// With --plus-video and --plus-tracker, instead: PLUS's temporal calibration from PLUS
+    /// buffers (a flat reflector such as a water-tank bottom moved along the beam): the line of
+    /// the reflector in each video frame against the tracker's motion along its principal
+    /// direction; prints PLUS's TrackerLagSec (positive: the tracker's stamps are late) and
+    /// writes temporal.json and the aligned signals (temporal_signals.png) to --out-dir.
     Temporal {
         #[command(flatten)]
         common: Common,
+        #[command(flatten)]
+        plus: PlusTemporalArgs,
     },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PlusImageChoice {
+    Output,
+    Grabber,
+    GrabberClipped,
+}
+
+impl PlusImageChoice {
+    fn image(self) -> sonotrack_calibration::plus_device_set::PlusImage {
+        use sonotrack_calibration::plus_device_set::PlusImage;
+        match self {
+            PlusImageChoice::Output => PlusImage::Output,
+            PlusImageChoice::Grabber => PlusImage::Grabber,
+            PlusImageChoice::GrabberClipped => PlusImage::GrabberClipped,
+        }
+    }
+}
+
+#[derive(Args)]
+struct PlusTemporalArgs {
+    /// A PLUS video buffer (.igs.mha, .seq.nrrd): the fixed signal.
+    #[arg(long = "plus-video", requires = "plus_tracker", conflicts_with_all = ["session", "calibration", "write", "true_corners"])]
+    plus_video: Option<PathBuf>,
+    /// A PLUS tracker buffer: the moving signal.
+    #[arg(long = "plus-tracker", requires = "plus_video")]
+    plus_tracker: Option<PathBuf>,
+    /// The tracker transform that moves, as PLUS names it (made from the buffer's OK transforms,
+    /// e.g. ProbeToTracker and ReferenceToTracker).
+    #[arg(long = "plus-transform", requires = "plus_video", default_value = "ProbeToReference")]
+    plus_transform: String,
+    /// Step of the fine lag search, s (PLUS's --sampling-resolution-sec).
+    #[arg(long = "sampling-resolution-s", requires = "plus_video", default_value_t = 0.001)]
+    sampling_resolution_s: f64,
+    /// Largest lag searched either way, s (PLUS's --max-time-offset-sec).
+    #[arg(long = "max-lag-s", requires = "plus_video", default_value_t = 0.5)]
+    max_lag_s: f64,
+    /// The region the reflector's line is searched in: origin x y (px of the MF frame).
+    #[arg(long = "clip-rect-origin", num_args = 2, value_names = ["X", "Y"], requires_all = ["clip_rect_size", "plus_video"])]
+    clip_rect_origin: Option<Vec<i64>>,
+    /// The region's size: width height (px).
+    #[arg(long = "clip-rect-size", num_args = 2, value_names = ["W", "H"], requires_all = ["clip_rect_origin", "plus_video"])]
+    clip_rect_size: Option<Vec<i64>>,
 }
 
 fn bar(what: &str) -> ProgressBar {
@@ -618,8 +745,19 @@ fn main() -> ExitCode {
             intrinsics_cmd(common, *camera, images.as_deref(), *model, *max_views)
         }
         Command::HandEye { common } => hand_eye_cmd(common),
-        Command::ImageToProbe { common, min_peak } => image_to_probe_cmd(common, *min_peak),
-        Command::Temporal { common } => temporal_cmd(common),
+        Command::ImageToProbe { common, nwire: Some(phantom), plus_sequence, phantom_registration, image, .. } => {
+            plus_commands::nwire_image_to_probe_cmd(common, phantom, plus_sequence, phantom_registration.as_deref(), *image)
+        }
+        Command::ImageToProbe { common, min_peak, .. } => image_to_probe_cmd(common, *min_peak),
+        Command::ExportPlus { calibration, out, image } => plus_commands::export_plus_cmd(calibration, out, *image),
+        Command::ImportPlus { plus_config, calibration, write, image } => {
+            plus_commands::import_plus_cmd(plus_config, calibration, write.as_deref(), *image)
+        }
+        Command::NwireSegment { sequence, phantom, out_dir, picture_frame } => {
+            plus_commands::nwire_segment_cmd(sequence, phantom, out_dir.as_deref(), *picture_frame)
+        }
+        Command::Temporal { common, plus } if plus.plus_video.is_some() => plus_commands::plus_temporal_cmd(common, plus),
+        Command::Temporal { common, .. } => temporal_cmd(common),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,5 +1,7 @@
 //! Pictures of calibration results: the latency search's correlation curves, the distribution
-//! of hand-eye corner residuals, and where the intrinsics' views put the board in the image.
+//! of hand-eye corner residuals, where the intrinsics' views put the board in the image, the
+//! two aligned signals of a PLUS temporal calibration, and a B-mode frame with the N-wire
+//! crossings found in it.
 
 use std::path::Path;
 
@@ -93,6 +95,71 @@ pub fn coverage_grid(path: &Path, camera: &str, c: &Coverage) -> Result<(), Stri
         let colour = if n < 2 { RGBColor(255, 160, 160) } else { RGBColor(shade, shade, 255) };
         cell.fill(&colour).map_err(err)?;
         cell.draw_text(&format!("{n}"), &("sans-serif", 24).into_text_style(cell), (70, 50)).map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// Signals against time on one chart (each a list of (s, value)), as PLUS plots a temporal
+/// calibration: the video's line and the tracker's motion, both normalised, after alignment.
+pub fn aligned_signals(path: &Path, title: &str, series: &[(&str, Vec<(f64, f64)>)]) -> Result<(), String> {
+    let root = BitMapBackend::new(path, (1000, 450)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let points = || series.iter().flat_map(|s| s.1.iter().copied()).filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (t0, t1) = points().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (v0, v1) = points().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    if t0 >= t1 || v0 > v1 {
+        return Err(format!("{}: nothing to plot", path.display()));
+    }
+    let pad = ((v1 - v0) * 0.05).max(1e-6);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(t0..t1, (v0 - pad)..(v1 + pad))
+        .map_err(err)?;
+    chart.configure_mesh().x_desc("time (s)").y_desc("normalised position").draw().map_err(err)?;
+    for (k, (name, values)) in series.iter().enumerate() {
+        let colour = COLOURS[k % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(values.iter().copied(), colour))
+            .map_err(err)?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+    }
+    chart.configure_series_labels().border_style(BLACK).background_style(WHITE).draw().map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// A grey frame with points marked: every candidate dot as a small grey cross, and each
+/// N-wire's three crossings circled in its own colour, joined.
+pub fn frame_with_points(
+    path: &Path,
+    pixels: &[u8],
+    width: usize,
+    height: usize,
+    wires: &[[[f64; 2]; 3]],
+    candidates: &[[f64; 2]],
+) -> Result<(), String> {
+    if pixels.len() != width * height {
+        return Err(format!("{}: {} pixels for a {width} x {height} frame", path.display(), pixels.len()));
+    }
+    let root = BitMapBackend::new(path, (width as u32, height as u32)).into_drawing_area();
+    for (i, &v) in pixels.iter().enumerate() {
+        root.draw_pixel(((i % width) as i32, (i / width) as i32), &RGBColor(v, v, v)).map_err(err)?;
+    }
+    let at = |p: &[f64; 2]| (p[0].round() as i32, p[1].round() as i32);
+    for c in candidates {
+        let (x, y) = at(c);
+        root.draw(&PathElement::new(vec![(x - 3, y), (x + 3, y)], RGBColor(160, 160, 160))).map_err(err)?;
+        root.draw(&PathElement::new(vec![(x, y - 3), (x, y + 3)], RGBColor(160, 160, 160))).map_err(err)?;
+    }
+    for (k, nwire) in wires.iter().enumerate() {
+        let colour = COLOURS[k % COLOURS.len()];
+        root.draw(&PathElement::new(nwire.iter().map(at).collect::<Vec<_>>(), colour)).map_err(err)?;
+        for p in nwire {
+            root.draw(&Circle::new(at(p), 5, colour.stroke_width(2))).map_err(err)?;
+        }
     }
     root.present().map_err(err)
 }

@@ -42,6 +42,18 @@ pub static ALL: &[Target] = &[
         seeds: plus_config_seeds,
         run: plus_config,
     },
+    Target {
+        name: "plus-calibration",
+        what: "a PLUS device set's calibration: its ImageToProbe and cameras taken into calibration.toml",
+        seeds: plus_calibration_seeds,
+        run: plus_calibration,
+    },
+    Target {
+        name: "nwire-phantom",
+        what: "an N-wire phantom's device set (PhantomDefinition, Segmentation), then a frame segmented with it",
+        seeds: nwire_phantom_seeds,
+        run: nwire_phantom,
+    },
     Target { name: "calibration", what: "calibration.toml", seeds: calibration_seeds, run: calibration },
     Target { name: "edge-toml", what: "the edge's edge.toml", seeds: edge_toml_seeds, run: edge_toml },
     Target { name: "bench-set", what: "a benchmark set (hil_tests/bench/*.toml)", seeds: bench_set_seeds, run: bench_set },
@@ -286,7 +298,11 @@ fn plus_sequence_seeds(root: &Path) -> Vec<Vec<u8>> {
     let plain = mha(&format!("{}\n", lines.join("\n").replace("CompressedData = True", "CompressedData = False")), &pixels);
     let mut flipped = String::from_utf8_lossy(&plain[..plain.len() - pixels.len()]).into_owned();
     flipped = flipped.replace("ElementDataFile", "UltrasoundImageOrientation = UN\nElementDataFile");
-    vec![plain, [flipped.into_bytes(), pixels].concat()]
+    // A tracker buffer: frames without images (DimSize 0 0 N), their fields only.
+    let tracker = String::from_utf8_lossy(&plain[..plain.len() - pixels.len()])
+        .replace("DimSize = 16 12 2", "DimSize = 0 0 2")
+        .into_bytes();
+    vec![plain, [flipped.into_bytes(), pixels].concat(), [tracker, vec![0, 0]].concat()]
 }
 
 /// A PLUS sequence read from `name` (its extension chooses the container): every frame whole,
@@ -335,6 +351,64 @@ fn plus_config(input: &[u8], scratch: &Scratch) {
     let p = scratch.file("device_set.xml", input);
     if let Err(e) = sonotrack_host::plus::PlusConfig::read(&p) {
         assert_names(&e, &p);
+    }
+}
+
+fn plus_calibration_seeds(root: &Path) -> Vec<Vec<u8>> {
+    let exported = sonotrack_calibration::plus_device_set::export_device_set(
+        &true_calibration(),
+        &sonotrack_calibration::plus_device_set::DeviceSetOptions::new("2026.12.20 00:00:00"),
+    )
+    .expect("the true calibration as a device set");
+    vec![read(root, "testdata/plus/BoneUltrasound_L14_config.xml"), exported.into_bytes()]
+}
+
+/// Imports a device set's calibration as `import-plus` does: the cameras when both are there,
+/// else the ImageToProbe alone.
+fn plus_calibration(input: &[u8], scratch: &Scratch) {
+    use sonotrack_calibration::plus_device_set::{apply_device_set, apply_image_to_probe, CoordinateDefinitions, PlusImage};
+    let p = scratch.file("device_set.xml", input);
+    let defs = match CoordinateDefinitions::read(&p) {
+        Ok(d) => d,
+        Err(e) => return assert_names(&e, &p),
+    };
+    let mut cal = true_calibration();
+    for image in [PlusImage::Output, PlusImage::Grabber, PlusImage::GrabberClipped] {
+        let both = ["left", "right"].iter().all(|c| defs.camera_to_probe(c).is_ok());
+        let applied = if both {
+            apply_device_set(&mut cal, &defs, image)
+        } else {
+            defs.image_to_probe("Image", "Probe").and_then(|plus| apply_image_to_probe(&mut cal, &plus, image))
+        };
+        match applied {
+            Ok(_) => cal.validate("device_set.xml").expect("an applied calibration is a valid one"),
+            Err(e) => assert_names(&e, &p),
+        }
+    }
+}
+
+fn nwire_phantom_seeds(root: &Path) -> Vec<Vec<u8>> {
+    vec![
+        read(root, "calibration/phantoms/sonotrack-n3.xml"),
+        read(root, "testdata/plus/PlusDeviceSet_iCal_CalibrationOnly_VLCUS_FrameGrabber.xml"),
+    ]
+}
+
+/// A phantom read as `--phantom FILE` reads it, then a small frame with three rows of dots
+/// segmented with its settings.
+fn nwire_phantom(input: &[u8], scratch: &Scratch) {
+    use sonotrack_calibration::nwire::{phantom::PhantomSetup, segment::Segmenter};
+    let p = scratch.file("phantom.xml", input);
+    let setup = match PhantomSetup::read(&p) {
+        Ok(s) => s,
+        Err(e) => return assert_names(&e, &p),
+    };
+    let (w, h) = (96, 80);
+    let frame: Vec<u8> =
+        (0..w * h).map(|i| if (i % w) % 24 < 3 && (i / w) % 20 < 3 && i / w > 8 { 230 } else { ((i * 37) % 11) as u8 }).collect();
+    let found = Segmenter::new(&setup).segment(&frame, w, h);
+    if let Ok(pattern) = found.pattern {
+        assert_eq!(pattern.wires.len(), setup.phantom.patterns.len());
     }
 }
 

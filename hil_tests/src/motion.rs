@@ -28,6 +28,11 @@ pub enum Pattern {
     #[value(name = "target-scan")]
     #[serde(rename = "target-scan")]
     TargetScan,
+    /// Calibration: an N-wire phantom in water imaged across its wires from many poses, held
+    /// still in each (image to probe as PLUS's fCal does it).
+    #[value(name = "nwire-scan")]
+    #[serde(rename = "nwire-scan")]
+    NwireScan,
 }
 
 impl Pattern {
@@ -41,12 +46,13 @@ impl Pattern {
             Pattern::Backforth => "backforth",
             Pattern::BoardSweep => "board-sweep",
             Pattern::TargetScan => "target-scan",
+            Pattern::NwireScan => "nwire-scan",
         }
     }
 
     /// The calibration sweeps, whose motion is a list of still poses.
     pub fn is_calibration(self) -> bool {
-        matches!(self, Pattern::BoardSweep | Pattern::TargetScan)
+        matches!(self, Pattern::BoardSweep | Pattern::TargetScan | Pattern::NwireScan)
     }
 }
 
@@ -196,7 +202,7 @@ impl Trajectory {
     fn path_point(&self, s: f64) -> [f64; 2] {
         let a = self.lateral_amp;
         let dy = match self.pattern {
-            Pattern::Linear | Pattern::Backforth | Pattern::BoardSweep | Pattern::TargetScan => 0.0,
+            Pattern::Linear | Pattern::Backforth | Pattern::BoardSweep | Pattern::TargetScan | Pattern::NwireScan => 0.0,
             Pattern::C => a * (1.0 - (2.0 * s - 1.0).powi(2)),
             Pattern::S => a * (TAU * s).sin(),
             Pattern::Zigzag => a * 2.0 / PI * (0.985 * (TAU * 3.0 * s).sin()).asin(),

@@ -58,6 +58,8 @@ pub struct World {
     pub attached: Calibration,
     /// The target scan's bead (board frame, mm).
     pub target: Option<[f64; 3]>,
+    /// The N-wire scan's phantom (`T_board_phantom`).
+    pub nwire_phantom: Option<Isometry3<f64>>,
     pub phantom: Phantom,
     pub trajectory: Trajectory,
     pub tags: TagBitmaps,
@@ -113,6 +115,7 @@ impl World {
         (l.cam_left, l.cam_right, l.us, l.tracker) = (l.cam_left - late[0], l.cam_right - late[1], l.us - late[2], l.tracker - late[3]);
         let phantom = Phantom::new(config.seed);
         let target = (config.pattern == Pattern::TargetScan).then(|| sweeps::target_position(&phantom));
+        let nwire_phantom = (config.pattern == Pattern::NwireScan).then(|| sweeps::nwire_phantom_pose(&phantom));
         let trajectory = match config.pattern {
             Pattern::BoardSweep => Trajectory::keyframed(
                 config.pattern,
@@ -125,6 +128,12 @@ impl World {
                 config.seed,
                 &phantom,
                 sweeps::target_scan(config.seed, config.duration_s, &calibration, target.expect("set for target scans")),
+            ),
+            Pattern::NwireScan => Trajectory::keyframed(
+                config.pattern,
+                config.seed,
+                &phantom,
+                sweeps::nwire_scan(config.seed, config.duration_s, &calibration, nwire_phantom.as_ref().expect("set for N-wire scans")),
             ),
             _ => Trajectory::new(config.pattern, config.seed, &phantom),
         };
@@ -191,6 +200,7 @@ impl World {
             calibration,
             attached,
             target,
+            nwire_phantom,
             phantom,
             trajectory,
             tags,
@@ -280,6 +290,7 @@ impl World {
     pub fn us_content(&self) -> Content {
         match self.config.pattern {
             Pattern::BoardSweep | Pattern::TargetScan => Content::Water { bead: self.target },
+            Pattern::NwireScan => Content::Wires { t_board_phantom: self.nwire_phantom.expect("set for N-wire scans") },
             _ => Content::Anatomy,
         }
     }
@@ -534,6 +545,10 @@ pub fn simulate(config: &SimConfig, out: &Path, progress: Option<&ProgressBar>) 
     };
     let gt_text = toml::to_string(&gt).map_err(|e| SimError::Config(e.to_string()))?;
     wr.attach("ground_truth.toml", "application/toml", gt_text.as_bytes(), SESSION_T0_NS)?;
+    if let Some(t_board_phantom) = world.nwire_phantom {
+        let registration = sweeps::phantom_registration(&world.t_tracker_board, &t_board_phantom, config);
+        wr.attach(sweeps::PHANTOM_REGISTRATION_ATTACHMENT, "application/xml", registration.as_bytes(), SESSION_T0_NS)?;
+    }
     let a = &world.attached;
     let tf = TfMessage {
         transforms: [

@@ -5,7 +5,10 @@
 //! over the board in many heights, positions and tilts, so both cameras see the board from many
 //! angles while the optical tracker follows. The target scan images a bead in a water bath from
 //! many directions, the bead held in the image plane at a different image position each time.
-//! Both also define the imperfect holder: [`perturbed_holder`] is a holder built to tolerance,
+//! The N-wire scan images sonotrack's N-wire phantom (`calibration/phantoms/sonotrack-n3.xml`) in
+//! a water bath across its wires, each view at another place along them and turned a little
+//! about both axes, as a user calibrates with PLUS's fCal.
+//! They also define the imperfect holder: [`perturbed_holder`] is a holder built to tolerance,
 //! whose true calibration the toolkit must find from the design values.
 
 use std::f64::consts::TAU;
@@ -97,6 +100,86 @@ pub fn target_scan(seed: u64, duration_s: f64, cal: &Calibration, target: [f64; 
         })
         .collect();
     Keyframes { poses, hold_s: HOLD_S, move_s: MOVE_S }
+}
+
+/// The wires of sonotrack's N-wire phantom, front and back end points in the phantom's frame (mm):
+/// the definition in `calibration/phantoms/sonotrack-n3.xml`, which the calibration crate's tests
+/// hold this copy to.
+pub const NWIRE_PHANTOM_WIRES: [[[f64; 3]; 2]; 9] = [
+    [[0.0, 0.0, 10.0], [0.0, 30.0, 10.0]],
+    [[4.0, 0.0, 10.0], [20.0, 30.0, 10.0]],
+    [[24.0, 0.0, 10.0], [24.0, 30.0, 10.0]],
+    [[0.0, 0.0, 20.0], [0.0, 30.0, 20.0]],
+    [[20.0, 0.0, 20.0], [4.0, 30.0, 20.0]],
+    [[24.0, 0.0, 20.0], [24.0, 30.0, 20.0]],
+    [[0.0, 0.0, 30.0], [0.0, 30.0, 30.0]],
+    [[4.0, 0.0, 30.0], [20.0, 30.0, 30.0]],
+    [[24.0, 0.0, 30.0], [24.0, 30.0, 30.0]],
+];
+
+/// Where the N-wire phantom stands (`T_board_phantom`): in the water bath beside the arm, its
+/// axes the board's, its top 45 mm above the board (its z runs down into the bath, as the
+/// board's does).
+pub fn nwire_phantom_pose(phantom: &Phantom) -> Isometry3<f64> {
+    Isometry3::translation(phantom.arm_centre[0] - 12.0, phantom.arm_centre[1] + 115.0, -45.0)
+}
+
+/// The N-wire scan: `T_board_probe` of every view. The image plane crosses the wires 4-26 mm
+/// along them, turned up to 12 degrees about the vertical and tilted up to 12 degrees, the
+/// phantom's middle 15-23 mm across the image and its top 3-7 mm below the probe face, so all
+/// nine crossings are in the image.
+pub fn nwire_scan(seed: u64, duration_s: f64, cal: &Calibration, t_board_phantom: &Isometry3<f64>) -> Keyframes {
+    let mut r = Rng::new(seed, 0x4e57_4952);
+    let t_probe_image = cal.ultrasound.t_probe_image.to_pose();
+    let limit = 12f64.to_radians();
+    // Image rows down into the bath (phantom z) and image x across the wires against phantom x:
+    // PLUS numbers each N-wire's wires from the image's right, so wire 1 (x = 0) is imaged
+    // there, the probe's marked side toward the phantom's far (x = 24 mm) wires.
+    let across = UnitQuaternion::from_basis_unchecked(&[-Vector3::x(), Vector3::z(), Vector3::y()]);
+    let poses = (0..views_in(duration_s))
+        .map(|_| {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), r.range(-limit, limit))
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), r.range(-limit, limit))
+                * across;
+            let anchor_image = Vector3::new(r.range(15.0, 23.0), r.range(3.0, 7.0), 0.0);
+            let anchor_phantom = Vector3::new(12.0, r.range(4.0, 26.0), 0.0);
+            let t_phantom_image = Isometry3::from_parts(Translation3::from(anchor_phantom - q * anchor_image), q);
+            t_board_phantom * t_phantom_image * t_probe_image.inverse()
+        })
+        .collect();
+    Keyframes { poses, hold_s: HOLD_S, move_s: MOVE_S }
+}
+
+/// The session attachment holding the N-wire phantom's registration to the optical tracker.
+pub const PHANTOM_REGISTRATION_ATTACHMENT: &str = "phantom_registration.xml";
+
+/// The N-wire phantom's registration to the optical tracker, as a PLUS device set
+/// (`CoordinateDefinitions` with `Phantom` to `Tracker`), the way a user gets it by touching the
+/// phantom's landmarks with a tracked stylus. In the realistic profile it is off the truth by
+/// what such a registration leaves: 0.15 mm per axis and 0.1 degree per axis (1 sigma), about
+/// PLUS's own landmark registration of its fCal phantom (0.40 mm fiducial error over 8 landmarks,
+/// the `Error` of its `PhantomToReference` in PLUS's fCal device sets).
+pub fn phantom_registration(
+    t_tracker_board: &Isometry3<f64>,
+    t_board_phantom: &Isometry3<f64>,
+    config: &crate::schedule::SimConfig,
+) -> String {
+    let mut truth = t_tracker_board * t_board_phantom;
+    let realistic = config.realism.profile == crate::realism::Profile::Realistic;
+    let mut error_mm = 0.0;
+    if realistic {
+        let mut r = Rng::new(config.seed, 0x5048_5245);
+        let dt = Vector3::new(r.normal(), r.normal(), r.normal()) * 0.15;
+        let dr = Vector3::new(r.normal(), r.normal(), r.normal()) * 0.1f64.to_radians();
+        truth *= Isometry3::from_parts(Translation3::from(dt), UnitQuaternion::from_scaled_axis(dr));
+        error_mm = 0.40;
+    }
+    let m = truth.to_homogeneous();
+    let numbers: Vec<String> = (0..4).flat_map(|i| (0..4).map(move |j| (i, j))).map(|(i, j)| format!("{}", m[(i, j)])).collect();
+    format!(
+        "<PlusConfiguration version=\"2.1\">\n  <CoordinateDefinitions>\n    <Transform From=\"Phantom\" To=\"Tracker\" Matrix=\"{}\" Error=\"{error_mm}\" />\n  </CoordinateDefinitions>\n</PlusConfiguration>\n",
+        numbers.join(" ")
+    )
 }
 
 /// A holder built to tolerance: intrinsics, camera mounts, the image plane and its pixel spacing

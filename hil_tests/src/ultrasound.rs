@@ -83,11 +83,41 @@ pub enum Content {
     /// A water bath (no echoes but the electronic noise), with a small bead in it when
     /// `bead` is set (board frame, mm): the target of an image-to-probe calibration.
     Water { bead: Option<[f64; 3]> },
+    /// The N-wire phantom in a water bath (`crate::sweeps::NWIRE_PHANTOM_WIRES` placed at
+    /// `t_board_phantom`): the target of an N-wire image-to-probe calibration.
+    Wires { t_board_phantom: Isometry3<f64> },
+}
+
+/// Reverberation inside a nylon wire: echoes trailing the wire's own, each this far (mm) below
+/// the one before and this much weaker, the "comet tail" wires show in water.
+const WIRE_TAIL_MM: f64 = 0.45;
+const WIRE_TAIL: [f64; 3] = [1.0, 0.1, 0.02];
+
+/// A 0.3 mm nylon wire's echo at each pixel: the peak, along the wire, of the beam's response
+/// (in-plane PSF, elevational beam) to a point of it, so a wire crossing the plane obliquely
+/// smears along its in-plane direction by the beam's thickness, as real wires do; and its
+/// reverberation tail below it.
+fn wire_echo(wires: &[(Point3<f64>, Vector3<f64>)], sigma: [f64; 3], x: f64, y: f64) -> f64 {
+    let inv = sigma.map(|s| 1.0 / (s * s));
+    let peak = |(a, d): &(Point3<f64>, Vector3<f64>), y: f64| {
+        let p = [a.x - x, a.y - y, a.z];
+        let dd: f64 = (0..3).map(|k| d[k] * d[k] * inv[k]).sum();
+        let t = -(0..3).map(|k| p[k] * d[k] * inv[k]).sum::<f64>() / dd;
+        let q: f64 = (0..3).map(|k| (p[k] + d[k] * t).powi(2) * inv[k]).sum();
+        (-q / 2.0).exp()
+    };
+    wires.iter().map(|w| WIRE_TAIL.iter().enumerate().map(|(k, a)| a * peak(w, y - k as f64 * WIRE_TAIL_MM)).sum::<f64>() * 5.0).sum()
 }
 
 /// A 1 mm bead's echo: a blob the size of the bead blurred by the in-plane PSF, fading within a
 /// millimetre out of the plane (the elevational beam), bright as a steel ball in water.
-fn render_water(m: &UsModel, t_board_image: &Isometry3<f64>, bead: Option<[f64; 3]>, noise_seed: u64) -> UsFrame {
+fn render_water(
+    m: &UsModel,
+    t_board_image: &Isometry3<f64>,
+    bead: Option<[f64; 3]>,
+    t_board_phantom: Option<&Isometry3<f64>>,
+    noise_seed: u64,
+) -> UsFrame {
     let (w, h) = (m.width, m.height);
     let [sa, sl, se] = m.sigma_mm();
     let radius = 0.5;
@@ -95,6 +125,22 @@ fn render_water(m: &UsModel, t_board_image: &Isometry3<f64>, bead: Option<[f64; 
     let s_ax = (sa * sa + radius * radius / 4.0).sqrt();
     let s_el = (se * se + radius * radius / 4.0).sqrt();
     let q = bead.map(|b| t_board_image.inverse() * Point3::from(b));
+    let wire_radius: f64 = 0.15;
+    let wire_sigma = [sl, sa, se].map(|s| (s * s + wire_radius * wire_radius).sqrt());
+    let wires: Vec<(Point3<f64>, Vector3<f64>)> = t_board_phantom
+        .map(|t| {
+            let t_image_phantom = t_board_image.inverse() * t;
+            crate::sweeps::NWIRE_PHANTOM_WIRES
+                .iter()
+                .map(|[a, b]| {
+                    let (a, b) = (t_image_phantom * Point3::from(*a), t_image_phantom * Point3::from(*b));
+                    (a, b - a)
+                })
+                // Wires lying in the plane would need a different peak; the scan never holds one so.
+                .filter(|(_, d)| d.z.abs() > 1e-6)
+                .collect()
+        })
+        .unwrap_or_default();
     let [sx, sy] = m.spacing;
     let mut envelope = vec![0f32; w * h];
     let mut pixels = vec![0u8; w * h];
@@ -106,7 +152,7 @@ fn render_water(m: &UsModel, t_board_image: &Isometry3<f64>, bead: Option<[f64; 
             let echo = q.map_or(0.0, |q| {
                 let (dx, dy) = (c as f64 * sx - q.x, r as f64 * sy - q.y);
                 8.0 * (-(dx * dx) / (2.0 * s_lat * s_lat) - dy * dy / (2.0 * s_ax * s_ax) - q.z * q.z / (2.0 * s_el * s_el)).exp()
-            });
+            }) + if wires.is_empty() { 0.0 } else { wire_echo(&wires, wire_sigma, c as f64 * sx, r as f64 * sy) };
             let env = ((echo + n_re).powi(2) + n_im * n_im).sqrt();
             envelope[i] = env as f32;
             pixels[i] = log_compress(env);
@@ -238,8 +284,10 @@ fn speckle_field(m: &UsModel, t_board_image: &Isometry3<f64>) -> (Vec<f32>, Vec<
 
 /// Images the plane `t_board_image` (origin at pixel (0,0), x along columns, y along rows).
 pub fn render_us(m: &UsModel, t_board_image: &Isometry3<f64>, phantom: &Phantom, content: Content, noise_seed: u64) -> UsFrame {
-    if let Content::Water { bead } = content {
-        return render_water(m, t_board_image, bead, noise_seed);
+    match content {
+        Content::Water { bead } => return render_water(m, t_board_image, bead, None, noise_seed),
+        Content::Wires { t_board_phantom } => return render_water(m, t_board_image, None, Some(&t_board_phantom), noise_seed),
+        Content::Anatomy | Content::SpeckleOnly => {}
     }
     let (re, im) = speckle_field(m, t_board_image);
     let (w, h) = (m.width, m.height);

@@ -545,6 +545,9 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
                 config.reconstruction.importance_mask = Some(mask.clone());
             }
             let seq = TrackedSequence::read(sequence).map_err(|e| e.to_string())?;
+            if seq.width * seq.height == 0 {
+                return Err(format!("{}: frames without images (a tracker buffer): nothing to reconstruct", sequence.display()));
+            }
             let read_s = begun.elapsed().as_secs_f64();
             (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s, ReferenceSpace::Lps)
         }

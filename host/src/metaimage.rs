@@ -157,8 +157,16 @@ impl MetaImage {
             }
         };
         let d = numbers("DimSize", ndims, None)?;
-        if d.iter().take(ndims).any(|&x| x < 1.0 || x.fract() != 0.0) {
-            return Err(field_err("DimSize", format!("{d:?}: expected positive integers")));
+        // PLUS writes a buffer of tracked frames without images (a tracker buffer) as frames of
+        // 0 x 0 pixels: its frames' fields are what counts, and whatever bytes follow are not read.
+        let imageless = ndims == 3 && d[0] == 0.0 && d[1] == 0.0 && d[2] >= 1.0 && d[2].fract() == 0.0;
+        // Such a buffer's frames are nothing but their header fields (PLUS writes at least a
+        // timestamp for each), so it cannot hold more frames than its header has fields.
+        if imageless && d[2] > fields.len() as f64 {
+            return Err(field_err("DimSize", format!("{d:?}: {} frames without images, but the header has only {} fields", d[2], fields.len())));
+        }
+        if !imageless && d.iter().take(ndims).any(|&x| x < 1.0 || x.fract() != 0.0) {
+            return Err(field_err("DimSize", format!("{d:?}: expected positive integers (or 0 0 N: N frames without images)")));
         }
         let dims = [d[0] as usize, d[1] as usize, if ndims == 3 { d[2] as usize } else { 1 }];
         let expected = voxels(dims).ok_or_else(|| field_err("DimSize", format!("{d:?}: more than {MAX_VOXELS} voxels")))?;
@@ -185,6 +193,9 @@ impl MetaImage {
             expected.checked_mul(bytes_per_voxel).ok_or_else(|| field_err("DimSize", format!("{d:?}: more than {MAX_VOXELS} voxels")))?;
         if get("ElementNumberOfChannels").is_some_and(|c| c != "1") {
             return Err(field_err("ElementNumberOfChannels", "only single-channel images are read".into()));
+        }
+        if imageless {
+            return Ok(MetaImage { fields, dims, spacing, offset, data: Vec::new() });
         }
         let compressed = get("CompressedData").is_some_and(|v| v.eq_ignore_ascii_case("true"));
         let raw: Vec<u8> =
@@ -479,6 +490,29 @@ mod tests {
         for (name, bytes, field) in cases {
             let e = read(name, bytes).unwrap_err().to_string();
             assert!(e.contains(name) && e.contains(field), "{name}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// PLUS's tracker buffers: frames of 0 x 0 pixels whose fields are all there is; any other
+    /// zero size is still refused.
+    #[test]
+    fn a_buffer_of_frames_without_images_reads_its_fields() {
+        let dir = std::env::temp_dir().join(format!("sonotrack-mha-imageless-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let header = |dims: &str| {
+            format!(
+                "ObjectType = Image\nNDims = 3\nDimSize = {dims}\nElementType = MET_UCHAR\nSeq_Frame0001_Timestamp = 2.5\nElementDataFile = LOCAL\n\x01\x02\x03"
+            )
+        };
+        let p = dir.join("tracker.igs.mha");
+        std::fs::write(&p, header("0 0 3")).unwrap();
+        let m = MetaImage::read(&p).unwrap();
+        assert_eq!((m.dims, m.data.len(), m.field("Seq_Frame0001_Timestamp")), ([0, 0, 3], 0, Some("2.5")));
+        for dims in ["0 4 3", "4 0 3", "0 0 0", "0 0 4294967296"] {
+            std::fs::write(&p, header(dims)).unwrap();
+            let e = MetaImage::read(&p).unwrap_err().to_string();
+            assert!(e.contains("tracker.igs.mha") && e.contains("DimSize"), "{dims}: {e}");
         }
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -94,11 +94,14 @@ impl TrackedSequence {
         let mut image = image;
         let (w, h) = (image.dims[0], image.dims[1]);
         let mut float_pixels = image.float_pixels();
-        if let Some(floats) = float_pixels.as_mut() {
-            image.data = Vec::new();
-            floats.chunks_exact_mut(w * h).for_each(|frame| flip(frame, w, h, (flip_x, flip_y)));
+        // A tracker buffer's frames have no pixels (0 x 0): nothing to flip.
+        if w * h > 0 {
+            if let Some(floats) = float_pixels.as_mut() {
+                image.data = Vec::new();
+                floats.chunks_exact_mut(w * h).for_each(|frame| flip(frame, w, h, (flip_x, flip_y)));
+            }
+            image.data.chunks_exact_mut(w * h).for_each(|frame| flip(frame, w, h, (flip_x, flip_y)));
         }
-        image.data.chunks_exact_mut(w * h).for_each(|frame| flip(frame, w, h, (flip_x, flip_y)));
         let count = image.dims[2];
         let mut frames: Vec<TrackedFrame> = (0..count)
             .map(|_| TrackedFrame { timestamp_s: f64::NAN, transforms: HashMap::new(), invalid: Vec::new(), image_ok: true })
@@ -561,6 +564,15 @@ impl PlusConfig {
     }
 }
 
+/// A PLUS transform name `<From>To<To>` split into its frames: at the first "To" after the first
+/// letter that a capital follows (`ProbeToTracker`: Probe, Tracker).
+pub fn split_transform_name(name: &str) -> Option<(&str, &str)> {
+    name.match_indices("To")
+        .map(|(i, _)| i)
+        .find(|&i| i > 0 && name[i + 2..].starts_with(|c: char| c.is_ascii_uppercase()))
+        .map(|i| (&name[..i], &name[i + 2..]))
+}
+
 /// `T_to_from` from a frame's transforms and the configuration's fixed ones, through any chain of
 /// known transforms (each usable both ways); `None` when no chain joins the two frames.
 pub fn resolve(
@@ -571,11 +583,8 @@ pub fn resolve(
 ) -> Option<Matrix4<f64>> {
     let mut edges: Vec<(String, String, Matrix4<f64>)> = fixed.to_vec();
     for (name, m) in frame {
-        // Names are <From>To<To>: the first "To" after the first letter and before a capital.
-        let split =
-            name.match_indices("To").map(|(i, _)| i).find(|&i| i > 0 && name[i + 2..].starts_with(|c: char| c.is_ascii_uppercase()));
-        if let Some(i) = split {
-            edges.push((name[..i].to_string(), name[i + 2..].to_string(), *m));
+        if let Some((a, b)) = split_transform_name(name) {
+            edges.push((a.to_string(), b.to_string(), *m));
         }
     }
     // Breadth-first over frames, carrying T_node_from.

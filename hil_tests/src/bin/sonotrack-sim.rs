@@ -36,7 +36,7 @@ struct Cli {
 
 #[derive(Args)]
 struct SessionArgs {
-    /// Scan pattern, or a calibration sweep (board-sweep, target-scan).
+    /// Scan pattern, or a calibration sweep (board-sweep, target-scan, nwire-scan).
     #[arg(long, value_enum, default_value = "linear")]
     pattern: Pattern,
     /// Seed: the same seed gives the same file.

@@ -1,0 +1,1 @@
+<TemporalCalibrationResults TrackerLagSec="-0.0648266" CalibrationError="25.0423" MaxCalibrationError="9.60017" />
