@@ -128,6 +128,10 @@ fn bead_in_tracker(a: &Isometry3<f64>, t: &Isometry3<f64>, s: [f64; 2], u: f64, 
     a * (t * Point3::new(s[0] * u, s[1] * v, 0.0))
 }
 
+/// Worst RMS disagreement of the bead's reconstructed positions a fit may leave: a real bead scan
+/// leaves 0.1-0.3 mm (tracker noise, the bead's size); several times that is not one bead.
+pub const MAX_BEAD_RMS_MM: f64 = 1.0;
+
 /// Solves `T_probe_image`, the pixel spacing and the bead's position from at least `min_poses`
 /// still poses.
 pub fn solve_image_plane(obs: &[TargetPose], min_poses: usize) -> Result<ImagePlaneResult, CalibError> {
@@ -160,12 +164,20 @@ pub fn solve_image_plane(obs: &[TargetPose], min_poses: usize) -> Result<ImagePl
     let (t, s, bead) = unpack(&p);
     let errors: Vec<f64> = obs.iter().map(|(a, u, v)| (bead_in_tracker(a, &t, s, *u, *v) - bead).norm()).collect();
     let n = errors.len() as f64;
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
+    if rms > MAX_BEAD_RMS_MM {
+        return Err(CalibError::NoTarget {
+            what: format!(
+                "the bead's positions still disagree by {rms:.2} mm RMS after the fit (one bead leaves about 0.2 mm, at most {MAX_BEAD_RMS_MM}): the frames show something other than a single bead (an N-wire phantom? calibrate it with --nwire), or the bead moved during the scan"
+            ),
+        });
+    }
     Ok(ImagePlaneResult {
         t_probe_image: t,
         pixel_spacing_mm: s,
         target_tracker_mm: [bead.x, bead.y, bead.z],
         poses_used: obs.len(),
-        point_rms_mm: (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
+        point_rms_mm: rms,
         point_mean_mm: errors.iter().sum::<f64>() / n,
         point_max_mm: errors.iter().copied().fold(0.0, f64::max),
     })

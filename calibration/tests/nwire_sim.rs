@@ -74,6 +74,11 @@ fn an_nwire_scan_calibrates_a_holder_built_to_tolerance() {
     assert!(a.image_plane_mean_mm <= 0.45, "{a:?}");
     assert!(before.image_plane_mean_mm > 1.0, "{before:?}");
 
+    // The bead method, given the wires, refuses them rather than calibrating on them.
+    let bead = Command::new(env!("CARGO_BIN_EXE_sonotrack-calib")).args(["image-to-probe", "--session", s]).output().unwrap();
+    let err = String::from_utf8_lossy(&bead.stderr);
+    assert!(!bead.status.success() && err.contains("--nwire"), "{err}");
+
     // Without a registration the calibration is refused, naming what is missing.
     let bare = Command::new(env!("CARGO_BIN_EXE_sonotrack-calib"))
         .args(["image-to-probe", "--nwire", "sonotrack-n3", "--session", s, "--phantom-registration"])

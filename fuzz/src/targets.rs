@@ -299,9 +299,8 @@ fn plus_sequence_seeds(root: &Path) -> Vec<Vec<u8>> {
     let mut flipped = String::from_utf8_lossy(&plain[..plain.len() - pixels.len()]).into_owned();
     flipped = flipped.replace("ElementDataFile", "UltrasoundImageOrientation = UN\nElementDataFile");
     // A tracker buffer: frames without images (DimSize 0 0 N), their fields only.
-    let tracker = String::from_utf8_lossy(&plain[..plain.len() - pixels.len()])
-        .replace("DimSize = 16 12 2", "DimSize = 0 0 2")
-        .into_bytes();
+    let tracker =
+        String::from_utf8_lossy(&plain[..plain.len() - pixels.len()]).replace("DimSize = 16 12 2", "DimSize = 0 0 2").into_bytes();
     vec![plain, [flipped.into_bytes(), pixels].concat(), [tracker, vec![0, 0]].concat()]
 }
 

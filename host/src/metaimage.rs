@@ -163,7 +163,10 @@ impl MetaImage {
         // Such a buffer's frames are nothing but their header fields (PLUS writes at least a
         // timestamp for each), so it cannot hold more frames than its header has fields.
         if imageless && d[2] > fields.len() as f64 {
-            return Err(field_err("DimSize", format!("{d:?}: {} frames without images, but the header has only {} fields", d[2], fields.len())));
+            return Err(field_err(
+                "DimSize",
+                format!("{d:?}: {} frames without images, but the header has only {} fields", d[2], fields.len()),
+            ));
         }
         if !imageless && d.iter().take(ndims).any(|&x| x < 1.0 || x.fract() != 0.0) {
             return Err(field_err("DimSize", format!("{d:?}: expected positive integers (or 0 0 N: N frames without images)")));
