@@ -14,13 +14,25 @@ use sonotrack_calibration::nwire::segment::Segmenter;
 use sonotrack_calibration::output::write_calibration;
 use sonotrack_calibration::plots;
 use sonotrack_calibration::plus_device_set::{
-    apply_device_set, apply_image_to_probe, plus_date, write_device_set, CoordinateDefinitions, DeviceSetOptions, ImageToProbe,
+    apply_device_set, apply_image_to_probe, plus_date, write_device_set, Applied, CoordinateDefinitions, DeviceSetOptions, ImageToProbe,
 };
 use sonotrack_host::plus::TrackedSequence;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::session::Session;
 
 use super::{bar, describe, load, out_dir, write_json, Common, PlusImageChoice, PlusTemporalArgs};
+
+/// A PLUS matrix taken as sonotrack's image plane, and what the rigid plane leaves of it.
+fn describe_plane(applied: &Applied) -> String {
+    format!(
+        "T_probe_image {}; pixel spacing {:.5} x {:.5} mm; shear {:.3} deg (the matrix within {:.3} mm of the rigid plane over the image)",
+        describe(&applied.plane.t_probe_image),
+        applied.plane.pixel_spacing_mm[0],
+        applied.plane.pixel_spacing_mm[1],
+        applied.plane.shear_deg,
+        applied.max_deviation_mm
+    )
+}
 
 pub fn export_plus_cmd(calibration: &Path, out: &Path, image: PlusImageChoice) -> Result<(), String> {
     let cal = load(calibration)?;
@@ -46,15 +58,7 @@ pub fn import_plus_cmd(plus_config: &Path, calibration: &Path, write: Option<&Pa
         apply_image_to_probe(&mut cal, &plus, image.image())
     }
     .map_err(|e| e.to_string())?;
-    println!(
-        "T_probe_image {}; pixel spacing {:.5} x {:.5} mm; shear {:.3} deg (PLUS's matrix within {:.3} mm of the rigid plane over the image){}",
-        describe(&applied.plane.t_probe_image),
-        applied.plane.pixel_spacing_mm[0],
-        applied.plane.pixel_spacing_mm[1],
-        applied.plane.shear_deg,
-        applied.max_deviation_mm,
-        if cameras.len() == 2 { "; both cameras' CameraToProbe taken too" } else { "" }
-    );
+    println!("{}{}", describe_plane(&applied), if cameras.len() == 2 { "; both cameras' CameraToProbe taken too" } else { "" });
     if let Some(w) = write {
         write_calibration(&cal, w).map_err(|e| e.to_string())?;
         println!("written: {}", w.display());
@@ -346,14 +350,7 @@ pub fn nwire_image_to_probe_cmd(
             line: None,
         };
         let applied = apply_image_to_probe(&mut out, &plus, image.image()).map_err(|e| e.to_string())?;
-        println!(
-            "T_probe_image {}; pixel spacing {:.5} x {:.5} mm (the fit's shear {:.3} deg, {:.3} mm over the image)",
-            describe(&applied.plane.t_probe_image),
-            applied.plane.pixel_spacing_mm[0],
-            applied.plane.pixel_spacing_mm[1],
-            applied.plane.shear_deg,
-            applied.max_deviation_mm
-        );
+        println!("{}", describe_plane(&applied));
         report["T_probe_image"] =
             serde_json::to_value(sonotrack_shared::calibration::TransformEntry::from_pose(&applied.plane.t_probe_image))
                 .map_err(|e| e.to_string())?;

@@ -68,23 +68,30 @@ fn plus_frames(results: &roxmltree::Document, set: &str, t_reference_phantom: &M
         .collect()
 }
 
-#[test]
-fn plus_points_give_plus_image_to_probe() {
-    let setup = PhantomSetup::read(&data("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")).unwrap();
-    let config_text = std::fs::read_to_string(data("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml")).unwrap();
-    let config = roxmltree::Document::parse(&config_text).unwrap();
-    let t_reference_phantom = config
-        .descendants()
-        .find(|n| n.has_tag_name("Transform") && n.attribute("From") == Some("Phantom") && n.attribute("To") == Some("Reference"))
-        .map(|n| matrix(n.attribute("Matrix").unwrap()))
-        .unwrap();
-    let results_text = std::fs::read_to_string(data("FreehandCalibration3NWires.results.xml")).unwrap();
-    let results = roxmltree::Document::parse(&results_text).unwrap();
-    let plus_matrix = results
+/// PLUS's fCal test: the phantom and its registration (`T_reference_phantom`) from PLUS's device
+/// set, and the text of PLUS's results.
+fn fcal_test() -> (PhantomSetup, Matrix4<f64>, String) {
+    let config = data("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml");
+    let setup = PhantomSetup::read(&config).unwrap();
+    let defs = sonotrack_calibration::plus_device_set::CoordinateDefinitions::read(&config).unwrap();
+    let (t_reference_phantom, _) = defs.transform("Phantom", "Reference").unwrap();
+    (setup, t_reference_phantom, std::fs::read_to_string(data("FreehandCalibration3NWires.results.xml")).unwrap())
+}
+
+/// PLUS's ImageToProbe in its results.
+fn plus_image_to_probe(results: &roxmltree::Document) -> Matrix4<f64> {
+    results
         .descendants()
         .find(|n| n.has_tag_name("Transform") && n.attribute("From") == Some("Image"))
         .map(|n| matrix(n.attribute("Matrix").unwrap()))
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn plus_points_give_plus_image_to_probe() {
+    let (setup, t_reference_phantom, results_text) = fcal_test();
+    let results = roxmltree::Document::parse(&results_text).unwrap();
+    let plus_matrix = plus_image_to_probe(&results);
     let stats = results.descendants().find(|n| n.has_tag_name("ReprojectionError3DStatistics")).unwrap();
     let plus_stat = |a: &str| stats.attribute(a).unwrap().parse::<f64>().unwrap();
 
@@ -150,17 +157,8 @@ fn plus_points_give_plus_image_to_probe() {
 fn our_segmentation_gives_plus_image_to_probe_end_to_end() {
     use sonotrack_calibration::nwire::segment::Segmenter;
     use sonotrack_host::plus::{resolve, TrackedSequence};
-    let config = data("PlusDeviceSet_fCal_Sim_SpatialCalibration_1.2.xml");
-    let setup = PhantomSetup::read(&config).unwrap();
-    let defs = sonotrack_calibration::plus_device_set::CoordinateDefinitions::read(&config).unwrap();
-    let t_reference_phantom = defs.transforms.iter().find(|d| d.from == "Phantom" && d.to == "Reference").unwrap().matrix;
-    let results_text = std::fs::read_to_string(data("FreehandCalibration3NWires.results.xml")).unwrap();
-    let results = roxmltree::Document::parse(&results_text).unwrap();
-    let plus_matrix = results
-        .descendants()
-        .find(|n| n.has_tag_name("Transform") && n.attribute("From") == Some("Image"))
-        .map(|n| matrix(n.attribute("Matrix").unwrap()))
-        .unwrap();
+    let (setup, t_reference_phantom, results_text) = fcal_test();
+    let plus_matrix = plus_image_to_probe(&roxmltree::Document::parse(&results_text).unwrap());
     let seq = TrackedSequence::read(&data("fCal_Test_Calibration_3NWires.igs.mha")).unwrap();
     let segmenter = Segmenter::new(&setup);
     let frames: Vec<NWireFrame> = (0..seq.frames.len())

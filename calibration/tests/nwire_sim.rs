@@ -89,3 +89,45 @@ fn an_nwire_scan_calibrates_a_holder_built_to_tolerance() {
     assert!(!bare.status.success() && err.contains("fcal2.xml") && err.contains("registration"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The commands' rim: garbage, a recording cut short, a buffer with no images and a device set
+/// that is not one are refused, each error naming its file.
+#[test]
+fn bad_recordings_and_device_sets_are_named() {
+    let dir = std::env::temp_dir().join(format!("sonotrack-nwire-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../testdata/plus");
+    let vlcus = std::fs::read(plus.join("SegmentationTest_VLCUS_RandomStepperMotionData2.igs.mha")).unwrap();
+    let garbage = dir.join("garbage.igs.mha");
+    std::fs::write(&garbage, b"\x89PNG\r\n not a sequence").unwrap();
+    let cut = dir.join("cut.igs.mha");
+    std::fs::write(&cut, &vlcus[..vlcus.len() / 2]).unwrap();
+    let not_a_device_set = dir.join("notes.xml");
+    std::fs::write(&not_a_device_set, "<html><body>a phantom</body></html>").unwrap();
+    let fail = |args: &[&str], names: &str, what: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_sonotrack-calib")).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(names) && err.contains(what), "{}: {err}", args.join(" "));
+    };
+    let p = |f: &Path| f.to_str().unwrap().to_string();
+    let vlcus_config = p(&plus.join("PlusDeviceSet_iCal_CalibrationOnly_VLCUS_FrameGrabber.xml"));
+    fail(&["nwire-segment", &p(&garbage), "--phantom", &vlcus_config], "garbage.igs.mha", "");
+    fail(&["nwire-segment", &p(&cut), "--phantom", &vlcus_config], "cut.igs.mha", "");
+    fail(&["nwire-segment", &p(&plus.join("WaterTankBottomTranslationTrackerBuffer.igs.mha"))], "TrackerBuffer", "without images");
+    fail(&["nwire-segment", &p(&cut), "--phantom", &p(&not_a_device_set)], "notes.xml", "PhantomDefinition");
+    let calibration = dir.join("calibration.toml");
+    std::fs::write(&calibration, sonotrack_hil_tests::rig::true_calibration(&Default::default()).to_toml_string().unwrap()).unwrap();
+    fail(&["import-plus", "--plus-config", &p(&not_a_device_set), "--calibration", &p(&calibration)], "notes.xml", "PlusConfiguration");
+    // A device set with no ImageToProbe (the VLCUS phantom's) names what it lacks.
+    fail(
+        &["import-plus", "--plus-config", &vlcus_config, "--calibration", &p(&calibration)],
+        "VLCUS_FrameGrabber.xml",
+        "from Image to Probe",
+    );
+    fail(
+        &["temporal", "--plus-video", &p(&cut), "--plus-tracker", &p(&plus.join("WaterTankBottomTranslationTrackerBuffer.igs.mha"))],
+        "cut.igs.mha",
+        "",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -3,7 +3,8 @@
 //! points in the phantom's frame, mm) and the `Segmentation` element (how the wire crossings are
 //! found in a B-mode frame). The fCal phantoms PLUS publishes are built in (`fcal2`, `fcal3`,
 //! from PLUS's own device sets in `calibration/phantoms/`), with sonotrack's own printable one
-//! (`sonotrack-n3`); any other is read from a PLUS device set.
+//! (`sonotrack-n3`); any other is read from a PLUS device set. The definition's landmarks (for a
+//! stylus registration, done outside sonotrack) are not read.
 
 use std::path::Path;
 
@@ -34,8 +35,6 @@ pub struct Phantom {
     pub version: String,
     /// In the order the device set lists them; a frame's points follow this order.
     pub patterns: Vec<NWire>,
-    /// Landmarks for registering the phantom to a tracker by stylus (name, position mm).
-    pub landmarks: Vec<(String, Point3<f64>)>,
 }
 
 /// PLUS's `Segmentation` element: the settings of the wire-crossing search.
@@ -138,16 +137,6 @@ impl PhantomSetup {
         if patterns.is_empty() {
             return Err(bad("PhantomDefinition: no Pattern of Type NWire".into()));
         }
-        let landmarks = geometry
-            .children()
-            .filter(|n| n.has_tag_name("Landmarks"))
-            .flat_map(|l| l.children().filter(|n| n.has_tag_name("Landmark")))
-            .map(|l| {
-                let value = l.attribute("Position").unwrap_or("");
-                let p = point(value).ok_or_else(|| bad(format!("Landmark Position = {value:?}: expected three numbers (mm)")))?;
-                Ok((l.attribute("Name").unwrap_or("").to_string(), p))
-            })
-            .collect::<Result<_, CalibError>>()?;
         let seg = element("Segmentation").ok_or_else(|| bad("no Segmentation element (the settings of the wire search)".into()))?;
         let number = |attr: &str| -> Result<f64, CalibError> {
             let value = seg.attribute(attr).ok_or_else(|| bad(format!("Segmentation {attr}: missing")))?;
@@ -221,7 +210,7 @@ impl PhantomSetup {
             use_original_image_intensity_for_dot_intensity_score: flag("UseOriginalImageIntensityForDotIntensityScore")?,
             number_of_maximum_fiducial_point_candidates: candidates as usize,
         };
-        Ok(PhantomSetup { phantom: Phantom { name, version, patterns, landmarks }, segmentation })
+        Ok(PhantomSetup { phantom: Phantom { name, version, patterns }, segmentation })
     }
 }
 
@@ -268,6 +257,16 @@ mod tests {
             assert!(fcal2.contains(from), "{from}");
             let e = PhantomSetup::parse(&fcal2.replacen(from, to, 1), "p.xml").unwrap_err().to_string();
             assert!(e.contains("p.xml") && e.contains(expected), "{to}: {e}");
+        }
+        // Garbage, a file cut short, and an XML file of another kind.
+        for (text, expected) in [
+            ("\u{1}\u{2}PNG not XML at all", "not XML"),
+            (&fcal2[..fcal2.len() / 2], "not XML"),
+            ("<PlusConfiguration><Segmentation/></PlusConfiguration>", "no PhantomDefinition"),
+            (&fcal2.replace("<Segmentation", "<Ignored"), "no Segmentation"),
+        ] {
+            let e = PhantomSetup::parse(text, "p.xml").unwrap_err().to_string();
+            assert!(e.contains("p.xml") && e.contains(expected), "{e}");
         }
         let e = PhantomSetup::named_or_file("/nonexistent/phantom.xml").unwrap_err().to_string();
         assert!(e.contains("/nonexistent/phantom.xml") && e.contains("fcal2"), "{e}");
