@@ -7,12 +7,13 @@ cd "$(dirname "$0")/.."
 
 source scripts/apt_install_missing.sh
 # libclang and clang: the opencv crate generates its bindings with them at build time.
-packages=(pkg-config clang libclang-dev libopencv-dev libfontconfig1-dev libfreetype6-dev fonts-dejavu-core python3 python3-pip)
+# chromium and its chromedriver: the bedside view's tests run the page in a real headless browser.
+packages=(pkg-config clang libclang-dev libopencv-dev libfontconfig1-dev libfreetype6-dev fonts-dejavu-core python3 python3-pip chromium chromium-driver)
 apt_install_missing "${packages[@]}"
 # The reference readers the tests check our files and streams with: MCAP, pyigtl (with crcmod
-# and numpy) as a real OpenIGTLink client, SimpleITK and pynrrd for volumes, onnxruntime for the models and onnx for the exact int8 reference.
-# Pinned, so that every machine checks against the same readers.
-python_packages=(mcap==1.6.0 mcap-ros2-support==0.6.0 pyigtl==0.3.4 crcmod==1.7 numpy==2.4.6 SimpleITK==2.5.8 pynrrd==1.1.3 onnxruntime==1.32.0 onnx==1.23.2)
+# and numpy) as a real OpenIGTLink client, SimpleITK and pynrrd for volumes, onnxruntime for the models and onnx for the exact int8 reference,
+# Selenium to drive chromium. Pinned, so that every machine checks against the same readers.
+python_packages=(mcap==1.6.0 mcap-ros2-support==0.6.0 pyigtl==0.3.4 crcmod==1.7 numpy==2.4.6 SimpleITK==2.5.8 pynrrd==1.1.3 onnxruntime==1.32.0 onnx==1.23.2 selenium==4.27.1)
 have_pinned() {
     python3 - "$@" <<'PY'
 import sys

@@ -219,6 +219,19 @@ fn run_replay_gives_process_poses_records_the_session_and_serves_pyigtl() {
             assert!((img["ijk_to_world"][i][3].as_f64().unwrap() - pose.translation.vector[i]).abs() < 2e-3);
         }
     }
+    // After every US frame's pose, a TrackingState STRING as pyigtl decodes it: valid exactly for
+    // the frames sent, with each camera's tags and an uncertainty once the cameras have a pose.
+    let states: Vec<serde_json::Value> = messages
+        .iter()
+        .filter(|m| m["type"] == "STRING" && m["device"] == "TrackingState")
+        .map(|m| serde_json::from_str(m["string"].as_str().unwrap()).unwrap())
+        .collect();
+    let us_frames = us(&original).len();
+    assert!(states.len() >= image_poses.len() && states.len() <= us_frames, "{} states, {us_frames} US frames", states.len());
+    assert_eq!(states.iter().filter(|s| s["valid"] == true).count(), image_poses.len());
+    let last = states.last().unwrap();
+    assert!(last["tags"].as_array().unwrap().iter().all(|n| n.as_u64().unwrap() > 0), "{last}");
+    assert!(last["sigma_mm"].as_f64().is_some_and(|s| s > 0.0) && last["us_received"].as_u64().unwrap() > 50, "{last}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

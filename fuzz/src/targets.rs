@@ -197,6 +197,12 @@ fn igtl_seeds(_: &Path) -> Vec<Vec<u8>> {
         igtl::image_with_metadata("Image_Reference", 1_000_000_000, 7, &frame, &pose(0.0), &[("written_ns", "123456789")]),
         igtl::transform("ImageToReference", 1_000_000_000, 8, &pose(2.0)),
         igtl::status("Holder", 1_000_000_000, 9, 1, "", "ok"),
+        igtl::string(
+            "TrackingState",
+            1_000_000_000,
+            10,
+            r#"{"valid":true,"reason":null,"tags":[12,9],"sigma_mm":0.3,"us_received":3,"us_dropped":0,"images_without_pose":0}"#,
+        ),
     ]
 }
 
@@ -217,6 +223,10 @@ fn igtl_message(input: &[u8], _: &Scratch) {
     }
     if let Ok(m) = igtl::parse_transform(header, body) {
         assert!(m.iter().flatten().all(|v| v.is_finite()));
+    }
+    // The bedside view reads the edge's TrackingState from a STRING.
+    if let Ok(text) = igtl::parse_string(header, body) {
+        let _ = sonotrack_host::bedside::TrackingState::parse(&text);
     }
 }
 

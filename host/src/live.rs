@@ -152,6 +152,20 @@ impl<V: Copy + Default> Bricks<V> {
     }
 }
 
+impl<V> Bricks<V> {
+    /// Every brick with its lowest voxel index.
+    fn each(&self) -> impl Iterator<Item = ([i64; 3], &[V])> {
+        self.index.iter().map(|(key, &k)| (key.map(|v| v * BRICK), &self.bricks[k][..]))
+    }
+
+    /// The box of voxel indices the bricks span: lowest index and size.
+    fn span(&self) -> Option<([i64; 3], [usize; 3])> {
+        let lo = self.index.keys().fold([i64::MAX; 3], |a, k| std::array::from_fn(|i| a[i].min(k[i])));
+        let hi = self.index.keys().fold([i64::MIN; 3], |a, k| std::array::from_fn(|i| a[i].max(k[i])));
+        (!self.index.is_empty()).then(|| (lo.map(|l| l * BRICK), std::array::from_fn(|i| ((hi[i] - lo[i] + 1) * BRICK) as usize)))
+    }
+}
+
 impl<V: Copy + Default> VoxelStore for Bricks<V> {
     type Voxel = V;
 
@@ -320,6 +334,220 @@ impl LiveVolume {
     }
 }
 
+/// One of the three orthogonal planes the bedside view cuts through the volume, named by the
+/// two axes it spans (the third is fixed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plane {
+    Xy,
+    Xz,
+    Yz,
+}
+
+impl Plane {
+    pub const ALL: [Plane; 3] = [Plane::Xy, Plane::Xz, Plane::Yz];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Plane::Xy => "xy",
+            Plane::Xz => "xz",
+            Plane::Yz => "yz",
+        }
+    }
+
+    /// The axis along the slice's columns, the one down its rows, and the fixed one. Rows run
+    /// down the second axis (y in xy, z in the others), so that the board's y and the height
+    /// above it point up on the screen.
+    fn axes(self) -> (usize, usize, usize) {
+        match self {
+            Plane::Xy => (0, 1, 2),
+            Plane::Xz => (0, 2, 1),
+            Plane::Yz => (1, 2, 0),
+        }
+    }
+}
+
+/// A slice of the volume: `width * height` 8-bit means (0 where no pixel reached), pixel
+/// (c, r) at `origin + c * u + r * v` (mm, the reference frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Slice {
+    pub plane: Plane,
+    pub width: usize,
+    pub height: usize,
+    pub values: Vec<u8>,
+    pub origin: [f64; 3],
+    pub u: [f64; 3],
+    pub v: [f64; 3],
+}
+
+/// The longest side of a slice, pixels: a larger volume is sampled every few voxels.
+pub const MAX_SLICE_SIDE: usize = 512;
+
+/// The voxels of a volume as the slicing sees them: index `i` at `origin + i * spacing`, the
+/// held box from `lo` over `dims`.
+struct Lattice {
+    origin: [f64; 3],
+    spacing: [f64; 3],
+    lo: [i64; 3],
+    dims: [usize; 3],
+}
+
+impl Lattice {
+    fn index_of(&self, p: [f64; 3], axis: usize) -> i64 {
+        ((p[axis] - self.origin[axis]) / self.spacing[axis]).round() as i64
+    }
+}
+
+impl LiveVolume {
+    fn lattice(&self) -> Option<Lattice> {
+        let anchored = |span: Option<([i64; 3], [usize; 3])>| {
+            let (lo, dims) = span?;
+            let a = self.anchor.unwrap_or_default();
+            Some(Lattice { origin: a.map(|v| v as f64 * self.spacing_mm), spacing: [self.spacing_mm; 3], lo, dims })
+        };
+        match &self.accumulators {
+            Accumulators::Nearest(b) => anchored(b.span()),
+            Accumulators::Linear(b) => anchored(b.span()),
+            Accumulators::FixedNearest(g, _) | Accumulators::FixedLinear(g, _) => {
+                Some(Lattice { origin: g.origin, spacing: g.spacing, lo: [0; 3], dims: g.dims })
+            }
+        }
+    }
+
+    /// Every held voxel's index and (value, reached), brick by brick, for the voxels whose index
+    /// on `axis` is `at` (or all of them).
+    fn visit(&self, only: Option<(usize, i64)>, mut f: impl FnMut([i64; 3], (u8, bool))) {
+        fn bricks<V>(
+            b: &Bricks<V>,
+            only: Option<(usize, i64)>,
+            value: impl Fn(&V) -> (u8, bool),
+            f: &mut impl FnMut([i64; 3], (u8, bool)),
+        ) {
+            let n = BRICK as usize;
+            for (lo, voxels) in b.each() {
+                // Within a brick, only the voxels of the plane asked for are read.
+                let range = |a: usize| match only {
+                    Some((axis, at)) if axis == a => {
+                        let l = at - lo[a];
+                        (l.max(0) as usize).min(n)..((l + 1).max(0) as usize).min(n)
+                    }
+                    _ => 0..n,
+                };
+                for z in range(2) {
+                    for y in range(1) {
+                        for x in range(0) {
+                            f([lo[0] + x as i64, lo[1] + y as i64, lo[2] + z as i64], value(&voxels[(z * n + y) * n + x]));
+                        }
+                    }
+                }
+            }
+        }
+        fn grid<V>(
+            g: &Grid,
+            v: &[V],
+            only: Option<(usize, i64)>,
+            value: impl Fn(&V) -> (u8, bool),
+            f: &mut impl FnMut([i64; 3], (u8, bool)),
+        ) {
+            let [nx, ny, nz] = g.dims;
+            let range = |axis: usize, n: usize| match only {
+                Some((a, at)) if a == axis => (at.max(0) as usize).min(n)..((at + 1).max(0) as usize).min(n),
+                _ => 0..n,
+            };
+            for z in range(2, nz) {
+                for y in range(1, ny) {
+                    for x in range(0, nx) {
+                        f([x as i64, y as i64, z as i64], value(&v[(z * ny + y) * nx + x]));
+                    }
+                }
+            }
+        }
+        let mean = |v: &LinearVoxel| linear_value(Compounding::Mean, v);
+        match &self.accumulators {
+            Accumulators::Nearest(b) => bricks(b, only, nearest_value, &mut f),
+            Accumulators::Linear(b) => bricks(b, only, mean, &mut f),
+            Accumulators::FixedNearest(g, v) => grid(g, v, only, nearest_value, &mut f),
+            Accumulators::FixedLinear(g, v) => grid(g, v, only, mean, &mut f),
+        }
+    }
+
+    /// The box of voxels held so far (or the given grid), without reading them. `None` before
+    /// the first frame.
+    pub fn bounds(&self) -> Option<Grid> {
+        let l = self.lattice().filter(|_| self.frames > 0)?;
+        Some(Grid { origin: std::array::from_fn(|a| l.origin[a] + l.lo[a] as f64 * l.spacing[a]), spacing: l.spacing, dims: l.dims })
+    }
+
+    /// The slice in `plane` through `point` (mm) over the whole volume held so far, the point's
+    /// voxel clamped into it; sampled every few voxels where a side would pass
+    /// [`MAX_SLICE_SIDE`]. `None` before the first frame.
+    pub fn slice(&self, plane: Plane, point: [f64; 3]) -> Option<Slice> {
+        if self.frames == 0 {
+            return None;
+        }
+        let l = self.lattice()?;
+        let (a, b, fixed) = plane.axes();
+        let at = l.index_of(point, fixed).clamp(l.lo[fixed], l.lo[fixed] + l.dims[fixed] as i64 - 1);
+        let step = l.dims[a].max(l.dims[b]).div_ceil(MAX_SLICE_SIDE).max(1);
+        let (width, height) = (l.dims[a].div_ceil(step), l.dims[b].div_ceil(step));
+        let mut values = vec![0u8; width * height];
+        // Row 0 is the highest index on the row axis.
+        let top = l.lo[b] + l.dims[b] as i64 - 1;
+        self.visit(Some((fixed, at)), |i, (value, _)| {
+            let (c, r) = ((i[a] - l.lo[a]) as usize, (top - i[b]) as usize);
+            if c % step == 0 && r % step == 0 {
+                values[(r / step) * width + c / step] = value;
+            }
+        });
+        let mut origin = [0.0; 3];
+        origin[a] = l.origin[a] + l.lo[a] as f64 * l.spacing[a];
+        origin[b] = l.origin[b] + top as f64 * l.spacing[b];
+        origin[fixed] = l.origin[fixed] + at as f64 * l.spacing[fixed];
+        let (mut u, mut v) = ([0.0; 3], [0.0; 3]);
+        u[a] = step as f64 * l.spacing[a];
+        v[b] = -(step as f64) * l.spacing[b];
+        Some(Slice { plane, width, height, values, origin, u, v })
+    }
+
+    /// The voxels some pixel reached, in all and in the box `roi` (mm, two corners in any
+    /// order) with how many voxels that box holds: one pass over the volume.
+    pub fn coverage(&self, roi: Option<([f64; 3], [f64; 3])>) -> Coverage {
+        let spacing = [self.spacing_mm; 3];
+        let l = self.lattice().unwrap_or(Lattice { origin: [0.0; 3], spacing, lo: [0; 3], dims: [0; 3] });
+        let range: Option<[(i64, i64); 3]> = roi.map(|(lo, hi)| {
+            std::array::from_fn(|a| {
+                let (p, q) = (lo[a].min(hi[a]), lo[a].max(hi[a]));
+                (((p - l.origin[a]) / l.spacing[a]).ceil() as i64, ((q - l.origin[a]) / l.spacing[a]).floor() as i64)
+            })
+        });
+        let (mut reached, mut inside) = (0, 0);
+        if self.frames > 0 {
+            self.visit(None, |i, (_, hit)| {
+                if hit {
+                    reached += 1;
+                    inside += range.is_some_and(|r| (0..3).all(|a| (r[a].0..=r[a].1).contains(&i[a]))) as usize;
+                }
+            });
+        }
+        Coverage { reached, roi: range.map(|r| (inside, r.iter().map(|(p, q)| (q - p + 1).max(0) as usize).product())) }
+    }
+}
+
+/// What [`LiveVolume::coverage`] counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Coverage {
+    /// Voxels some pixel reached.
+    pub reached: usize,
+    /// Of the region of interest: voxels reached, voxels in it.
+    pub roi: Option<(usize, usize)>,
+}
+
+impl Coverage {
+    /// The share of the region of interest reached.
+    pub fn roi_share(&self) -> Option<f64> {
+        self.roi.map(|(r, n)| if n == 0 { 0.0 } else { r as f64 / n as f64 })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -451,5 +679,52 @@ mod tests {
         assert_eq!((live.frames, live.refused), (1, 2));
         let (grid, _) = live.snapshot().unwrap();
         assert_eq!(grid.dims, [16, 16, 16], "nothing of the refused frames was pasted");
+    }
+
+    #[test]
+    fn slices_and_coverage_are_the_snapshot_s_voxels() {
+        let pixels: Vec<u8> = (0..40 * 30).map(|i| (i * 7 % 250 + 1) as u8).collect();
+        let frames: Vec<Frame> = (0..10)
+            .map(|k| {
+                let r = nalgebra::Rotation3::from_euler_angles(0.3, 0.1 * k as f64, 0.2).to_homogeneous();
+                let mut m = r * Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(0.3, 0.3, 1.0));
+                (m[(0, 3)], m[(1, 3)], m[(2, 3)]) = (-5.0 + 0.4 * k as f64, -3.0, 2.0 + 0.25 * k as f64);
+                Frame { pixels: &pixels, width: 40, height: 30, t_reference_pixel: m }
+            })
+            .collect();
+        let fixed = plus_output_grid([0.13, -0.2, 0.7], [-20, 14, -10, 20, -4, 12], [0.5, 0.5, 0.5]).unwrap();
+        for mut live in [LiveVolume::new(0.5, Interpolation::Linear), LiveVolume::on_grid(fixed, Interpolation::NearestNeighbor)] {
+            assert!(live.slice(Plane::Xy, [0.0; 3]).is_none());
+            for f in &frames {
+                live.add(f).unwrap();
+            }
+            let (g, v) = live.snapshot().unwrap();
+            let voxel = |p: [f64; 3]| {
+                let i: [usize; 3] = std::array::from_fn(|a| ((p[a] - g.origin[a]) / g.spacing[a]).round() as usize);
+                v[(i[2] * g.dims[1] + i[1]) * g.dims[0] + i[0]]
+            };
+            let point = [-2.0, 1.0, 4.0];
+            for plane in Plane::ALL {
+                let s = live.slice(plane, point).unwrap();
+                assert_eq!(s.width * s.height, s.values.len());
+                let mut seen = 0;
+                for r in 0..s.height {
+                    for c in 0..s.width {
+                        let p: [f64; 3] = std::array::from_fn(|a| s.origin[a] + c as f64 * s.u[a] + r as f64 * s.v[a]);
+                        assert_eq!(s.values[r * s.width + c], voxel(p), "{plane:?} ({c}, {r})");
+                        seen += (s.values[r * s.width + c] > 0) as usize;
+                    }
+                }
+                assert!(seen > 20, "{plane:?} cuts the frames: {seen} voxels");
+            }
+            // Coverage: every voxel of the snapshot's box reached or not, as the snapshot has it.
+            let hi: [f64; 3] = std::array::from_fn(|a| g.origin[a] + (g.dims[a] - 1) as f64 * g.spacing[a]);
+            let all = live.coverage(Some((hi, g.origin)));
+            let reached = v.iter().filter(|&&x| x > 0).count();
+            assert_eq!((all.reached, all.roi), (reached, Some((reached, g.voxels()))));
+            let Some((part, of)) = live.coverage(Some(([-2.0, -2.0, 2.0], [0.0, 0.0, 4.0]))).roi else { panic!("a box was given") };
+            // 5 lattice points a side on the spacing's own lattice, 4 on the fixed grid's (off it by 0.13 mm).
+            assert!((of == 5 * 5 * 5 || of == 4 * 4 * 4) && part > 0 && part <= of, "{part} of {of}");
+        }
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! `reconstruct` compounds a PLUS tracked sequence with a PLUS configuration into a volume, as
 //! PLUS's volume reconstructor does; `trajectory-metrics` scores one pose stream of a session
-//! against another with the paper's trajectory metrics.
+//! against another with the paper's trajectory metrics; `live` compounds an OpenIGTLink stream as
+//! it comes, with its bedside web view (`--web`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -54,6 +55,8 @@ enum Command {
     /// `igtl-replay`, or PLUS): every IMAGE is placed by its own matrix into a volume that grows
     /// with the scan. SIGUSR1 writes a snapshot (DIR/snapshot-NNN.nrrd); the final volume
     /// (DIR/volume.nrrd) is written when the server closes the stream or on SIGINT/SIGTERM.
+    /// With --web, the bedside view: a page any browser opens, showing the tracking, the sweep,
+    /// the coverage and slices of the volume as the scan goes on, with Record and Snapshot.
     Live {
         /// host:port of the OpenIGTLink server.
         #[arg(long, default_value = "127.0.0.1:18944")]
@@ -83,6 +86,16 @@ enum Command {
         serial: Option<PathBuf>,
         #[arg(long, default_value_t = 115_200)]
         baud: u32,
+        /// Serve the bedside view here: a page any browser opens (tracking, sweep speed,
+        /// coverage, slices of the volume, Record and Snapshot buttons). Loopback unless an
+        /// address is given, e.g. 0.0.0.0:8080 to serve a tablet on the unit's network. Messages:
+        /// host/web/PROTOCOL.md.
+        #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8080", value_name = "ADDR:PORT")]
+        web: Option<String>,
+        /// The region of interest whose share reached the bedside view shows: two corners, mm,
+        /// in the stream's reference frame. Default: the fixed grid, if one is given.
+        #[arg(long, num_args = 6, value_names = ["X0", "Y0", "Z0", "X1", "Y1", "Z1"], allow_negative_numbers = true)]
+        roi: Option<Vec<f64>>,
     },
     /// Score a tracked simulated session (the output of `sonotrack-edge process`, or a
     /// recording of `sonotrack-edge run`) against its ground truth with the paper's metrics: the
@@ -124,15 +137,18 @@ enum Incoming {
 /// How long a frame waits for its pose from the serial link.
 const POSE_PATIENCE: std::time::Duration = std::time::Duration::from_millis(500);
 
-fn live(
-    connect: &str,
-    out: &std::path::Path,
+/// How `live` places and compounds what comes in.
+struct LiveOptions<'a> {
     spacing: f64,
     interpolation: InterpolationArg,
     grid: Option<sonotrack_host::compound::Grid>,
     placement: Placement,
-    serial: Option<(&std::path::Path, u32)>,
-) -> Result<(), String> {
+    serial: Option<(&'a std::path::Path, u32)>,
+    view: Option<sonotrack_host::live_view::LiveViewConfig>,
+}
+
+fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<(), String> {
+    let LiveOptions { spacing, interpolation, grid, placement, serial, view } = options;
     use sonotrack_shared::igtl;
     use sonotrack_shared::wire::{FrameDecoder, LinkStats, Message};
     use std::io::Read;
@@ -149,6 +165,11 @@ fn live(
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, snap.clone()).map_err(|e| e.to_string())?;
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone()).map_err(|e| e.to_string())?;
+    }
+    // Bound before anything else, so an address that cannot be had fails the command at once.
+    let mut view = view.map(sonotrack_host::live_view::LiveView::start).transpose()?;
+    if let Some(v) = &view {
+        eprintln!("bedside view on http://{}/", v.local_addr());
     }
     let (tx, rx) = std::sync::mpsc::channel::<Incoming>();
     let link_stats = Arc::new(Mutex::new(LinkStats::default()));
@@ -217,7 +238,9 @@ fn live(
     let (mut lags_ms, mut skipped, mut snapshots) = (Vec::new(), 0usize, 0usize);
     let (mut pose_invalid, mut pose_missing) = (0usize, 0usize);
     let mut image_to_reference: Option<(i64, [[f64; 4]; 4])> = None;
-    let mut matcher = sonotrack_host::live::PoseMatcher::<(std::time::Instant, igtl::ReceivedImage)>::default();
+    let mut matcher = sonotrack_host::live::PoseMatcher::<(std::time::Instant, sonotrack_shared::Nanos, igtl::ReceivedImage)>::default();
+    let mut received = 0u64;
+    let mut tracking_unreadable = false;
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_style(indicatif::ProgressStyle::with_template("{spinner} {msg}").unwrap());
     let write = |path: &std::path::Path, v: &sonotrack_host::live::LiveVolume| -> Result<bool, String> {
@@ -233,11 +256,25 @@ fn live(
         let (sx, sy) = (t.fixed_view::<3, 1>(0, 0).norm(), t.fixed_view::<3, 1>(0, 1).norm());
         pose * nalgebra::Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(sx, sy, 1.0))
     };
-    let mut add = |volume: &mut sonotrack_host::live::LiveVolume, arrived: std::time::Instant, image: &igtl::ReceivedImage, t| {
+    let mut compound_cpu = std::time::Duration::ZERO;
+    let mut add = |volume: &mut sonotrack_host::live::LiveVolume,
+                   view: &mut Option<sonotrack_host::live_view::LiveView>,
+                   arrived: std::time::Instant,
+                   stamp: sonotrack_shared::Nanos,
+                   image: &igtl::ReceivedImage,
+                   t| {
         let frame =
             sonotrack_host::compound::Frame { pixels: &image.pixels, width: image.width, height: image.height, t_reference_pixel: t };
-        if let Err(e) = volume.add(&frame) {
-            say(&bar, format!("an IMAGE ({}x{}) not compounded: {e}", image.width, image.height));
+        let cpu = sonotrack_host::web::thread_cpu_time();
+        let added = volume.add(&frame);
+        compound_cpu += sonotrack_host::web::thread_cpu_time().saturating_sub(cpu);
+        match added {
+            Err(e) => say(&bar, format!("an IMAGE ({}x{}) not compounded: {e}", image.width, image.height)),
+            Ok(()) => {
+                if let Some(Err(e)) = view.as_mut().map(|v| v.frame(arrived, stamp, &image.pixels, image.width, image.height, &t)) {
+                    say(&bar, e);
+                }
+            }
         }
         lags_ms.push(arrived.elapsed().as_secs_f64() * 1e3);
         bar.set_message(format!("{} frames, {:.0} MiB", volume.frames, volume.bytes() as f64 / 1048576.0));
@@ -254,14 +291,24 @@ fn live(
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        if let Some(v) = &mut view {
+            let counts = sonotrack_host::live_view::LoopCounts {
+                received,
+                compounded: volume.frames as u64,
+                skipped: (skipped + volume.refused) as u64,
+            };
+            v.tick(&volume, counts, |p| write(p, &volume))?;
+        }
         let gave_up = matcher.give_up(std::time::Instant::now(), Some(POSE_PATIENCE)).len();
         (skipped, pose_missing) = (skipped + gave_up, pose_missing + gave_up);
-        let (arrived, header, body) = match rx.recv_timeout(std::time::Duration::from_millis(100)) {
+        // The view's status and slices are due several times a second.
+        let wait = std::time::Duration::from_millis(if view.is_some() { 10 } else { 100 });
+        let (arrived, header, body) = match rx.recv_timeout(wait) {
             Ok(Incoming::Message(arrived, header, body)) => (arrived, header, body),
             Ok(Incoming::Pose(p)) => {
-                for ((arrived, image), pose) in matcher.pose(p) {
+                for ((arrived, stamp, image), pose) in matcher.pose(p) {
                     match pose {
-                        Some(pose) => add(&mut volume, arrived, &image, with_spacing(&image, pose.to_homogeneous())),
+                        Some(pose) => add(&mut volume, &mut view, arrived, stamp, &image, with_spacing(&image, pose.to_homogeneous())),
                         None => (skipped, pose_invalid) = (skipped + 1, pose_invalid + 1),
                     }
                 }
@@ -295,8 +342,30 @@ fn live(
             }
             continue;
         }
+        if m.kind == "STRING" && m.device == "TrackingState" {
+            let state = igtl::parse_string(&header, &body).map_err(|e| e.to_string());
+            if let Some(Err(e)) = view.as_mut().map(|v| state.and_then(|s| v.tracking(&s))) {
+                // Said once: a sender that garbles them garbles every one.
+                if !tracking_unreadable {
+                    say(&bar, format!("{connect}: {e}; tracking states are not shown"));
+                    tracking_unreadable = true;
+                }
+            }
+            continue;
+        }
         if m.kind != "IMAGE" {
             continue;
+        }
+        received += 1;
+        // The edge's latency, where it shares this machine's clock (its written time is on the
+        // edge's CLOCK_MONOTONIC): a value outside 0..5 s says it does not.
+        if let (Some(v), Some(written)) = (&mut view, m.metadata.iter().find(|(k, _)| k == "sonotrack_written_ns")) {
+            if let Ok(written) = written.1.parse::<i64>() {
+                let ms = (monotonic_ns() - written) as f64 * 1e-6;
+                if (0.0..5000.0).contains(&ms) {
+                    v.edge_latency(ms);
+                }
+            }
         }
         let image = match igtl::parse_image(&header, &body) {
             Ok(i) => i,
@@ -309,15 +378,24 @@ fn live(
         match placement {
             Placement::Image => {
                 let t = nalgebra::Matrix4::from_fn(|r, c| image.t_reference_pixel[r][c]);
-                add(&mut volume, arrived, &image, t);
+                add(&mut volume, &mut view, arrived, m.stamp, &image, t);
             }
             // The pose from the TRANSFORM of the same instant.
             Placement::Transform => match image_to_reference.filter(|(stamp, _)| *stamp == m.stamp) {
-                Some((_, pose)) => add(&mut volume, arrived, &image, with_spacing(&image, nalgebra::Matrix4::from_fn(|r, c| pose[r][c]))),
+                Some((_, pose)) => add(
+                    &mut volume,
+                    &mut view,
+                    arrived,
+                    m.stamp,
+                    &image,
+                    with_spacing(&image, nalgebra::Matrix4::from_fn(|r, c| pose[r][c])),
+                ),
                 None => skipped += 1,
             },
-            Placement::Serial => match matcher.frame(arrived, m.stamp, (arrived, image)) {
-                Some(((arrived, image), Some(pose))) => add(&mut volume, arrived, &image, with_spacing(&image, pose.to_homogeneous())),
+            Placement::Serial => match matcher.frame(arrived, m.stamp, (arrived, m.stamp, image)) {
+                Some(((arrived, stamp, image), Some(pose))) => {
+                    add(&mut volume, &mut view, arrived, stamp, &image, with_spacing(&image, pose.to_homogeneous()))
+                }
                 Some((_, None)) => (skipped, pose_invalid) = (skipped + 1, pose_invalid + 1),
                 None => {}
             },
@@ -341,6 +419,30 @@ fn live(
         q(0.99),
         lags_ms.last().copied().unwrap_or(f64::NAN)
     );
+    if let Some(v) = view {
+        let r = v.finish()?;
+        let mut l = r.latencies_ms.clone();
+        l.sort_by(f64::total_cmp);
+        let q = |p: f64| if l.is_empty() { f64::NAN } else { sonotrack_shared::stats::quantile_of_sorted(&l, p) };
+        let share = |d: std::time::Duration| 100.0 * d.as_secs_f64() / r.wall.as_secs_f64().max(1e-9);
+        println!(
+            "bedside view: {} pages served, {} clients; {} statuses ({} dropped), {} slices sent ({} not sent: the page was still drawing); \
+             arrival to screen p50 {:.1} ms, p99 {:.1} ms over {} slices (frames arrived every {:.1} ms); view CPU {:.1} % of one core, compounding {:.1} %; recordings: {}",
+            r.pages_served,
+            r.clients,
+            r.statuses,
+            r.status_dropped,
+            r.slices_sent,
+            r.slices_not_sent,
+            q(0.5),
+            q(0.99),
+            l.len(),
+            r.frame_interval_ms.unwrap_or(f64::NAN),
+            share(r.cpu),
+            share(compound_cpu),
+            if r.recordings.is_empty() { "none".into() } else { r.recordings.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ") }
+        );
+    }
     if serial.is_some() {
         let s = *link_stats.lock().expect("the link's counters");
         println!(
@@ -354,6 +456,14 @@ fn live(
         );
     }
     Ok(())
+}
+
+/// This machine's CLOCK_MONOTONIC, ns: the clock the edge stamps frames on.
+fn monotonic_ns() -> i64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
+    t.tv_sec * 1_000_000_000 + t.tv_nsec
 }
 
 /// Reads a session with a spinner: a 30 s recording takes a second or two.
@@ -679,7 +789,7 @@ fn main() -> ExitCode {
         Command::TrajectoryMetrics { session, reference, estimate, tau_mm, max_gap_ms } => {
             trajectory(session, reference, estimate, *tau_mm, *max_gap_ms)
         }
-        Command::Live { connect, out, spacing, interpolation, output_origin, output_extent, placement, serial, baud } => {
+        Command::Live { connect, out, spacing, interpolation, output_origin, output_extent, placement, serial, baud, web, roi } => {
             let grid = match (output_origin, output_extent) {
                 (Some(o), Some(e)) => {
                     sonotrack_host::live::plus_output_grid([o[0], o[1], o[2]], [e[0], e[1], e[2], e[3], e[4], e[5]], [*spacing; 3])
@@ -687,8 +797,37 @@ fn main() -> ExitCode {
                 }
                 _ => Ok(None),
             };
-            grid.map_err(|e| format!("live: {e}"))
-                .and_then(|grid| live(connect, out, *spacing, *interpolation, grid, *placement, serial.as_deref().map(|p| (p, *baud))))
+            let view = |grid: Option<sonotrack_host::compound::Grid>| -> Result<_, String> {
+                let Some(addr) = web else {
+                    return match roi {
+                        Some(_) => Err("--roi is shown by the bedside view: give --web too".into()),
+                        None => Ok(None),
+                    };
+                };
+                let addr: std::net::SocketAddr =
+                    addr.parse().map_err(|e| format!("--web {addr}: {e}; expected an address and port, e.g. 127.0.0.1:8080"))?;
+                let roi = match (roi, grid) {
+                    (Some(r), _) if r.iter().all(|v| v.is_finite()) => Some(([r[0], r[1], r[2]], [r[3], r[4], r[5]])),
+                    (Some(r), _) => return Err(format!("--roi {r:?}: six finite numbers, mm")),
+                    // The fixed grid's first and last voxel centres.
+                    (None, Some(g)) => Some((g.origin, std::array::from_fn(|a| g.origin[a] + (g.dims[a] - 1) as f64 * g.spacing[a]))),
+                    (None, None) => None,
+                };
+                let interpolation = match interpolation {
+                    InterpolationArg::Nn => sonotrack_host::plus::Interpolation::NearestNeighbor,
+                    InterpolationArg::Linear => sonotrack_host::plus::Interpolation::Linear,
+                };
+                Ok(Some(sonotrack_host::live_view::LiveViewConfig { addr, roi, out: out.clone(), spacing_mm: *spacing, interpolation }))
+            };
+            grid.map_err(|e| format!("live: {e}")).and_then(|grid| {
+                let view = view(grid)?;
+                let serial = serial.as_deref().map(|p| (p, *baud));
+                live(
+                    connect,
+                    out,
+                    LiveOptions { spacing: *spacing, interpolation: *interpolation, grid, placement: *placement, serial, view },
+                )
+            })
         }
         Command::Eval { sessions, spacing, out_dir, report, json, threads } => {
             eval_all(sessions, *spacing, out_dir.as_deref(), report.as_deref(), *json, *threads)

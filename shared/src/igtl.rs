@@ -1,6 +1,7 @@
 //! OpenIGTLink messages, the way PLUS streams tracked ultrasound to 3D Slicer: TRANSFORM
 //! (`ProbeToReference`, `ImageToReference`), IMAGE (each B-mode frame with its `ImageToReference`
-//! matrix), STATUS. Pure encoders: bytes out, no sockets.
+//! matrix), STATUS, STRING (the edge's `TrackingState`). Pure encoders and readers: bytes in and
+//! out, no sockets.
 //!
 //! Header version 2 (the OpenIGTLink 3 layout): the 58-byte header (version, type, device name,
 //! timestamp, body size, CRC-64 ECMA-182 of the body), then the body: a 12-byte extended header,
@@ -330,6 +331,27 @@ pub fn image_with_metadata(
     message("IMAGE", device, stamp, message_id, &[&c, frame.pixels], metadata)
 }
 
+/// STRING: a text, as 3D Slicer keeps in a text node (US-ASCII; longer than 65535 bytes is cut).
+pub fn string(device: &str, stamp: Nanos, message_id: u32, text: &str) -> Vec<u8> {
+    let b = &text.as_bytes()[..text.len().min(u16::MAX as usize)];
+    let mut c = Vec::with_capacity(4 + b.len());
+    c.extend_from_slice(&METADATA_US_ASCII.to_be_bytes());
+    c.extend_from_slice(&(b.len() as u16).to_be_bytes());
+    c.extend_from_slice(b);
+    message("STRING", device, stamp, message_id, &[&c], &[])
+}
+
+/// Reads a STRING body: its text (bytes that are not UTF-8 replaced).
+pub fn parse_string(header: &[u8; HEADER_SIZE], body: &[u8]) -> Result<String, ParseError> {
+    let (start, end) = content_range(header, body)?;
+    let c = &body[start..end];
+    let n = c.get(2..4).map(|b| u16::from_be_bytes([b[0], b[1]]) as usize);
+    match n.and_then(|n| c.get(4..4 + n)) {
+        Some(text) => Ok(String::from_utf8_lossy(text).into_owned()),
+        None => Err(ParseError::Malformed(format!("STRING content of {} bytes, shorter than its length field says", c.len()))),
+    }
+}
+
 /// STATUS: `code` 1 is OK (the protocol's codes), with a short error name and a message.
 pub fn status(device: &str, stamp: Nanos, message_id: u32, code: u16, error_name: &str, text: &str) -> Vec<u8> {
     status_with_subcode(device, stamp, message_id, code, 0, error_name, text)
@@ -352,6 +374,19 @@ pub fn status_with_subcode(device: &str, stamp: Nanos, message_id: u32, code: u1
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_string_reads_back_and_one_cut_short_is_refused() {
+        let m = string("TrackingState", 1_500_000_000, 7, "{\"valid\":true}");
+        let header: [u8; HEADER_SIZE] = m[..HEADER_SIZE].try_into().unwrap();
+        let r = parse(&header, &m[HEADER_SIZE..]).unwrap();
+        assert_eq!((r.kind.as_str(), r.device.as_str(), r.stamp), ("STRING", "TrackingState", 1_500_000_000));
+        assert_eq!(parse_string(&header, &m[HEADER_SIZE..]).unwrap(), "{\"valid\":true}");
+        // The length field claims more than the content holds.
+        let mut cut = m[HEADER_SIZE..].to_vec();
+        cut[12 + 3] = 200;
+        assert!(parse_string(&header, &cut).unwrap_err().to_string().contains("STRING content of"));
+    }
 
     #[test]
     fn crc64_ecma_check_value() {

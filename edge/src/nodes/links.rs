@@ -1,7 +1,8 @@
 //! The links node: poses and frames off the edge. Every US frame is held in shared memory until
 //! the fuser's pose for it arrives, then goes out over OpenIGTLink as PLUS streams tracked frames
 //! (`ImageToReference` TRANSFORM and the IMAGE placed by it; `ProbeToReference` at every fused
-//! pose; STATUS when tracking turns invalid or valid again), and the pose (valid or not) over the
+//! pose; STATUS when tracking turns invalid or valid again; a `TrackingState` STRING after every
+//! frame's pose, for the bedside view), and the pose (valid or not) over the
 //! serial link when one is configured. With the refinement in the graph the poses are the refine
 //! node's, a fixed lag later, frames it could not refine passed through with the camera pose.
 //! Holder events from the serial link (the record button) are published on
@@ -23,7 +24,7 @@ use sonotrack_shared::Nanos;
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     monotonic_ns, node, pose_from_parts, BusQos, FrameSubscriber, HeldFrame, HolderEventSample, ImagePoseSample, ProbePoseSample,
-    SamplePublisher, SampleSubscriber, Stream, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE,
+    SamplePublisher, SampleSubscriber, Stream, StreamStats, Wakeup, FLAG_END_OF_STREAM, HOLDER_EVENT_RECORD_BUTTON, HOLDER_EVENT_SERVICE,
     IMAGE_POSE_SERVICE, PROBE_POSE_SERVICE, REFINED_IMAGE_POSE_SERVICE,
 };
 use crate::supervisor::GraphStatus;
@@ -98,6 +99,28 @@ fn packed_rows(pixels: &[u8], width: u32, height: u32, stride: u32) -> Option<st
 /// measures the edge's latency from it (both on the edge's CLOCK_MONOTONIC).
 pub const WRITTEN_NS_KEY: &str = "sonotrack_written_ns";
 
+/// The device name of the STRING each US frame's pose is followed by: the tracking as the
+/// operator's view shows it (a JSON object, see [`tracking_state`]).
+pub const TRACKING_STATE_DEVICE: &str = "TrackingState";
+
+/// `{"valid", "reason", "tags": [left, right], "sigma_mm", "us_received", "us_dropped",
+/// "images_without_pose"}`: the frame's pose validity (and why not), the tags each camera gave
+/// the last probe pose and its 1-sigma translation uncertainty, and the US frames counted so far
+/// (dropped: missed on the bus or by the device). Unknown values are null.
+fn tracking_state(pose: &ImagePoseSample, probe: Option<&ProbePoseSample>, us: &StreamStats, without_pose: u64) -> String {
+    let valid = pose.pose().is_some();
+    serde_json::json!({
+        "valid": valid,
+        "reason": (!valid).then(|| pose.invalid_reason()),
+        "tags": probe.map(|p| p.tags_used),
+        "sigma_mm": probe.map(|p| p.translation_sigma_mm).filter(|s| s.is_finite()),
+        "us_received": us.received,
+        "us_dropped": us.missed + us.device_dropped,
+        "images_without_pose": without_pose,
+    })
+    .to_string()
+}
+
 pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -> Result<LinksReport, NodeError> {
     let node = node("sonotrack-links")?;
     let events_out = SamplePublisher::<HolderEventSample>::create(&node, HOLDER_EVENT_SERVICE, qos)?;
@@ -134,6 +157,7 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
         message_id
     };
     let mut was_valid: Option<bool> = None;
+    let mut last_probe: Option<ProbePoseSample> = None;
     let mut poses_ended = false;
     let mut us_ended_at: Option<Instant> = None;
     let mut restarts_seen = std::collections::BTreeMap::new();
@@ -184,6 +208,9 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
             if let (Some(s), Some(pose)) = (&server, pose) {
                 s.broadcast(igtl::transform("ProbeToReference", p.t_ns, next_id(), &pose));
             }
+            if p.flags & FLAG_END_OF_STREAM == 0 {
+                last_probe = Some(p);
+            }
         }
         while let Some(p) = image_poses.receive()? {
             idle = false;
@@ -200,6 +227,10 @@ pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -
                     s.broadcast(igtl::status("Tracking", p.capture_ns, next_id(), code, name, text));
                 }
                 was_valid = Some(valid);
+            }
+            if let Some(s) = &server {
+                let state = tracking_state(&p, last_probe.as_ref(), &us.stats, report.images_without_pose);
+                s.broadcast(igtl::string(TRACKING_STATE_DEVICE, p.capture_ns, next_id(), &state));
             }
             if let Some(link) = &mut serial {
                 match link.send_pose(&ImagePose::new(p.device_sequence as u32, p.capture_ns, pose.as_ref())) {

@@ -1,8 +1,8 @@
 """An OpenIGTLink client for the edge's tests, built on pyigtl (PyPI) and crcmod.
 
 raw HOST PORT: reads every message until the server closes; checks each header's CRC-64 with
-crcmod; decodes TRANSFORM and IMAGE with pyigtl's own classes and STATUS by the protocol's
-layout; prints one JSON object per message.
+crcmod; decodes TRANSFORM, IMAGE and STRING with pyigtl's own classes and STATUS by the
+protocol's layout; prints one JSON object per message.
 client HOST PORT DEVICE: pyigtl's OpenIGTLinkClient, as an application would use it; prints the
 last DEVICE message it received once the stream has gone quiet.
 """
@@ -24,6 +24,8 @@ def describe(message, kind, crc_ok):
     out = {"type": kind, "device": message.device_name, "timestamp": message.timestamp, "crc_ok": crc_ok}
     if kind == "TRANSFORM":
         out["matrix"] = np.asarray(message.matrix, dtype=float).tolist()
+    elif kind == "STRING":
+        out["string"] = message.string
     elif kind == "IMAGE":
         out["ijk_to_world"] = np.asarray(message.ijk_to_world_matrix, dtype=float).tolist()
         image = np.asarray(message.image)

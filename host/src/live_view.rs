@@ -1,0 +1,408 @@
+//! `sonotrack-host live --web`: the bedside view of a scan going on. This joins the pieces:
+//! [`crate::web`]'s server, [`crate::bedside`]'s messages, the live volume's slices and coverage,
+//! and the Record button's [`crate::sequence_writer`]. The `live` loop hands it every frame it
+//! compounds and every `TrackingState` it receives, and calls [`LiveView::tick`] several times a
+//! second; the view never blocks the loop (the server's queues are bounded).
+//!
+//! What it measures of itself: the latency from a frame's arrival at the host to the page having
+//! drawn the slices holding it (the page says when), and the CPU time the view costs on the
+//! loop's thread and on the server's.
+
+use std::collections::VecDeque;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use nalgebra::Matrix4;
+
+use crate::bedside::{default_point, frame_centre, frame_outline, recommended_speed_mm_s, slices_message, SweepMeter, TrackingState};
+use crate::live::{Coverage, LiveVolume};
+use crate::plus::Interpolation;
+use crate::sequence_writer::TrackedSequenceWriter;
+use crate::web::{thread_cpu_time, Request, WebServer};
+
+/// Status messages a second.
+const STATUS_PERIOD: Duration = Duration::from_millis(100);
+/// The shortest time between two slices messages (at most 20 a second).
+const SLICES_PERIOD: Duration = Duration::from_millis(50);
+/// How often the coverage is counted (a pass over the whole volume), at most.
+const COVERAGE_PERIOD: Duration = Duration::from_millis(1000);
+/// The coverage pass takes at most one part in this many of the time.
+const COVERAGE_SHARE: u32 = 40;
+/// One outline in this many frames: the page shows coverage, not every frame.
+const OUTLINE_EVERY: u64 = 5;
+/// Latencies kept for the status's figures (the report's take all).
+const RECENT_LATENCIES: usize = 300;
+/// Arrival intervals kept for the report's frame interval.
+const RECENT_INTERVALS: usize = 4096;
+
+/// How `live --web` was asked to run.
+#[derive(Clone, Debug)]
+pub struct LiveViewConfig {
+    pub addr: SocketAddr,
+    /// The region of interest (mm, two corners), whose share reached the view shows.
+    pub roi: Option<([f64; 3], [f64; 3])>,
+    /// Where recordings and snapshots go.
+    pub out: PathBuf,
+    pub spacing_mm: f64,
+    pub interpolation: Interpolation,
+}
+
+/// The live loop's counts the status shows.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoopCounts {
+    pub received: u64,
+    pub compounded: u64,
+    pub skipped: u64,
+}
+
+/// What the view did, for `live`'s last lines and the benchmark.
+#[derive(Clone, Debug, Default)]
+pub struct LiveViewReport {
+    pub statuses: u64,
+    pub slices_sent: u64,
+    /// Slices the pages were not sent because they had not drawn the last ones.
+    pub slices_not_sent: u64,
+    pub status_dropped: u64,
+    pub pages_served: u64,
+    pub clients: u64,
+    /// Arrival at the host to drawn in a page, ms, every measured slices message.
+    pub latencies_ms: Vec<f64>,
+    /// CPU the view used: on the loop's thread and the server's, and the wall time it ran.
+    pub cpu: Duration,
+    pub wall: Duration,
+    pub recordings: Vec<PathBuf>,
+    /// The median time between two frames' arrivals, ms (the anchor of the latency).
+    pub frame_interval_ms: Option<f64>,
+}
+
+/// A recording under way.
+struct Recording {
+    writer: TrackedSequenceWriter,
+}
+
+pub struct LiveView {
+    config: LiveViewConfig,
+    server: WebServer,
+    tracking: Option<TrackingState>,
+    sweep: SweepMeter,
+    new_path: Vec<[f64; 3]>,
+    new_outlines: Vec<[[f64; 3]; 4]>,
+    frames_seen: u64,
+    last_frame: Option<(usize, usize, Vec<u8>)>,
+    /// The newest compounded frame's arrival.
+    newest_arrival: Option<Instant>,
+    /// The last arrival intervals, ms.
+    intervals_ms: VecDeque<f64>,
+    point: Option<[f64; 3]>,
+    edge_latency_ms: VecDeque<f64>,
+    recent_latency_ms: VecDeque<f64>,
+    /// Slices sent: id, the newest frame's arrival in them, the frames they hold.
+    sent: VecDeque<(u64, Instant, usize)>,
+    next_slices: u64,
+    slices_frames: usize,
+    /// The frame count whose missed slices were last counted.
+    missed_counted_at: usize,
+    last_status: Option<Instant>,
+    last_slices: Option<Instant>,
+    last_coverage: Option<Instant>,
+    coverage_period: Duration,
+    coverage: Option<Coverage>,
+    recording: Option<Recording>,
+    snapshots: usize,
+    report: LiveViewReport,
+    started: Instant,
+}
+
+impl LiveView {
+    pub fn start(mut config: LiveViewConfig) -> Result<Self, String> {
+        // The page names where files go: a whole path means something on another screen.
+        config.out = std::fs::canonicalize(&config.out).unwrap_or(config.out);
+        let hello = serde_json::json!({
+            "type": "hello", "version": 1, "spacing_mm": config.spacing_mm,
+            "interpolation": match config.interpolation { Interpolation::Linear => "linear", Interpolation::NearestNeighbor => "nearest" },
+            "roi": config.roi.map(|(a, b)| [a[0], a[1], a[2], b[0], b[1], b[2]]),
+            "recording_dir": config.out.display().to_string(),
+        })
+        .to_string();
+        let server = WebServer::bind(config.addr, hello).map_err(|e| e.to_string())?;
+        Ok(LiveView {
+            config,
+            server,
+            tracking: None,
+            sweep: SweepMeter::default(),
+            new_path: Vec::new(),
+            new_outlines: Vec::new(),
+            frames_seen: 0,
+            last_frame: None,
+            newest_arrival: None,
+            intervals_ms: VecDeque::new(),
+            point: None,
+            edge_latency_ms: VecDeque::new(),
+            recent_latency_ms: VecDeque::new(),
+            sent: VecDeque::new(),
+            next_slices: 0,
+            slices_frames: 0,
+            missed_counted_at: 0,
+            last_status: None,
+            last_slices: None,
+            last_coverage: None,
+            coverage_period: COVERAGE_PERIOD,
+            coverage: None,
+            recording: None,
+            snapshots: 0,
+            report: LiveViewReport::default(),
+            started: Instant::now(),
+        })
+    }
+
+    pub fn local_addr(&self) -> SocketAddr {
+        self.server.local_addr()
+    }
+
+    /// A frame the loop compounded: captured at `stamp_ns`, arrived at `arrived`.
+    pub fn frame(
+        &mut self,
+        arrived: Instant,
+        stamp_ns: i64,
+        pixels: &[u8],
+        width: usize,
+        height: usize,
+        t: &Matrix4<f64>,
+    ) -> Result<(), String> {
+        let cpu = thread_cpu_time();
+        self.sweep.push(stamp_ns as f64 * 1e-9, t, width, height);
+        self.new_path.push(frame_centre(t, width, height));
+        if self.frames_seen.is_multiple_of(OUTLINE_EVERY) {
+            self.new_outlines.push(frame_outline(t, width, height));
+        }
+        self.frames_seen += 1;
+        match &mut self.last_frame {
+            Some((w, h, p)) if (*w, *h) == (width, height) => p.copy_from_slice(pixels),
+            last => *last = Some((width, height, pixels.to_vec())),
+        }
+        if let Some(last) = self.newest_arrival {
+            if self.intervals_ms.len() == RECENT_INTERVALS {
+                self.intervals_ms.pop_front();
+            }
+            self.intervals_ms.push_back(arrived.saturating_duration_since(last).as_secs_f64() * 1e3);
+        }
+        self.newest_arrival = Some(arrived);
+        let recorded = match &mut self.recording {
+            Some(r) => r.writer.push(pixels, width, height, t, stamp_ns as f64 * 1e-9).map_err(|e| e.to_string()),
+            None => Ok(()),
+        };
+        self.report.cpu += thread_cpu_time().saturating_sub(cpu);
+        if let Err(e) = recorded {
+            // The scan goes on; the recording so far is kept and closed.
+            let _ = self.stop_recording();
+            self.server.broadcast(serde_json::json!({"type": "error", "what": format!("recording stopped: {e}")}).to_string());
+            return Err(format!("recording stopped: {e}"));
+        }
+        Ok(())
+    }
+
+    /// The edge's `TrackingState` text.
+    pub fn tracking(&mut self, text: &str) -> Result<(), String> {
+        self.tracking = Some(TrackingState::parse(text)?);
+        Ok(())
+    }
+
+    /// The edge's latency to the host for a frame, ms (only where both share a clock).
+    pub fn edge_latency(&mut self, ms: f64) {
+        if self.edge_latency_ms.len() == RECENT_LATENCIES {
+            self.edge_latency_ms.pop_front();
+        }
+        self.edge_latency_ms.push_back(ms);
+    }
+
+    fn start_recording(&mut self) -> Result<PathBuf, String> {
+        if let Some(r) = &self.recording {
+            return Ok(r.writer.header_path().to_path_buf());
+        }
+        let writer = TrackedSequenceWriter::create(&self.config.out, self.config.spacing_mm, self.config.interpolation)
+            .map_err(|e| e.to_string())?;
+        let path = writer.header_path().to_path_buf();
+        tracing::info!("recording to {}", path.display());
+        self.recording = Some(Recording { writer });
+        Ok(path)
+    }
+
+    fn stop_recording(&mut self) -> Result<Option<PathBuf>, String> {
+        let Some(r) = self.recording.take() else { return Ok(None) };
+        let header = r.writer.header_path().to_path_buf();
+        let frames = r.writer.frames();
+        if frames == 0 {
+            // Nothing came while recording: no recording rather than an empty one.
+            drop(r);
+            for ext in ["igs.mhd", "igs.raw", "xml"] {
+                let _ = std::fs::remove_file(header.with_extension("").with_extension(ext));
+            }
+            return Ok(None);
+        }
+        let path = r.writer.finish().map_err(|e| e.to_string())?;
+        tracing::info!("recorded {frames} frames to {}", path.display());
+        self.report.recordings.push(path.clone());
+        Ok(Some(path))
+    }
+
+    /// Answers the pages, and sends a status and slices when they are due. `snapshot` writes
+    /// the volume so far where `live` writes its snapshots, and names the file.
+    pub fn tick(
+        &mut self,
+        volume: &LiveVolume,
+        counts: LoopCounts,
+        mut snapshot: impl FnMut(&Path) -> Result<bool, String>,
+    ) -> Result<(), String> {
+        let cpu = thread_cpu_time();
+        let now = Instant::now();
+        for r in self.server.requests() {
+            match r {
+                Request::Drawn { id, at, .. } => {
+                    if let Some(&(_, arrived, _)) = self.sent.iter().find(|s| s.0 == id) {
+                        let ms = at.saturating_duration_since(arrived).as_secs_f64() * 1e3;
+                        self.report.latencies_ms.push(ms);
+                        if self.recent_latency_ms.len() == RECENT_LATENCIES {
+                            self.recent_latency_ms.pop_front();
+                        }
+                        self.recent_latency_ms.push_back(ms);
+                    }
+                }
+                Request::Pick(p) => self.point = Some(p),
+                Request::Record(true) => {
+                    if let Err(e) = self.start_recording() {
+                        self.server.broadcast(serde_json::json!({"type": "error", "what": e}).to_string());
+                    }
+                }
+                Request::Record(false) => {
+                    if let Err(e) = self.stop_recording() {
+                        self.server.broadcast(serde_json::json!({"type": "error", "what": e}).to_string());
+                    }
+                }
+                Request::Snapshot { client } => {
+                    let path = self.config.out.join(format!("view-snapshot-{:03}.nrrd", self.snapshots));
+                    let answer = match snapshot(&path) {
+                        Ok(true) => {
+                            self.snapshots += 1;
+                            serde_json::json!({"type": "snapshot", "path": path.display().to_string()})
+                        }
+                        Ok(false) => serde_json::json!({"type": "error", "what": "no snapshot: no frame has been compounded yet"}),
+                        Err(e) => serde_json::json!({"type": "error", "what": format!("snapshot {}: {e}", path.display())}),
+                    };
+                    self.server.send_to(client, answer.to_string());
+                }
+            }
+        }
+        if self.last_coverage.is_none_or(|t| now - t >= self.coverage_period) && volume.frames > 0 {
+            let begun = Instant::now();
+            self.coverage = Some(volume.coverage(self.config.roi));
+            // The pass grows with the volume: it is spaced so that it never takes more than
+            // 1/COVERAGE_SHARE of the time, however long the scan.
+            self.coverage_period = COVERAGE_PERIOD.max(begun.elapsed() * COVERAGE_SHARE);
+            self.last_coverage = Some(now);
+        }
+        if self.last_status.is_none_or(|t| now - t >= STATUS_PERIOD) {
+            let status = self.status(counts);
+            self.server.broadcast(status);
+            self.report.statuses += 1;
+            self.last_status = Some(now);
+        }
+        let fresh = volume.frames > self.slices_frames;
+        if fresh && self.last_slices.is_none_or(|t| now - t >= SLICES_PERIOD) {
+            let ready = self.server.ready();
+            // A page still drawing misses these frames' slices: counted once for them.
+            if self.missed_counted_at != volume.frames {
+                self.report.slices_not_sent += self.server.busy() as u64;
+                self.missed_counted_at = volume.frames;
+            }
+            if !ready.is_empty() {
+                let point = match self.point {
+                    Some(p) => p,
+                    None => default_point(volume).unwrap_or_default(),
+                };
+                let id = self.next_slices;
+                let bmode = self.last_frame.as_ref().map(|(w, h, p)| (*w, *h, &p[..]));
+                if let (Some(text), Some(arrived)) = (slices_message(id, volume, point, bmode)?, self.newest_arrival) {
+                    self.server.send_slices(id, text, &ready);
+                    if self.sent.len() == 16 {
+                        self.sent.pop_front();
+                    }
+                    self.sent.push_back((id, arrived, volume.frames));
+                    self.next_slices += 1;
+                    self.report.slices_sent += ready.len() as u64;
+                    self.slices_frames = volume.frames;
+                    self.last_slices = Some(now);
+                }
+            }
+        }
+        self.report.cpu += thread_cpu_time().saturating_sub(cpu);
+        Ok(())
+    }
+
+    fn status(&mut self, counts: LoopCounts) -> String {
+        let median = |v: &VecDeque<f64>| -> Option<f64> {
+            let mut s: Vec<f64> = v.iter().copied().collect();
+            s.sort_by(f64::total_cmp);
+            (!s.is_empty()).then(|| sonotrack_shared::stats::quantile_of_sorted(&s, 0.5))
+        };
+        let p99 = |v: &VecDeque<f64>| -> Option<f64> {
+            let mut s: Vec<f64> = v.iter().copied().collect();
+            s.sort_by(f64::total_cmp);
+            (!s.is_empty()).then(|| sonotrack_shared::stats::quantile_of_sorted(&s, 0.99))
+        };
+        let rate = self.sweep.frame_rate_hz();
+        let speed = self.sweep.speed_mm_s();
+        let range = rate.map(|r| recommended_speed_mm_s(r, self.config.spacing_mm, self.config.interpolation));
+        let t = self.tracking.as_ref();
+        let recording = self.recording.as_ref().map(|r| (r.writer.header_path().display().to_string(), r.writer.frames()));
+        let status = serde_json::json!({
+            "type": "status",
+            "host_ms": self.started.elapsed().as_secs_f64() * 1e3,
+            "tracking": {
+                "known": t.is_some(),
+                "valid": t.map(|t| t.valid),
+                "cameras": t.and_then(|t| t.tags).map(|tags| tags.map(|n| serde_json::json!({"tags": n}))),
+                "sigma_mm": t.and_then(|t| t.sigma_mm),
+                "reason": t.and_then(|t| t.reason.clone()),
+            },
+            "frames": {
+                "received": counts.received, "compounded": counts.compounded, "skipped": counts.skipped,
+                "edge_dropped": t.map(|t| t.us_dropped + t.images_without_pose),
+                "view_dropped": self.report.slices_not_sent + self.server.stats().status_dropped,
+            },
+            "latency_ms": {
+                "edge_to_host_p50": median(&self.edge_latency_ms),
+                "arrival_to_screen_p50": median(&self.recent_latency_ms),
+                "arrival_to_screen_p99": p99(&self.recent_latency_ms),
+            },
+            "frame_rate_hz": rate,
+            "sweep": {
+                "speed_mm_s": speed,
+                "recommended_mm_s": range,
+                "too_fast": matches!((speed, range), (Some(s), Some([_, fast])) if s > fast),
+            },
+            "coverage": {
+                "roi_reached": self.coverage.and_then(|c| c.roi_share()),
+                "voxels_reached": self.coverage.map(|c| c.reached),
+            },
+            "recording": {"on": recording.is_some(), "path": recording.as_ref().map(|r| &r.0), "frames": recording.as_ref().map_or(0, |r| r.1)},
+            "path": std::mem::take(&mut self.new_path),
+            "outlines": std::mem::take(&mut self.new_outlines),
+        });
+        status.to_string()
+    }
+
+    /// Closes a recording under way and says what the view did.
+    pub fn finish(mut self) -> Result<LiveViewReport, String> {
+        self.stop_recording()?;
+        let stats = self.server.stats();
+        let mut report = std::mem::take(&mut self.report);
+        (report.status_dropped, report.pages_served, report.clients) = (stats.status_dropped, stats.pages_served, stats.clients_accepted);
+        report.cpu += self.server.cpu_time();
+        report.wall = self.started.elapsed();
+        let mut intervals: Vec<f64> = self.intervals_ms.iter().copied().collect();
+        intervals.sort_by(f64::total_cmp);
+        report.frame_interval_ms = (!intervals.is_empty()).then(|| sonotrack_shared::stats::quantile_of_sorted(&intervals, 0.5));
+        Ok(report)
+    }
+}
