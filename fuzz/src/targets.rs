@@ -23,7 +23,7 @@ pub static ALL: &[Target] = &[
     Target { name: "cdr", what: "a CDR message as each of the session's message types", seeds: cdr_seeds, run: cdr },
     Target {
         name: "igtl",
-        what: "an OpenIGTLink message as the host's client reads it: header, body size, IMAGE, TRANSFORM",
+        what: "an OpenIGTLink message as the host's client reads it: header, body size, IMAGE, TRANSFORM, STRING (the bedside view's TrackingState)",
         seeds: igtl_seeds,
         run: igtl_message,
     },

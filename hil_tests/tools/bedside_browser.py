@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Drives the bedside view of `sonotrack-host live --web` in a real headless browser (Debian's
 chromium through chromedriver, with Selenium) while a scan streams, and prints what it saw as one
-JSON object. Exits non-zero when a check fails.
+JSON object (after a line "page connected", when the page first has a status). Exits non-zero
+when a check fails.
 
     bedside_browser.py URL --shots DIR [--record-s S] [--second-tab]
     bedside_browser.py URL --hold     (the benchmark: only keep the page open until the host ends)
@@ -13,7 +14,8 @@ Checks, in order:
 - the slices change as frames arrive, at least 5 times a second, and their pixels change;
 - Record starts a recording (its frame count grows) and Stop ends it;
 - Snapshot writes the volume and names the file;
-- a second tab may come and be closed while the first goes on (--second-tab);
+- a second tab may come (and is sent the path so far) and be closed while the first goes on
+  (--second-tab);
 - the browser's console holds no error, and nothing was asked of another address;
 - to the end of the scan, the sweep warning shows exactly when the host says the sweep is too
   fast (and does show, with --expect-too-fast).
@@ -95,6 +97,8 @@ def main():
             fail("--shots DIR is needed for the checks")
         text = lambda i: d.find_element(By.ID, i).text
         wait(lambda: hook() and hook()["connected"] and hook()["statusCount"] > 0, "the page connected and got a status", 20)
+        # A test may hold the stream back until the page is there.
+        print("page connected", flush=True)
         # Every change of the sweep warning, with the host's verdict in the status that made it.
         d.execute_script(
             """window.__warnings = [];
@@ -131,6 +135,11 @@ def main():
             d.switch_to.new_window("tab")
             d.get(args.url)
             wait(lambda: hook() and hook()["slicesDrawn"] > 2, "a second tab drawing slices", 20)
+            # Opened mid-scan, it was sent the path so far: more than its few statuses carried.
+            h = hook()
+            if h["pathPoints"] <= 4 * h["statusCount"]:
+                fail("a tab opened mid-scan lacks the path so far", {"points": h["pathPoints"], "statuses": h["statusCount"]})
+            out["second_tab_path"] = h["pathPoints"]
             d.close()
             d.switch_to.window(first)
             before = hook()["slicesDrawn"]
@@ -153,7 +162,6 @@ def main():
         d.find_element(By.ID, "snapshot").click()
         snaps = wait(lambda: hook()["snapshots"], "a snapshot's path", 10)
         out["snapshot"] = snaps[-1]
-        out["coverage"] = hook()["status"]["coverage"]
         out["latency"] = hook()["status"]["latency_ms"]
         d.save_screenshot(f"{args.shots}/bedside-end.png")
 
@@ -175,6 +183,7 @@ def main():
 
         # The rest of the scan, to its end (the host closes the page's WebSocket), for the sweep.
         wait(lambda: not hook()["connected"], "the host to end", 120)
+        out["coverage"] = hook()["status"]["coverage"]
         # The warning showed exactly when the host said the sweep was too fast.
         changes = d.execute_script("return window.__warnings")
         out["sweep_warnings"] = sum(1 for shown, _ in changes if shown)

@@ -107,7 +107,7 @@ fn run(session: &Path, dir: &Path) -> Run {
         slices: number_before(&line, " slices (frames"),
         interval_ms: number_before(&line, " ms); view CPU"),
         view_cpu: number_before(&line, " % of one core"),
-        compounding_cpu: number_before(&line, " %; recordings"),
+        compounding_cpu: number_before(&line, " %; "),
     }
 }
 

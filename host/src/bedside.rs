@@ -27,7 +27,6 @@ pub struct TrackingState {
     /// Tags each camera contributed to the last probe pose.
     pub tags: Option<[u32; 2]>,
     pub sigma_mm: Option<f64>,
-    pub us_received: u64,
     pub us_dropped: u64,
     pub images_without_pose: u64,
 }
@@ -44,6 +43,8 @@ impl TrackingState {
 const SPEED_WINDOW_S: f64 = 0.5;
 /// How far back the frame rate is counted.
 const RATE_WINDOW_S: f64 = 2.0;
+/// Frames kept for both: two seconds of a 250 frames/s stream.
+const MAX_RECENT: usize = 500;
 
 /// The image plane's recent centres and normals, for its speed and the frame rate.
 #[derive(Default)]
@@ -62,7 +63,8 @@ impl SweepMeter {
             self.recent.clear();
         }
         self.recent.push_back((t_s, centre, normal));
-        while self.recent.front().is_some_and(|&(t, _, _)| t < t_s - RATE_WINDOW_S) {
+        // Bounded by count too: a sender whose stamps stand still would fill it without end.
+        while self.recent.front().is_some_and(|&(t, _, _)| t < t_s - RATE_WINDOW_S) || self.recent.len() > MAX_RECENT {
             self.recent.pop_front();
         }
     }
@@ -134,7 +136,8 @@ pub const BMODE_MAX_WIDTH: usize = 320;
 /// A frame shrunk by a whole factor to at most [`BMODE_MAX_WIDTH`] columns (each output pixel
 /// the mean of its block).
 pub fn shrink_frame(width: usize, height: usize, pixels: &[u8]) -> (usize, usize, Vec<u8>) {
-    let f = width.div_ceil(BMODE_MAX_WIDTH).max(1);
+    // Never so far that a short frame loses all its rows.
+    let f = width.div_ceil(BMODE_MAX_WIDTH).clamp(1, height.max(1));
     if f == 1 {
         return (width, height, pixels.to_vec());
     }
@@ -175,7 +178,7 @@ pub fn slices_message(
             None => return Ok(None),
         }
     }
-    let bmode = match bmode {
+    let bmode = match bmode.filter(|&(w, h, _)| w > 0 && h > 0) {
         Some((w, h, pixels)) => {
             let (w, h, small) = shrink_frame(w, h, pixels);
             serde_json::json!({"png": grey_png_base64(w, h, &small)?, "width": w, "height": h})
@@ -265,6 +268,7 @@ mod tests {
         }
         // The frame shrunk to 320 columns, each pixel its 2x2 block's mean.
         assert_eq!((v["bmode"]["width"].as_u64(), v["bmode"]["height"].as_u64()), (Some(320), Some(24)));
+        assert_eq!(shrink_frame(1000, 3, &vec![7; 3000]).1, 1, "a short, wide frame keeps a row");
         let (_, _, small) = shrink_frame(640, 48, &pixels);
         assert_eq!(small[1], ((pixels[2] as u32 + pixels[3] as u32 + pixels[642] as u32 + pixels[643] as u32) / 4) as u8);
     }

@@ -2,7 +2,11 @@
 //! [`crate::web`]'s server, [`crate::bedside`]'s messages, the live volume's slices and coverage,
 //! and the Record button's [`crate::sequence_writer`]. The `live` loop hands it every frame it
 //! compounds and every `TrackingState` it receives, and calls [`LiveView::tick`] several times a
-//! second; the view never blocks the loop (the server's queues are bounded).
+//! second. No page can make it wait: the server's queues are bounded and never waited on. What it
+//! does itself on the loop's thread is bounded too: the slices (at most 512 x 512 each), the
+//! coverage pass (spaced to take at most 1/40 of the time), a snapshot (one per 2 s at most) and
+//! the recording's header (see [`crate::sequence_writer`]); frames that come meanwhile wait in
+//! the loop's queue, none is lost.
 //!
 //! What it measures of itself: the latency from a frame's arrival at the host to the page having
 //! drawn the slices holding it (the page says when), and the CPU time the view costs on the
@@ -18,11 +22,20 @@ use nalgebra::Matrix4;
 use crate::bedside::{default_point, frame_centre, frame_outline, recommended_speed_mm_s, slices_message, SweepMeter, TrackingState};
 use crate::live::{Coverage, LiveVolume};
 use crate::plus::Interpolation;
-use crate::sequence_writer::TrackedSequenceWriter;
+use crate::sequence_writer::{SequenceWriteError, TrackedSequenceWriter};
 use crate::web::{thread_cpu_time, Request, WebServer};
 
-/// Status messages a second.
+/// Between two status messages.
 const STATUS_PERIOD: Duration = Duration::from_millis(100);
+/// A tracking state older than this is not shown as the tracking now.
+const TRACKING_STALE: Duration = Duration::from_secs(1);
+/// The shortest time between two snapshots.
+const SNAPSHOT_GAP: Duration = Duration::from_secs(2);
+/// Path points and outlines kept for a page that connects mid-scan (the page keeps as many).
+const PATH_KEPT: usize = 20_000;
+const OUTLINES_KEPT: usize = 3_000;
+/// Slices sent whose drawing is awaited (a page that answers later is not timed).
+const SENT_KEPT: usize = 64;
 /// The shortest time between two slices messages (at most 20 a second).
 const SLICES_PERIOD: Duration = Duration::from_millis(50);
 /// How often the coverage is counted (a pass over the whole volume), at most.
@@ -72,6 +85,11 @@ pub struct LiveViewReport {
     pub cpu: Duration,
     pub wall: Duration,
     pub recordings: Vec<PathBuf>,
+    /// Frames a recording could not hold (another size or pixel spacing than its first).
+    pub frames_not_recorded: u64,
+    /// Pages still connected at the end, and pages that closed.
+    pub pages_at_end: usize,
+    pub pages_closed: u64,
     /// The median time between two frames' arrivals, ms (the anchor of the latency).
     pub frame_interval_ms: Option<f64>,
 }
@@ -84,7 +102,13 @@ struct Recording {
 pub struct LiveView {
     config: LiveViewConfig,
     server: WebServer,
-    tracking: Option<TrackingState>,
+    /// The edge's last tracking state and when it came.
+    tracking: Option<(Instant, TrackingState)>,
+    /// The path and outlines so far (bounded), for a page that connects mid-scan.
+    path: VecDeque<[f64; 3]>,
+    outlines: VecDeque<[[f64; 3]; 4]>,
+    point_moved: bool,
+    last_snapshot: Option<Instant>,
     sweep: SweepMeter,
     new_path: Vec<[f64; 3]>,
     new_outlines: Vec<[[f64; 3]; 4]>,
@@ -97,8 +121,8 @@ pub struct LiveView {
     point: Option<[f64; 3]>,
     edge_latency_ms: VecDeque<f64>,
     recent_latency_ms: VecDeque<f64>,
-    /// Slices sent: id, the newest frame's arrival in them, the frames they hold.
-    sent: VecDeque<(u64, Instant, usize)>,
+    /// Slices sent: id, the newest frame's arrival in them.
+    sent: VecDeque<(u64, Instant)>,
     next_slices: u64,
     slices_frames: usize,
     /// The frame count whose missed slices were last counted.
@@ -130,6 +154,10 @@ impl LiveView {
             config,
             server,
             tracking: None,
+            path: VecDeque::new(),
+            outlines: VecDeque::new(),
+            point_moved: false,
+            last_snapshot: None,
             sweep: SweepMeter::default(),
             new_path: Vec::new(),
             new_outlines: Vec::new(),
@@ -170,11 +198,19 @@ impl LiveView {
         height: usize,
         t: &Matrix4<f64>,
     ) -> Result<(), String> {
+        // A frame of no pixels has no place, no outline and nothing to show.
+        if width == 0 || height == 0 {
+            return Ok(());
+        }
         let cpu = thread_cpu_time();
         self.sweep.push(stamp_ns as f64 * 1e-9, t, width, height);
-        self.new_path.push(frame_centre(t, width, height));
+        let centre = frame_centre(t, width, height);
+        self.new_path.push(centre);
+        keep(&mut self.path, centre, PATH_KEPT);
         if self.frames_seen.is_multiple_of(OUTLINE_EVERY) {
-            self.new_outlines.push(frame_outline(t, width, height));
+            let outline = frame_outline(t, width, height);
+            self.new_outlines.push(outline);
+            keep(&mut self.outlines, outline, OUTLINES_KEPT);
         }
         self.frames_seen += 1;
         match &mut self.last_frame {
@@ -189,22 +225,35 @@ impl LiveView {
         }
         self.newest_arrival = Some(arrived);
         let recorded = match &mut self.recording {
-            Some(r) => r.writer.push(pixels, width, height, t, stamp_ns as f64 * 1e-9).map_err(|e| e.to_string()),
+            Some(r) => r.writer.push(pixels, width, height, t, stamp_ns as f64 * 1e-9),
             None => Ok(()),
         };
         self.report.cpu += thread_cpu_time().saturating_sub(cpu);
-        if let Err(e) = recorded {
-            // The scan goes on; the recording so far is kept and closed.
-            let _ = self.stop_recording();
-            self.server.broadcast(serde_json::json!({"type": "error", "what": format!("recording stopped: {e}")}).to_string());
-            return Err(format!("recording stopped: {e}"));
+        match recorded {
+            Ok(()) => Ok(()),
+            // The disk failed: the scan goes on, the recording so far is kept and closed.
+            Err(e @ SequenceWriteError::Io { .. }) => {
+                let closed = self.stop_recording();
+                let what = format!("recording stopped: {e}{}", closed.err().map_or(String::new(), |c| format!("; closing it: {c}")));
+                self.server.broadcast(serde_json::json!({"type": "error", "what": what}).to_string());
+                Err(what)
+            }
+            // A frame the recording cannot hold (another size, another pixel spacing) is left
+            // out of it and counted; the rest goes on.
+            Err(e) => {
+                self.report.frames_not_recorded += 1;
+                let what = format!("a frame left out of the recording: {e}");
+                if self.report.frames_not_recorded == 1 {
+                    self.server.broadcast(serde_json::json!({"type": "error", "what": what}).to_string());
+                }
+                Err(what)
+            }
         }
-        Ok(())
     }
 
     /// The edge's `TrackingState` text.
     pub fn tracking(&mut self, text: &str) -> Result<(), String> {
-        self.tracking = Some(TrackingState::parse(text)?);
+        self.tracking = Some((Instant::now(), TrackingState::parse(text)?));
         Ok(())
     }
 
@@ -230,17 +279,13 @@ impl LiveView {
 
     fn stop_recording(&mut self) -> Result<Option<PathBuf>, String> {
         let Some(r) = self.recording.take() else { return Ok(None) };
-        let header = r.writer.header_path().to_path_buf();
         let frames = r.writer.frames();
-        if frames == 0 {
+        let path = match r.writer.finish() {
+            Ok(path) => path,
             // Nothing came while recording: no recording rather than an empty one.
-            drop(r);
-            for ext in ["igs.mhd", "igs.raw", "xml"] {
-                let _ = std::fs::remove_file(header.with_extension("").with_extension(ext));
-            }
-            return Ok(None);
-        }
-        let path = r.writer.finish().map_err(|e| e.to_string())?;
+            Err(SequenceWriteError::NoFrames { .. }) => return Ok(None),
+            Err(e) => return Err(e.to_string()),
+        };
         tracing::info!("recorded {frames} frames to {}", path.display());
         self.report.recordings.push(path.clone());
         Ok(Some(path))
@@ -248,18 +293,20 @@ impl LiveView {
 
     /// Answers the pages, and sends a status and slices when they are due. `snapshot` writes
     /// the volume so far where `live` writes its snapshots, and names the file.
-    pub fn tick(
-        &mut self,
-        volume: &LiveVolume,
-        counts: LoopCounts,
-        mut snapshot: impl FnMut(&Path) -> Result<bool, String>,
-    ) -> Result<(), String> {
+    pub fn tick(&mut self, volume: &LiveVolume, counts: LoopCounts, mut snapshot: impl FnMut(&Path) -> Result<bool, String>) {
         let cpu = thread_cpu_time();
         let now = Instant::now();
+        // A page that connected mid-scan is sent the path so far.
+        for page in self.server.new_pages() {
+            if !self.path.is_empty() {
+                let history = serde_json::json!({"type": "path", "path": self.path, "outlines": self.outlines});
+                self.server.send_to(page, history.to_string());
+            }
+        }
         for r in self.server.requests() {
             match r {
-                Request::Drawn { id, at, .. } => {
-                    if let Some(&(_, arrived, _)) = self.sent.iter().find(|s| s.0 == id) {
+                Request::Drawn { id, at } => {
+                    if let Some(&(_, arrived)) = self.sent.iter().find(|s| s.0 == id) {
                         let ms = at.saturating_duration_since(arrived).as_secs_f64() * 1e3;
                         self.report.latencies_ms.push(ms);
                         if self.recent_latency_ms.len() == RECENT_LATENCIES {
@@ -268,7 +315,10 @@ impl LiveView {
                         self.recent_latency_ms.push_back(ms);
                     }
                 }
-                Request::Pick(p) => self.point = Some(p),
+                Request::Pick(p) => {
+                    self.point = Some(p);
+                    self.point_moved = true;
+                }
                 Request::Record(true) => {
                     if let Err(e) = self.start_recording() {
                         self.server.broadcast(serde_json::json!({"type": "error", "what": e}).to_string());
@@ -279,8 +329,18 @@ impl LiveView {
                         self.server.broadcast(serde_json::json!({"type": "error", "what": e}).to_string());
                     }
                 }
+                // Writing the volume holds the loop for as long as it takes: one at a time, and
+                // not again within SNAPSHOT_GAP of the last.
+                Request::Snapshot { client } if self.last_snapshot.is_some_and(|t| now - t < SNAPSHOT_GAP) => {
+                    let what = format!("a snapshot was written less than {} s ago: try again", SNAPSHOT_GAP.as_secs());
+                    self.server.send_to(client, serde_json::json!({"type": "error", "what": what}).to_string());
+                }
                 Request::Snapshot { client } => {
-                    let path = self.config.out.join(format!("view-snapshot-{:03}.nrrd", self.snapshots));
+                    self.last_snapshot = Some(now);
+                    let path = (self.snapshots..)
+                        .map(|k| self.config.out.join(format!("view-snapshot-{k:03}.nrrd")))
+                        .find(|p| !p.exists())
+                        .expect("a free snapshot number");
                     let answer = match snapshot(&path) {
                         Ok(true) => {
                             self.snapshots += 1;
@@ -307,7 +367,7 @@ impl LiveView {
             self.report.statuses += 1;
             self.last_status = Some(now);
         }
-        let fresh = volume.frames > self.slices_frames;
+        let fresh = volume.frames > self.slices_frames || self.point_moved;
         if fresh && self.last_slices.is_none_or(|t| now - t >= SLICES_PERIOD) {
             let ready = self.server.ready();
             // A page still drawing misses these frames' slices: counted once for them.
@@ -322,21 +382,28 @@ impl LiveView {
                 };
                 let id = self.next_slices;
                 let bmode = self.last_frame.as_ref().map(|(w, h, p)| (*w, *h, &p[..]));
-                if let (Some(text), Some(arrived)) = (slices_message(id, volume, point, bmode)?, self.newest_arrival) {
-                    self.server.send_slices(id, text, &ready);
-                    if self.sent.len() == 16 {
-                        self.sent.pop_front();
+                match (slices_message(id, volume, point, bmode), self.newest_arrival) {
+                    (Ok(Some(text)), Some(arrived)) => {
+                        self.report.slices_sent += self.server.send_slices(id, text, &ready) as u64;
+                        if self.sent.len() == SENT_KEPT {
+                            self.sent.pop_front();
+                        }
+                        self.sent.push_back((id, arrived));
+                        self.next_slices += 1;
+                        self.slices_frames = volume.frames;
+                        self.point_moved = false;
+                        self.last_slices = Some(now);
                     }
-                    self.sent.push_back((id, arrived, volume.frames));
-                    self.next_slices += 1;
-                    self.report.slices_sent += ready.len() as u64;
-                    self.slices_frames = volume.frames;
-                    self.last_slices = Some(now);
+                    (Ok(_), _) => {}
+                    // Logged, and these frames' slices skipped; the scan goes on.
+                    (Err(e), _) => {
+                        tracing::warn!("bedside view: slices not made: {e}");
+                        self.slices_frames = volume.frames;
+                    }
                 }
             }
         }
         self.report.cpu += thread_cpu_time().saturating_sub(cpu);
-        Ok(())
     }
 
     fn status(&mut self, counts: LoopCounts) -> String {
@@ -353,17 +420,23 @@ impl LiveView {
         let rate = self.sweep.frame_rate_hz();
         let speed = self.sweep.speed_mm_s();
         let range = rate.map(|r| recommended_speed_mm_s(r, self.config.spacing_mm, self.config.interpolation));
-        let t = self.tracking.as_ref();
+        // A state older than a second says nothing of tracking now (the edge stopped sending).
+        let stale = self.tracking.as_ref().filter(|(at, _)| at.elapsed() > TRACKING_STALE).map(|(at, _)| at.elapsed());
+        let t = self.tracking.as_ref().map(|(_, t)| t);
+        let fresh_t = t.filter(|_| stale.is_none());
         let recording = self.recording.as_ref().map(|r| (r.writer.header_path().display().to_string(), r.writer.frames()));
         let status = serde_json::json!({
             "type": "status",
             "host_ms": self.started.elapsed().as_secs_f64() * 1e3,
             "tracking": {
                 "known": t.is_some(),
-                "valid": t.map(|t| t.valid),
-                "cameras": t.and_then(|t| t.tags).map(|tags| tags.map(|n| serde_json::json!({"tags": n}))),
-                "sigma_mm": t.and_then(|t| t.sigma_mm),
-                "reason": t.and_then(|t| t.reason.clone()),
+                "valid": fresh_t.map(|t| t.valid),
+                "cameras": fresh_t.and_then(|t| t.tags).map(|tags| tags.map(|n| serde_json::json!({"tags": n}))),
+                "sigma_mm": fresh_t.and_then(|t| t.sigma_mm),
+                "reason": match stale {
+                    Some(age) => Some(format!("no tracking state from the edge for {:.1} s", age.as_secs_f64())),
+                    None => t.and_then(|t| t.reason.clone()),
+                },
             },
             "frames": {
                 "received": counts.received, "compounded": counts.compounded, "skipped": counts.skipped,
@@ -398,6 +471,7 @@ impl LiveView {
         let stats = self.server.stats();
         let mut report = std::mem::take(&mut self.report);
         (report.status_dropped, report.pages_served, report.clients) = (stats.status_dropped, stats.pages_served, stats.clients_accepted);
+        (report.pages_at_end, report.pages_closed) = (self.server.connected(), stats.clients_closed);
         report.cpu += self.server.cpu_time();
         report.wall = self.started.elapsed();
         let mut intervals: Vec<f64> = self.intervals_ms.iter().copied().collect();
@@ -405,4 +479,12 @@ impl LiveView {
         report.frame_interval_ms = (!intervals.is_empty()).then(|| sonotrack_shared::stats::quantile_of_sorted(&intervals, 0.5));
         Ok(report)
     }
+}
+
+/// Appends `item`, dropping the oldest beyond `kept`.
+fn keep<T>(list: &mut VecDeque<T>, item: T, kept: usize) {
+    if list.len() == kept {
+        list.pop_front();
+    }
+    list.push_back(item);
 }

@@ -297,7 +297,7 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
                 compounded: volume.frames as u64,
                 skipped: (skipped + volume.refused) as u64,
             };
-            v.tick(&volume, counts, |p| write(p, &volume))?;
+            v.tick(&volume, counts, |p| write(p, &volume));
         }
         let gave_up = matcher.give_up(std::time::Instant::now(), Some(POSE_PATIENCE)).len();
         (skipped, pose_missing) = (skipped + gave_up, pose_missing + gave_up);
@@ -361,7 +361,7 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
         // edge's CLOCK_MONOTONIC): a value outside 0..5 s says it does not.
         if let (Some(v), Some(written)) = (&mut view, m.metadata.iter().find(|(k, _)| k == "sonotrack_written_ns")) {
             if let Ok(written) = written.1.parse::<i64>() {
-                let ms = (monotonic_ns() - written) as f64 * 1e-6;
+                let ms = monotonic_ns().checked_sub(written).map_or(f64::NAN, |d| d as f64 * 1e-6);
                 if (0.0..5000.0).contains(&ms) {
                     v.edge_latency(ms);
                 }
@@ -426,10 +426,12 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
         let q = |p: f64| if l.is_empty() { f64::NAN } else { sonotrack_shared::stats::quantile_of_sorted(&l, p) };
         let share = |d: std::time::Duration| 100.0 * d.as_secs_f64() / r.wall.as_secs_f64().max(1e-9);
         println!(
-            "bedside view: {} pages served, {} clients; {} statuses ({} dropped), {} slices sent ({} not sent: the page was still drawing); \
-             arrival to screen p50 {:.1} ms, p99 {:.1} ms over {} slices (frames arrived every {:.1} ms); view CPU {:.1} % of one core, compounding {:.1} %; recordings: {}",
+            "bedside view: {} pages served, {} clients ({} closed, {} connected at the end); {} statuses ({} dropped), {} slices sent ({} not sent: the page was still drawing); \
+             arrival to screen p50 {:.1} ms, p99 {:.1} ms over {} slices (frames arrived every {:.1} ms); view CPU {:.1} % of one core, compounding {:.1} %; {} frames left out of recordings; recordings: {}",
             r.pages_served,
             r.clients,
+            r.pages_closed,
+            r.pages_at_end,
             r.statuses,
             r.status_dropped,
             r.slices_sent,
@@ -440,6 +442,7 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
             r.frame_interval_ms.unwrap_or(f64::NAN),
             share(r.cpu),
             share(compound_cpu),
+            r.frames_not_recorded,
             if r.recordings.is_empty() { "none".into() } else { r.recordings.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ") }
         );
     }
@@ -807,8 +810,8 @@ fn main() -> ExitCode {
                 let addr: std::net::SocketAddr =
                     addr.parse().map_err(|e| format!("--web {addr}: {e}; expected an address and port, e.g. 127.0.0.1:8080"))?;
                 let roi = match (roi, grid) {
-                    (Some(r), _) if r.iter().all(|v| v.is_finite()) => Some(([r[0], r[1], r[2]], [r[3], r[4], r[5]])),
-                    (Some(r), _) => return Err(format!("--roi {r:?}: six finite numbers, mm")),
+                    (Some(r), _) if r.iter().all(|v| v.abs() <= 1e4) => Some(([r[0], r[1], r[2]], [r[3], r[4], r[5]])),
+                    (Some(r), _) => return Err(format!("--roi {r:?}: six numbers within 10 m of the board, mm")),
                     // The fixed grid's first and last voxel centres.
                     (None, Some(g)) => Some((g.origin, std::array::from_fn(|a| g.origin[a] + (g.dims[a] - 1) as f64 * g.spacing[a]))),
                     (None, None) => None,

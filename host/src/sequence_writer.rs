@@ -6,9 +6,11 @@
 //!
 //! The pixels go to the raw file frame by frame, never held in memory. The header, whose per-frame
 //! fields are kept as text (a few hundred bytes a frame), is rewritten whole about once a second of
-//! frames and at [`TrackedSequenceWriter::finish`]: written to a temporary file, synced, renamed
-//! over the old one, the pixels synced first. A crash, or a writer dropped without `finish`,
-//! leaves a recording readable up to its last header.
+//! frames (or of the clock) and at [`TrackedSequenceWriter::finish`]: written to a temporary file,
+//! synced, renamed over the old one, the pixels synced first. A crash, or a writer dropped without
+//! `finish`, leaves a recording readable up to its last header. Past 1 MiB of header (some
+//! 40 minutes at 30 frames/s) a rewrite waits until 20 times its own last duration has passed, so
+//! the rewrites never take more than a twentieth of the time: a crash then loses that much.
 //!
 //! Where a frame lies. A frame's `t_reference_pixel` (pixel (column, row, 0) to reference mm, as
 //! [`crate::compound::Frame`] takes it) is PLUS's `ImageToReference` with the image frame in
@@ -40,6 +42,11 @@ use crate::plus::Interpolation;
 
 /// How often the header is rewritten, in seconds of frame timestamps: what a crash may lose.
 const HEADER_INTERVAL_S: f64 = 1.0;
+
+/// A header past this size is rewritten no more than one part in [`HEADER_SHARE`] of the time:
+/// its cost grows with the recording.
+const LARGE_HEADER: usize = 1 << 20;
+const HEADER_SHARE: u32 = 20;
 
 /// The largest `|R^T R - I|` of a frame's plane pose: what `reconstruct` takes as rigid.
 const RIGIDITY_TOLERANCE: f64 = 1e-3;
@@ -94,6 +101,8 @@ pub struct TrackedSequenceWriter {
     frames: usize,
     frames_in_header: usize,
     header_timestamp_s: f64,
+    /// When the header was last written, and how long that took.
+    header_written: Option<(std::time::Instant, std::time::Duration)>,
 }
 
 impl TrackedSequenceWriter {
@@ -130,6 +139,7 @@ impl TrackedSequenceWriter {
                 frames: 0,
                 frames_in_header: 0,
                 header_timestamp_s: f64::NAN,
+                header_written: None,
             });
         }
         unreachable!("more than u32::MAX recordings in one folder")
@@ -214,7 +224,13 @@ impl TrackedSequenceWriter {
         self.raw_len += pixels.len() as u64;
         self.frames += 1;
         self.frame_fields.push_str(&frame_fields(frame, &t_reference_plane, timestamp_s));
-        if frame == 0 || (timestamp_s - self.header_timestamp_s).abs() >= HEADER_INTERVAL_S {
+        // Due after a second of frames, or a second of the clock (a sender whose stamps stand
+        // still); a large header only when its last rewrite is long enough ago.
+        let (since, took) =
+            self.header_written.map_or((std::time::Duration::MAX, std::time::Duration::ZERO), |(at, took)| (at.elapsed(), took));
+        let due = (timestamp_s - self.header_timestamp_s).abs() >= HEADER_INTERVAL_S || since.as_secs_f64() >= HEADER_INTERVAL_S;
+        let cheap = self.frame_fields.len() < LARGE_HEADER || since >= took * HEADER_SHARE;
+        if frame == 0 || (due && cheap) {
             self.header_timestamp_s = timestamp_s;
             self.write_header()?;
         }
@@ -252,7 +268,9 @@ impl TrackedSequenceWriter {
              {}ElementDataFile = {raw_name}\n",
             c.width, c.height, self.frames, self.frame_fields
         );
+        let begun = std::time::Instant::now();
         replace_file(&self.header, text.as_bytes())?;
+        self.header_written = Some((std::time::Instant::now(), begun.elapsed()));
         self.frames_in_header = self.frames;
         Ok(())
     }

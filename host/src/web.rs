@@ -11,7 +11,7 @@
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, Sender, SyncSender, TrySendError};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -29,6 +29,12 @@ const MAX_REQUEST_HEAD: usize = 16 * 1024;
 /// How often a client's thread looks at its socket for the page's requests while it has
 /// nothing to send.
 const POLL: Duration = Duration::from_millis(5);
+/// Pages open at once.
+const MAX_PAGES: usize = 16;
+/// The longest request a page may send, bytes.
+const MAX_REQUEST: usize = 4096;
+/// Requests the loop has not answered yet, beyond which a page's are refused.
+const MAX_PENDING_REQUESTS: usize = 64;
 
 #[derive(Debug, thiserror::Error)]
 pub enum WebError {
@@ -41,7 +47,6 @@ pub enum WebError {
 pub enum Request {
     /// The page drew the slices `id` at `at`.
     Drawn {
-        client: u64,
         id: u64,
         at: Instant,
     },
@@ -85,7 +90,9 @@ struct Client {
 
 struct Shared {
     clients: Mutex<Vec<Client>>,
-    requests: Mutex<Sender<Request>>,
+    requests: Mutex<SyncSender<Request>>,
+    /// Pages connected since [`WebServer::new_pages`] was last asked.
+    fresh: Mutex<Vec<u64>>,
     counters: Counters,
     next_client: AtomicU64,
     hello: String,
@@ -115,10 +122,11 @@ impl WebServer {
         let listener = TcpListener::bind(addr).map_err(bind_err)?;
         let local = listener.local_addr().map_err(bind_err)?;
         listener.set_nonblocking(true).map_err(bind_err)?;
-        let (tx, requests) = std::sync::mpsc::channel();
+        let (tx, requests) = sync_channel(MAX_PENDING_REQUESTS);
         let shared = Arc::new(Shared {
             clients: Mutex::new(Vec::new()),
             requests: Mutex::new(tx),
+            fresh: Mutex::new(Vec::new()),
             counters: Counters::default(),
             next_client: AtomicU64::new(0),
             hello,
@@ -129,9 +137,12 @@ impl WebServer {
             std::thread::spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
                     match listener.accept() {
-                        Ok((stream, _)) => {
+                        Ok((stream, peer)) => {
                             let (shared, stop) = (shared.clone(), stop.clone());
-                            std::thread::spawn(move || connection(stream, &shared, &stop));
+                            let serve = move || connection(stream, &shared, &stop);
+                            if let Err(e) = std::thread::Builder::new().name("web-page".into()).spawn(serve) {
+                                tracing::warn!("web view: no thread for {peer}: {e}");
+                            }
                         }
                         Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::thread::sleep(Duration::from_millis(20)),
                         Err(e) => {
@@ -181,14 +192,22 @@ impl WebServer {
         self.clients().iter().filter(|c| c.awaiting.is_some()).count()
     }
 
-    /// Sends slices `id` to the pages `to` (those [`WebServer::ready`] named).
-    pub fn send_slices(&self, id: u64, text: String, to: &[u64]) {
+    /// Sends slices `id` to the pages `to` (those [`WebServer::ready`] named); how many took them.
+    pub fn send_slices(&self, id: u64, text: String, to: &[u64]) -> usize {
         let text = Arc::new(text);
+        let mut sent = 0;
         for c in self.clients().iter_mut().filter(|c| to.contains(&c.id)) {
             if c.queue.try_send(text.clone()).is_ok() {
                 c.awaiting = Some(id);
+                sent += 1;
             }
         }
+        sent
+    }
+
+    /// Pages that connected since the last call.
+    pub fn new_pages(&self) -> Vec<u64> {
+        std::mem::take(&mut *self.shared.fresh.lock().expect("the web view's new pages"))
     }
 
     /// Sends `text` to one page.
@@ -246,9 +265,19 @@ fn connection(mut stream: TcpStream, shared: &Shared, stop: &AtomicBool) {
                 };
                 let upgrade = header("upgrade").is_some_and(|v| v.eq_ignore_ascii_case("websocket"));
                 let host = header("host").filter(|h| h.bytes().all(|b| b.is_ascii_alphanumeric() || b".-:[]".contains(&b)));
+                // A browser names the page that opens a WebSocket: only the view's own page may
+                // (another site open in the tablet's browser must not read the scan or record).
+                let foreign = header("origin").is_some_and(|o| host.is_none_or(|h| o != format!("http://{h}")));
                 match (req.method, req.path.map(|p| p.split('?').next().unwrap_or(p))) {
+                    (Some("GET"), Some("/ws")) if upgrade && foreign => respond(
+                        &mut stream,
+                        "403 Forbidden",
+                        "text/plain",
+                        b"only the bedside view's own page may open its WebSocket\n",
+                        None,
+                    ),
                     (Some("GET"), Some("/ws")) if upgrade => match header("sec-websocket-key") {
-                        Some(key) => websocket(stream, key, shared, stop),
+                        Some(key) => return websocket(stream, key, shared, stop, started),
                         None => {
                             respond(&mut stream, "400 Bad Request", "text/plain", b"a WebSocket upgrade needs Sec-WebSocket-Key\n", None)
                         }
@@ -283,12 +312,10 @@ fn read_head(stream: &mut TcpStream) -> Option<Vec<u8>> {
 fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8], host: Option<&str>) {
     // The page may load nothing but itself (inline script and style, images from data: URLs)
     // and talk only to its own WebSocket.
-    let policy = match host {
-        Some(h) => format!(
-            "Content-Security-Policy: default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data: blob:; connect-src ws://{h}\r\n"
-        ),
-        None => String::new(),
-    };
+    let connect = host.map_or("'self'".to_string(), |h| format!("ws://{h}"));
+    let policy = format!(
+        "Content-Security-Policy: default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data: blob:; connect-src {connect}\r\n"
+    );
     let head = format!(
         "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-store\r\n{policy}Connection: close\r\n\r\n",
         body.len()
@@ -297,21 +324,28 @@ fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8], host: 
 }
 
 /// A page's WebSocket: its queue out, its requests in, until either side closes.
-fn websocket(mut stream: TcpStream, key: &str, shared: &Shared, stop: &AtomicBool) {
+fn websocket(mut stream: TcpStream, key: &str, shared: &Shared, stop: &AtomicBool, cpu_started: Duration) {
+    if shared.clients.lock().expect("the web view's clients").iter().filter(|c| c.alive.load(Ordering::Relaxed)).count() >= MAX_PAGES {
+        respond(&mut stream, "503 Service Unavailable", "text/plain", b"too many pages are open on the bedside view\n", None);
+        return;
+    }
     let accept = tungstenite::handshake::derive_accept_key(key.as_bytes());
     let head =
         format!("HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Accept: {accept}\r\n\r\n");
     if stream.write_all(head.as_bytes()).is_err() || stream.set_nonblocking(true).is_err() {
         return;
     }
-    let mut ws = WebSocket::from_raw_socket(stream, Role::Server, None);
+    // A page sends only short requests: anything longer is not one.
+    let config = tungstenite::protocol::WebSocketConfig::default().max_message_size(Some(MAX_REQUEST)).max_frame_size(Some(MAX_REQUEST));
+    let mut ws = WebSocket::from_raw_socket(stream, Role::Server, Some(config));
     let id = shared.next_client.fetch_add(1, Ordering::Relaxed);
     let (queue, outgoing) = sync_channel::<Arc<String>>(CLIENT_QUEUE);
     let alive = Arc::new(AtomicBool::new(true));
     shared.clients.lock().expect("the web view's clients").push(Client { id, queue, alive: alive.clone(), awaiting: None });
+    shared.fresh.lock().expect("the web view's new pages").push(id);
     shared.counters.accepted.fetch_add(1, Ordering::Relaxed);
     let mut pending = ws.write(Message::text(shared.hello.clone())).is_ok();
-    let (mut cpu_at, mut cpu_counted) = (Instant::now(), thread_cpu_time());
+    let (mut cpu_at, mut cpu_counted) = (Instant::now(), cpu_started);
     'session: while !stop.load(Ordering::Relaxed) {
         if pending {
             match ws.flush() {
@@ -382,7 +416,7 @@ fn request(text: &str, client: u64, shared: &Shared) {
             if let Some(c) = clients.iter_mut().find(|c| c.id == client && c.awaiting == Some(id)) {
                 c.awaiting = None;
             }
-            Request::Drawn { client, id, at: Instant::now() }
+            Request::Drawn { id, at: Instant::now() }
         }),
         Some("pick") => point().map(Request::Pick),
         Some("record") => v["on"].as_bool().map(Request::Record),
@@ -391,7 +425,10 @@ fn request(text: &str, client: u64, shared: &Shared) {
     };
     match r {
         Some(r) => {
-            let _ = shared.requests.lock().expect("the web view's requests").send(r);
+            // A page that asks faster than the loop answers is refused, not queued without end.
+            if shared.requests.lock().expect("the web view's requests").try_send(r).is_err() {
+                shared.counters.refused.fetch_add(1, Ordering::Relaxed);
+            }
         }
         None => {
             let text: String = text.chars().take(80).collect();
@@ -423,11 +460,25 @@ mod tests {
         let taken = WebServer::bind(server.local_addr(), "{}".into()).err().unwrap().to_string();
         assert!(taken.starts_with(&format!("web view on {}: ", server.local_addr())), "{taken}");
         assert_eq!(server.stats().pages_served, 1);
+        // Another site's page may not open the view's WebSocket; the view's own may.
+        let upgrade = |origin: &str| {
+            let mut s = TcpStream::connect(server.local_addr()).unwrap();
+            let addr = server.local_addr();
+            write!(s, "GET /ws HTTP/1.1\r\nHost: {addr}\r\nOrigin: {origin}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n").unwrap();
+            let mut head = [0u8; 12];
+            s.read_exact(&mut head).unwrap();
+            String::from_utf8_lossy(&head).to_string()
+        };
+        assert_eq!(upgrade("http://elsewhere.example"), "HTTP/1.1 403");
+        assert_eq!(upgrade(&format!("http://{}", server.local_addr())), "HTTP/1.1 101");
     }
 
     #[test]
     fn the_page_names_nothing_outside_itself() {
-        for outside in ["http:", "https:", "//cdn", "@import", "url("] {
+        // The one WebSocket is built from the page's own address (`'ws://' + location.host`).
+        assert!(PAGE.contains("new WebSocket('ws://' + location.host + '/ws')"));
+        assert_eq!(PAGE.matches("ws://").count(), 2, "the WebSocket and the comment that names it");
+        for outside in ["http:", "https:", "wss:", "//cdn", "@import", "url(", "fetch(", "XMLHttpRequest", "import("] {
             assert!(!PAGE.contains(outside), "the page holds {outside:?}");
         }
         for attribute in ["src=\"", "href=\""] {
@@ -461,14 +512,14 @@ mod tests {
         let server = WebServer::bind("127.0.0.1:0".parse().unwrap(), "{}".into()).unwrap();
         let reader = stalled(server.local_addr());
         until("the page connected", || server.connected() == 1);
-        // 60 MB offered to a page that reads nothing: what the sockets do not hold is dropped,
-        // the offering never waits.
-        let message = "x".repeat(20_000);
-        for _ in 0..3000 {
+        // 400 MB offered to a page that reads nothing: what the sockets and the page's queue do
+        // not hold is dropped, and the offering never waits.
+        let (message, offered) = ("x".repeat(20_000), 20_000);
+        for _ in 0..offered {
             server.broadcast(message.clone());
         }
         let dropped = server.stats().status_dropped;
-        assert!(dropped > 2000 && dropped < 3000, "{dropped} of 3000 dropped");
+        assert!(dropped > offered / 2 && dropped <= offered - CLIENT_QUEUE as u64, "{dropped} of {offered} dropped");
         // A second page is served as if the first were not there; the first, closed, ends alone.
         let mut second = stalled(server.local_addr());
         until("the second page connected", || server.connected() == 2);

@@ -87,7 +87,8 @@ fn the_bedside_view_follows_a_replayed_scan_in_a_real_browser() {
     let mut run = Command::new(edge())
         .args(["run", "--replay"])
         .arg(&input)
-        .args(["--igtl-port", "0", "--igtl-wait-clients", "1", "--speed", "1.0", "--run-dir"])
+        // The replay starts when a second client joins `live`: the test's, once the page is up.
+        .args(["--igtl-port", "0", "--igtl-wait-clients", "2", "--speed", "1.0", "--run-dir"])
         .arg(dir.join("nodes"))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -131,16 +132,29 @@ fn the_bedside_view_follows_a_replayed_scan_in_a_real_browser() {
     let _stalled = stalled_client(&addr);
 
     let shots = artefacts();
-    let browser = Command::new("python3")
+    let mut browser = Command::new("python3")
         .arg(driver())
         .arg(&url)
         .arg("--shots")
         .arg(&shots)
         .args(["--second-tab", "--expect-too-fast"])
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .unwrap();
-    let saw = String::from_utf8_lossy(&browser.stdout).to_string();
-    assert!(browser.status.success(), "the browser's checks: {saw}{}", String::from_utf8_lossy(&browser.stderr));
+    let mut page_out = BufReader::new(browser.stdout.take().unwrap());
+    let mut first = String::new();
+    page_out.read_line(&mut first).unwrap();
+    // The page is up: the scan may begin (this second client never reads; the edge drops it).
+    let _starter = std::net::TcpStream::connect(&igtl).unwrap();
+    let mut saw = String::new();
+    page_out.read_to_string(&mut saw).unwrap();
+    let browser = browser.wait_with_output().unwrap();
+    assert!(
+        first.trim() == "page connected" && browser.status.success(),
+        "the browser's checks: {first}{saw}{}",
+        String::from_utf8_lossy(&browser.stderr)
+    );
     let saw: serde_json::Value = serde_json::from_str(saw.trim()).unwrap();
     println!("the browser saw: {saw}");
 
@@ -158,9 +172,9 @@ fn the_bedside_view_follows_a_replayed_scan_in_a_real_browser() {
     assert!(tags.len() == 2 && tags.iter().any(|&n| n >= 4), "tags per camera {tags:?}");
     assert!(t["sigma_mm"].as_f64().is_some_and(|s| s > 0.0 && s < 5.0), "{t}");
     assert!(saw["slices_per_s"].as_f64().unwrap() >= 5.0);
-    // Coverage of the region the frames swept grows as they come.
+    // Coverage of the region the frames swept grows as they come (the last status's, at the end).
     let (first, reached) = (saw["coverage_first"]["roi_reached"].as_f64().unwrap_or(0.0), saw["coverage"]["roi_reached"].as_f64().unwrap());
-    assert!(reached > first && reached > 0.1 && reached <= 1.0, "{first} then {reached} of the region of interest reached");
+    assert!(reached > first && reached > 0.2 && reached <= 1.0, "{first} then {reached} of the region of interest reached");
     // Nothing off the unit: the page and its WebSocket only.
     assert_eq!(saw["requests"], serde_json::json!([url, format!("ws://{addr}/ws")]));
 
@@ -173,7 +187,10 @@ fn the_bedside_view_follows_a_replayed_scan_in_a_real_browser() {
         let at = view_line.find(what).unwrap_or_else(|| panic!("{what:?} in {view_line}"));
         view_line[..at].split_whitespace().last().unwrap().trim_start_matches('(').parse().unwrap()
     };
-    assert!(number_before(" clients") >= 3.0, "{view_line}");
+    // The browser's page, its second tab, the stalled client; the tab closed, the other two
+    // still there at the end.
+    assert!(number_before(" clients") >= 3.0 && number_before(" closed") >= 1.0, "{view_line}");
+    assert_eq!(number_before(" connected at the end"), 2.0, "{view_line}");
     assert!(number_before(" ms, p99") < 250.0, "arrival to screen p50: {view_line}");
 
     // The recording: a PLUS sequence of the frames while Record was on, which `reconstruct`
