@@ -293,7 +293,9 @@ pub fn image_pose_stream(session: &Session) -> Result<Vec<sonotrack_shared::wire
 /// capture order: `ProbeToReference` at every fused probe pose; for every US frame with a pose,
 /// `ImageToReference` and the frame itself as an IMAGE placed by it (as PLUS streams tracked
 /// frames); a STATUS whenever the frames' validity changes (with the reason when they turn
-/// invalid). Returns (capture time, encoded message) pairs.
+/// invalid); after every US frame's pose a `TrackingState` STRING, as the links node sends it
+/// (the tags and uncertainty of the last fused pose at or before the frame). Returns (capture
+/// time, encoded message) pairs.
 pub fn igtl_stream(session: &Session) -> Result<Vec<(Nanos, Vec<u8>)>, RecordingError> {
     use sonotrack_shared::igtl;
     let cal = session.calibration()?;
@@ -313,13 +315,48 @@ pub fn igtl_stream(session: &Session) -> Result<Vec<(Nanos, Vec<u8>)>, Recording
         id += 1;
         id
     };
+    // The fused poses' tags per camera and 1-sigma translation, by time, for TrackingState.
+    let mut fused: Vec<(Nanos, [u32; 2], f64)> = Vec::new();
     for (_, p) in session.decode::<PoseWithCovarianceStamped>(topics::PROBE_POSE)? {
         out.push((p.header.stamp, igtl::transform("ProbeToReference", p.header.stamp, next_id(), &p.pose)));
+        let sigma = (p.covariance[0] + p.covariance[7] + p.covariance[14]).sqrt();
+        fused.push((p.header.stamp, [0, 0], sigma));
     }
-    let mut was_valid = None;
+    let tags: std::collections::HashMap<Nanos, [u32; 2]> = session
+        .decode::<TrackingQuality>(topics::TRACKING_QUALITY)?
+        .into_iter()
+        .filter(|(_, q)| q.source == "dual" && q.valid)
+        .map(|(_, q)| (q.header.stamp, [q.tags_left as u32, q.tags_right as u32]))
+        .collect();
+    for f in &mut fused {
+        f.1 = tags.get(&f.0).copied().unwrap_or_default();
+    }
+    fused.sort_by_key(|f| f.0);
+    // The US frames' device counter: a gap is a dropped frame.
+    let mut sequences: Vec<(Nanos, u32)> =
+        session.decode::<Image>(topics::US_IMAGE)?.into_iter().map(|(m, i)| (i.header.stamp, m.sequence)).collect();
+    sequences.sort_by_key(|s| s.0);
+    let (mut was_valid, mut received, mut dropped, mut without_pose, mut last_sequence) = (None, 0u64, 0u64, 0u64, None::<u32>);
     for p in &poses {
         let t = p.capture_ns;
         let valid = p.t_board_image().is_some();
+        if let Ok(k) = sequences.binary_search_by_key(&t, |s| s.0) {
+            let sequence = sequences[k].1;
+            dropped += last_sequence.map_or(0, |l| sequence.saturating_sub(l).saturating_sub(1) as u64);
+            last_sequence = Some(sequence);
+        }
+        received += 1;
+        without_pose += !valid as u64;
+        let probe = fused.partition_point(|f| f.0 <= t).checked_sub(1).map(|k| fused[k]);
+        let state = crate::nodes::links::TrackingState {
+            valid,
+            reason: reasons.get(&t).map(|r| r.as_str()),
+            tags: probe.map(|f| f.1),
+            sigma_mm: probe.map(|f| f.2),
+            us_received: received,
+            us_dropped: dropped,
+            images_without_pose: without_pose,
+        };
         if was_valid != Some(valid) {
             let (code, name, text) = if valid {
                 (1, "OK", "tracking".to_string())
@@ -329,7 +366,10 @@ pub fn igtl_stream(session: &Session) -> Result<Vec<(Nanos, Vec<u8>)>, Recording
             out.push((t, igtl::status("Tracking", t, next_id(), code, name, &text)));
             was_valid = Some(valid);
         }
-        let (Some(pose), Some(frame)) = (p.t_board_image(), frames.get(&t)) else { continue };
+        let (Some(pose), Some(frame)) = (p.t_board_image(), frames.get(&t)) else {
+            out.push((t, igtl::string(crate::nodes::links::TRACKING_STATE_DEVICE, t, next_id(), &state.text())));
+            continue;
+        };
         if frame.encoding != "mono8" || frame.step != frame.width {
             return Err(RecordingError::Content {
                 file: session.file.clone(),
@@ -339,7 +379,9 @@ pub fn igtl_stream(session: &Session) -> Result<Vec<(Nanos, Vec<u8>)>, Recording
         out.push((t, igtl::transform("ImageToReference", t, next_id(), &pose)));
         let image = igtl::ImageFrame { width: frame.width as u16, height: frame.height as u16, pixels: &frame.data, spacing_mm: spacing };
         out.push((t, igtl::image("Image_Reference", t, next_id(), &image, &pose)));
+        out.push((t, igtl::string(crate::nodes::links::TRACKING_STATE_DEVICE, t, next_id(), &state.text())));
     }
+    // Stable: a frame's messages keep their order (its TrackingState after its IMAGE).
     out.sort_by_key(|m| m.0);
     Ok(out)
 }

@@ -93,6 +93,14 @@ fn igtl_replay_serves_tracked_frames_to_pyigtl_and_a_stalled_client_does_not_hol
     let first = if first_has_pose { (Some(1), Some("OK")) } else { (Some(13), Some("TrackingInvalid")) };
     assert_eq!((status[0]["code"].as_u64(), status[0]["name"].as_str()), first);
     assert!(status.iter().any(|s| s["name"] == "OK"), "{status:?}");
+    // A TrackingState after every frame's pose, valid for exactly the frames sent, with the
+    // fused pose's tags and uncertainty once there is one.
+    let states: Vec<serde_json::Value> =
+        of("STRING", "TrackingState").iter().map(|m| serde_json::from_str(m["string"].as_str().unwrap()).unwrap()).collect();
+    assert!(states.len() >= images.len() && states.len() <= frames.len(), "{} states", states.len());
+    assert_eq!(states.iter().filter(|s| s["valid"] == true).count(), images.len());
+    let last = states.last().unwrap();
+    assert!(last["tags"].as_array().unwrap().iter().any(|n| n.as_u64().unwrap() > 0) && last["sigma_mm"].as_f64().unwrap() > 0.0, "{last}");
 
     for ((t, pose), (img, tf)) in poses.iter().zip(images.iter().zip(&image_transforms)) {
         assert!(close(img["timestamp"].as_f64().unwrap(), *t as f64 * 1e-9, 1e-6));

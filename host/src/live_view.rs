@@ -269,8 +269,10 @@ impl LiveView {
         if let Some(r) = &self.recording {
             return Ok(r.writer.header_path().to_path_buf());
         }
-        let writer = TrackedSequenceWriter::create(&self.config.out, self.config.spacing_mm, self.config.interpolation)
-            .map_err(|e| e.to_string())?;
+        // The stream's reference is the edge's board, which OpenIGTLink declares RAS.
+        let (out, spacing, interpolation) = (&self.config.out, self.config.spacing_mm, self.config.interpolation);
+        let writer =
+            TrackedSequenceWriter::create(out, spacing, interpolation, crate::metaimage::ReferenceSpace::Ras).map_err(|e| e.to_string())?;
         let path = writer.header_path().to_path_buf();
         tracing::info!("recording to {}", path.display());
         self.recording = Some(Recording { writer });

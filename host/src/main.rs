@@ -662,7 +662,8 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
                 return Err(format!("{}: frames without images (a tracker buffer): nothing to reconstruct", sequence.display()));
             }
             let read_s = begun.elapsed().as_secs_f64();
-            (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s, ReferenceSpace::Lps)
+            let space = seq.reference_space.unwrap_or(ReferenceSpace::Lps);
+            (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s, space)
         }
         (None, None, Some(session)) => {
             use sonotrack_host::session::{session_frames, PoseSource};

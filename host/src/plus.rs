@@ -42,7 +42,15 @@ pub struct TrackedSequence {
     pub pixels: Vec<u8>,
     pub float_pixels: Option<Vec<f32>>,
     pub frames: Vec<TrackedFrame>,
+    /// The reference frame's space where the sequence says it ([`REFERENCE_SPACE_FIELD`]: our
+    /// recordings of a sonotrack stream, whose board is RAS); PLUS's own sequences do not, and
+    /// their reference is taken as PLUS writes it, LPS.
+    pub reference_space: Option<crate::metaimage::ReferenceSpace>,
 }
+
+/// The header field in which a sequence written by sonotrack names its reference frame's space
+/// (`RAS` or `LPS`). PLUS keeps a field it does not know and reads the sequence the same.
+pub const REFERENCE_SPACE_FIELD: &str = "SonotrackReferenceSpace";
 
 /// Flips a frame of `w x h` pixels in place, rows and columns as asked.
 fn flip<T>(frame: &mut [T], w: usize, h: usize, (flip_x, flip_y): (bool, bool)) {
@@ -141,7 +149,13 @@ impl TrackedSequence {
                 frames[index].invalid.push(name);
             }
         }
-        Ok(TrackedSequence { file, width: image.dims[0], height: image.dims[1], pixels: image.data, float_pixels, frames })
+        let reference_space = match image.field(REFERENCE_SPACE_FIELD) {
+            None => None,
+            Some(v) if v.eq_ignore_ascii_case("RAS") => Some(crate::metaimage::ReferenceSpace::Ras),
+            Some(v) if v.eq_ignore_ascii_case("LPS") => Some(crate::metaimage::ReferenceSpace::Lps),
+            Some(v) => return Err(bad(format!("{REFERENCE_SPACE_FIELD} = {v}: expected RAS or LPS"))),
+        };
+        Ok(TrackedSequence { file, width: image.dims[0], height: image.dims[1], pixels: image.data, float_pixels, frames, reference_space })
     }
 }
 

@@ -38,7 +38,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Matrix4};
 
-use crate::plus::Interpolation;
+use crate::metaimage::ReferenceSpace;
+use crate::plus::{Interpolation, REFERENCE_SPACE_FIELD};
 
 /// How often the header is rewritten, in seconds of frame timestamps: what a crash may lose.
 const HEADER_INTERVAL_S: f64 = 1.0;
@@ -103,13 +104,20 @@ pub struct TrackedSequenceWriter {
     header_timestamp_s: f64,
     /// When the header was last written, and how long that took.
     header_written: Option<(std::time::Instant, std::time::Duration)>,
+    /// The space of the reference frame the frames are placed in, said in the header.
+    reference_space: ReferenceSpace,
 }
 
 impl TrackedSequenceWriter {
     /// A new recording in `dir` under the first number free there (`recording-000`, `001`, ...),
     /// claimed by creating its raw file. Its device set will compound it at `spacing_mm` voxels
     /// with `interpolation`, MEAN compounding, the whole frame.
-    pub fn create(dir: &Path, spacing_mm: f64, interpolation: Interpolation) -> Result<Self, SequenceWriteError> {
+    pub fn create(
+        dir: &Path,
+        spacing_mm: f64,
+        interpolation: Interpolation,
+        reference_space: ReferenceSpace,
+    ) -> Result<Self, SequenceWriteError> {
         if !(spacing_mm.is_finite() && spacing_mm > 0.0) {
             return Err(SequenceWriteError::Spacing { dir: dir.to_path_buf(), spacing_mm });
         }
@@ -140,6 +148,7 @@ impl TrackedSequenceWriter {
                 frames_in_header: 0,
                 header_timestamp_s: f64::NAN,
                 header_written: None,
+                reference_space,
             });
         }
         unreachable!("more than u32::MAX recordings in one folder")
@@ -265,8 +274,15 @@ impl TrackedSequenceWriter {
              CenterOfRotation = 0 0 0\nCompressedData = False\nDimSize = {} {} {}\nElementNumberOfChannels = 1\n\
              ElementSpacing = 1 1 1\nElementType = MET_UCHAR\nKinds = domain domain list\nOffset = 0 0 0\n\
              TransformMatrix = 1 0 0 0 1 0 0 0 1\nUltrasoundImageOrientation = MF\nUltrasoundImageType = BRIGHTNESS\n\
-             {}ElementDataFile = {raw_name}\n",
-            c.width, c.height, self.frames, self.frame_fields
+             {REFERENCE_SPACE_FIELD} = {}\n{}ElementDataFile = {raw_name}\n",
+            c.width,
+            c.height,
+            self.frames,
+            match self.reference_space {
+                ReferenceSpace::Ras => "RAS",
+                ReferenceSpace::Lps => "LPS",
+            },
+            self.frame_fields
         );
         let begun = std::time::Instant::now();
         replace_file(&self.header, text.as_bytes())?;
@@ -449,7 +465,7 @@ mod tests {
         let dir = scratch("round-trip");
         let scan = Scan::read();
         let s = &scan.sequence;
-        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear).unwrap();
+        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear, ReferenceSpace::Ras).unwrap();
         scan.push(&mut writer, s.frames.len());
         assert_eq!(writer.frames(), 21);
         let device_set = writer.device_set_path().to_path_buf();
@@ -459,6 +475,7 @@ mod tests {
         let back = TrackedSequence::read(&header).unwrap();
         let config = PlusConfig::read(&device_set).unwrap();
         assert_eq!((back.width, back.height, back.frames.len()), (820, 616, 21));
+        assert_eq!(back.reference_space, Some(ReferenceSpace::Ras), "the stream's board, said in the header");
         assert!(back.pixels == s.pixels, "the pixels as they were pushed, rows as they were");
         // Bit for bit: the numbers as written read back, and their product is the frame's matrix.
         assert_same_placements(&placements(&back, &config), &scan.placements);
@@ -474,7 +491,12 @@ mod tests {
         assert_eq!((r.spacing_mm, r.interpolation, r.compounding), ([0.5; 3], Interpolation::Linear, crate::plus::Compounding::Mean));
         assert_eq!((r.clip_size, r.fan, r.output_extent, r.fill_holes.len()), ([0, 0], None, None, 0));
         let text = std::fs::read_to_string(&header).unwrap();
-        for field in ["UltrasoundImageOrientation = MF\n", "DimSize = 820 616 21\n", "ElementDataFile = recording-000.igs.raw\n"] {
+        for field in [
+            "UltrasoundImageOrientation = MF\n",
+            "DimSize = 820 616 21\n",
+            "SonotrackReferenceSpace = RAS\n",
+            "ElementDataFile = recording-000.igs.raw\n",
+        ] {
             assert!(text.contains(field), "{field}");
         }
         assert!(
@@ -482,7 +504,7 @@ mod tests {
         );
         assert_eq!(std::fs::metadata(dir.join("recording-000.igs.raw")).unwrap().len(), 21 * 820 * 616);
         // The next recording takes the next number.
-        let next = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::NearestNeighbor).unwrap();
+        let next = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::NearestNeighbor, ReferenceSpace::Ras).unwrap();
         assert_eq!(next.header_path(), dir.join("recording-001.igs.mhd"));
         // Nothing recorded: named, and the number given back.
         let e = next.finish().unwrap_err();
@@ -497,7 +519,7 @@ mod tests {
         let scan = Scan::read();
         let s = &scan.sequence;
         for interpolation in [Interpolation::Linear, Interpolation::NearestNeighbor] {
-            let mut writer = TrackedSequenceWriter::create(&dir, 0.8, interpolation).unwrap();
+            let mut writer = TrackedSequenceWriter::create(&dir, 0.8, interpolation, ReferenceSpace::Ras).unwrap();
             scan.push(&mut writer, s.frames.len());
             let device_set = writer.device_set_path().to_path_buf();
             let header = writer.finish().unwrap();
@@ -521,7 +543,7 @@ mod tests {
         let dir = scratch("crash");
         let scan = Scan::read();
         let s = &scan.sequence;
-        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear).unwrap();
+        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear, ReferenceSpace::Ras).unwrap();
         // The spine frames come 0.09 s apart: the header is rewritten at the first and about a
         // second later.
         scan.push(&mut writer, 16);
@@ -542,7 +564,7 @@ mod tests {
     #[test]
     fn a_frame_that_does_not_fit_the_recording_is_refused_and_named() {
         let dir = scratch("refused");
-        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear).unwrap();
+        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear, ReferenceSpace::Ras).unwrap();
         let placed = Matrix4::new(0.2, 0.0, 0.0, 1.0, 0.0, 0.0, 0.2, 2.0, 0.0, -0.2, 0.0, 3.0, 0.0, 0.0, 0.0, 1.0);
         writer.push(&[7; 12], 4, 3, &placed, 0.0).unwrap();
         let e = writer.push(&[7; 20], 5, 4, &placed, 0.1).unwrap_err();
@@ -561,13 +583,14 @@ mod tests {
         let e = writer.push(&[7; 12], 4, 3, &(placed * Matrix4::new_scaling(1.5)), 0.1).unwrap_err().to_string();
         assert!(e.contains("pixel spacing 0.30000 x 0.30000 mm") && e.contains("0.20000 x 0.20000 mm"), "{e}");
         let flat = Matrix4::new(0.2, 0.4, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
-        let other = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear).unwrap().push(&[0; 4], 2, 2, &flat, 0.0);
+        let other =
+            TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear, ReferenceSpace::Ras).unwrap().push(&[0; 4], 2, 2, &flat, 0.0);
         assert!(other.unwrap_err().to_string().contains("parallel"));
         // The refusals left the recording as it was.
         writer.push(&[9; 12], 4, 3, &placed, 0.2).unwrap();
         let back = TrackedSequence::read(&writer.finish().unwrap()).unwrap();
         assert_eq!((back.frames.len(), back.pixels.clone()), (2, [[7u8; 12], [9; 12]].concat()));
-        let e = TrackedSequenceWriter::create(&dir, 0.0, Interpolation::Linear).err().unwrap().to_string();
+        let e = TrackedSequenceWriter::create(&dir, 0.0, Interpolation::Linear, ReferenceSpace::Ras).err().unwrap().to_string();
         assert!(e.contains("OutputSpacing 0 mm"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
@@ -577,7 +600,7 @@ mod tests {
     #[test]
     fn a_recording_opens_in_simpleitk() {
         let dir = scratch("simpleitk");
-        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear).unwrap();
+        let mut writer = TrackedSequenceWriter::create(&dir, 0.5, Interpolation::Linear, ReferenceSpace::Ras).unwrap();
         let (w, h) = (6, 4);
         for k in 0..3usize {
             let pixels: Vec<u8> = (0..w * h).map(|i| (i + 40 * k) as u8).collect();

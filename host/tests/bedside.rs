@@ -213,6 +213,9 @@ fn the_bedside_view_follows_a_replayed_scan_in_a_real_browser() {
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(String::from_utf8_lossy(&r.stdout).contains(&format!("{frames} frames")), "{}", String::from_utf8_lossy(&r.stdout));
+    // In the stream's space (the board, RAS), so that it overlays the stream in 3D Slicer.
+    let head = std::fs::read(&volume).unwrap();
+    assert!(String::from_utf8_lossy(&head[..400]).contains("space: right-anterior-superior"), "{}", String::from_utf8_lossy(&head[..400]));
     // The snapshot, as `live` writes its volumes.
     let snapshot = PathBuf::from(saw["snapshot"].as_str().unwrap());
     assert!(std::fs::metadata(&snapshot).unwrap().len() > 1000 && snapshot.starts_with(std::fs::canonicalize(&out).unwrap()));

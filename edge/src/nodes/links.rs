@@ -103,22 +103,49 @@ pub const WRITTEN_NS_KEY: &str = "sonotrack_written_ns";
 /// operator's view shows it (a JSON object, see [`tracking_state`]).
 pub const TRACKING_STATE_DEVICE: &str = "TrackingState";
 
-/// `{"valid", "reason", "tags": [left, right], "sigma_mm", "us_received", "us_dropped",
-/// "images_without_pose"}`: the frame's pose validity (and why not), the tags each camera gave
-/// the last probe pose and its 1-sigma translation uncertainty, and the US frames counted so far
-/// (dropped: missed on the bus or by the device). Unknown values are null.
+/// What a `TrackingState` says of one US frame (see [`TrackingState::text`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackingState<'a> {
+    /// Whether the frame has a pose, and why not.
+    pub valid: bool,
+    pub reason: Option<&'a str>,
+    /// The tags each camera gave the last probe pose, and its 1-sigma translation uncertainty.
+    pub tags: Option<[u32; 2]>,
+    pub sigma_mm: Option<f64>,
+    /// US frames so far: received, dropped (missed on the bus or by the device), without a pose.
+    pub us_received: u64,
+    pub us_dropped: u64,
+    pub images_without_pose: u64,
+}
+
+impl TrackingState<'_> {
+    /// `{"valid", "reason", "tags": [left, right], "sigma_mm", "us_received", "us_dropped",
+    /// "images_without_pose"}`; unknown values null.
+    pub fn text(&self) -> String {
+        serde_json::json!({
+            "valid": self.valid,
+            "reason": self.reason.filter(|_| !self.valid),
+            "tags": self.tags,
+            "sigma_mm": self.sigma_mm.filter(|s| s.is_finite()),
+            "us_received": self.us_received,
+            "us_dropped": self.us_dropped,
+            "images_without_pose": self.images_without_pose,
+        })
+        .to_string()
+    }
+}
+
 fn tracking_state(pose: &ImagePoseSample, probe: Option<&ProbePoseSample>, us: &StreamStats, without_pose: u64) -> String {
-    let valid = pose.pose().is_some();
-    serde_json::json!({
-        "valid": valid,
-        "reason": (!valid).then(|| pose.invalid_reason()),
-        "tags": probe.map(|p| p.tags_used),
-        "sigma_mm": probe.map(|p| p.translation_sigma_mm).filter(|s| s.is_finite()),
-        "us_received": us.received,
-        "us_dropped": us.missed + us.device_dropped,
-        "images_without_pose": without_pose,
-    })
-    .to_string()
+    TrackingState {
+        valid: pose.pose().is_some(),
+        reason: Some(pose.invalid_reason()),
+        tags: probe.map(|p| p.tags_used),
+        sigma_mm: probe.map(|p| p.translation_sigma_mm),
+        us_received: us.received,
+        us_dropped: us.missed + us.device_dropped,
+        images_without_pose: without_pose,
+    }
+    .text()
 }
 
 pub fn run(cal: &Calibration, config: &LinksConfig, qos: &BusQos, stop: &Stop) -> Result<LinksReport, NodeError> {
