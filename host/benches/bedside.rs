@@ -5,7 +5,7 @@
 //! has drawn the slices holding it; it is quoted beside the frame interval measured in the same
 //! run. The view's CPU (slicing, PNG, JSON on the loop's thread, and the server's threads) is
 //! quoted as a share of one core and beside the compounding's in the same run. Several runs,
-//! their medians.
+//! their medians, and a histogram of every latency (bench_out/bedside_latency.png).
 //!
 //! `cargo bench -p sonotrack-host --bench bedside -- [--duration-s 30] [--runs 3] [--seed 401]`
 //!
@@ -62,6 +62,8 @@ fn number_before(line: &str, what: &str) -> f64 {
 }
 
 struct Run {
+    /// Every slices message's frame-to-screen latency, ms.
+    latencies_ms: Vec<f64>,
     p50_ms: f64,
     p99_ms: f64,
     interval_ms: f64,
@@ -101,7 +103,10 @@ fn run(session: &Path, dir: &Path) -> Run {
     assert!(out.status.success(), "live failed");
     let printed = String::from_utf8_lossy(&out.stdout).to_string();
     let line = printed.lines().find(|l| l.starts_with("bedside view:")).unwrap_or_else(|| panic!("{printed}")).to_string();
+    let log = dir.join("live/view-latency-ms.txt");
+    let latencies_ms = std::fs::read_to_string(&log).unwrap().lines().map(|l| l.parse().unwrap()).collect();
     Run {
+        latencies_ms,
         p50_ms: number_before(&line, " ms, p99"),
         p99_ms: number_before(&line, " ms over"),
         slices: number_before(&line, " slices (frames"),
@@ -148,5 +153,50 @@ fn main() {
         "  view CPU: {view:.1} % of one core = {:.2}x the compounding's {compounding:.1} % (this run); goal <= 20 %",
         view / compounding
     );
+    let picture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../bench_out/bedside_latency.png");
+    histogram(&picture, &runs, interval).unwrap();
+    println!("  histogram of every run's latencies: {}", picture.display());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The frame-to-screen latencies of every run, 5 ms bins, with the goals and the frame interval.
+fn histogram(path: &Path, runs: &[Run], interval_ms: f64) -> Result<(), String> {
+    use plotters::prelude::*;
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    std::fs::create_dir_all(path.parent().unwrap()).map_err(|e| err(&e))?;
+    let all: Vec<f64> = runs.iter().flat_map(|r| r.latencies_ms.iter().copied()).collect();
+    let top_ms = all.iter().copied().fold(260.0, f64::max).min(1000.0);
+    let bins = (top_ms / 5.0).ceil() as usize;
+    let mut counts = vec![0u32; bins + 1];
+    for v in &all {
+        counts[((v / 5.0) as usize).min(bins)] += 1;
+    }
+    let root = BitMapBackend::new(path, (800, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let peak = *counts.iter().max().unwrap_or(&1) as f64 * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("bedside view: frame to screen, {} slice updates over {} runs", all.len(), runs.len()), ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(52)
+        .build_cartesian_2d(0.0..top_ms, 0.0..peak)
+        .map_err(|e| err(&e))?;
+    chart.configure_mesh().x_desc("latency, ms").y_desc("slice updates").draw().map_err(|e| err(&e))?;
+    chart
+        .draw_series(
+            counts
+                .iter()
+                .enumerate()
+                .map(|(k, &n)| Rectangle::new([(k as f64 * 5.0, 0.0), ((k + 1) as f64 * 5.0, n as f64)], BLUE.mix(0.6).filled())),
+        )
+        .map_err(|e| err(&e))?;
+    for (x, label, colour) in [(interval_ms, "frame interval", BLACK), (100.0, "goal p50", GREEN), (250.0, "goal p99", RED)] {
+        chart
+            .draw_series(LineSeries::new([(x, 0.0), (x, peak)], colour.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))
 }

@@ -56,7 +56,8 @@ enum Command {
     /// with the scan. SIGUSR1 writes a snapshot (DIR/snapshot-NNN.nrrd); the final volume
     /// (DIR/volume.nrrd) is written when the server closes the stream or on SIGINT/SIGTERM.
     /// With --web, the bedside view: a page any browser opens, showing the tracking, the sweep,
-    /// the coverage and slices of the volume as the scan goes on, with Record and Snapshot.
+    /// the coverage and slices of the volume as the scan goes on, with Record and Snapshot; each
+    /// slice update's latency from frame to screen is written to DIR/view-latency-ms.txt.
     Live {
         /// host:port of the OpenIGTLink server.
         #[arg(long, default_value = "127.0.0.1:18944")]
@@ -134,6 +135,9 @@ enum Incoming {
     SerialFailed(String),
 }
 
+/// Messages from the server and the serial link that may wait for the loop.
+const LIVE_QUEUE: usize = 512;
+
 /// How long a frame waits for its pose from the serial link.
 const POSE_PATIENCE: std::time::Duration = std::time::Duration::from_millis(500);
 
@@ -171,14 +175,18 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
     if let Some(v) = &view {
         eprintln!("bedside view on http://{}/", v.local_addr());
     }
-    let (tx, rx) = std::sync::mpsc::channel::<Incoming>();
+    // Bounded: a loop held up (a snapshot of a large volume being written) has messages wait
+    // here up to a few seconds of a 30 frames/s stream; past that they are dropped and counted,
+    // never queued without end.
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Incoming>(LIVE_QUEUE);
+    let dropped = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let link_stats = Arc::new(Mutex::new(LinkStats::default()));
     if let Some((path, baud)) = serial {
         let mut port = serialport::new(path.to_string_lossy(), baud)
             .timeout(std::time::Duration::from_millis(100))
             .open()
             .map_err(|e| format!("serial port {}: {e}", path.display()))?;
-        let (tx, stats, name) = (tx.clone(), link_stats.clone(), path.display().to_string());
+        let (tx, stats, name, dropped_poses) = (tx.clone(), link_stats.clone(), path.display().to_string(), dropped.clone());
         std::thread::spawn(move || {
             let (mut decoder, mut buf) = (FrameDecoder::new(), [0u8; 256]);
             loop {
@@ -192,8 +200,12 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
                 };
                 for &b in &buf[..n] {
                     if let Some(Ok(Message::ImagePose(p))) = decoder.push(b) {
-                        if tx.send(Incoming::Pose(p)).is_err() {
-                            return;
+                        match tx.try_send(Incoming::Pose(p)) {
+                            Ok(()) => {}
+                            Err(std::sync::mpsc::TrySendError::Full(_)) => {
+                                dropped_poses.fetch_add(1, Ordering::Relaxed);
+                            }
+                            Err(std::sync::mpsc::TrySendError::Disconnected(_)) => return,
                         }
                     }
                 }
@@ -204,6 +216,7 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
     let mut stream = std::net::TcpStream::connect(connect).map_err(|e| format!("OpenIGTLink server {connect}: {e}"))?;
     eprintln!("connected to {connect}");
     // The socket is read on its own thread, so a signal is seen while the server is quiet.
+    let dropped_messages = dropped.clone();
     std::thread::spawn(move || loop {
         let mut header = [0u8; igtl::HEADER_SIZE];
         if stream.read_exact(&mut header).is_err() {
@@ -223,8 +236,12 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
             let _ = tx.send(Incoming::Ended(Some(format!("a message cut short: {e}"))));
             break;
         }
-        if tx.send(Incoming::Message(std::time::Instant::now(), header, body)).is_err() {
-            break;
+        match tx.try_send(Incoming::Message(std::time::Instant::now(), header, body)) {
+            Ok(()) => {}
+            Err(std::sync::mpsc::TrySendError::Full(_)) => {
+                dropped_messages.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(std::sync::mpsc::TrySendError::Disconnected(_)) => break,
         }
     });
     let interpolation = match interpolation {
@@ -295,7 +312,7 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
             let counts = sonotrack_host::live_view::LoopCounts {
                 received,
                 compounded: volume.frames as u64,
-                skipped: (skipped + volume.refused) as u64,
+                skipped: (skipped + volume.refused) as u64 + dropped.load(Ordering::Relaxed),
             };
             v.tick(&volume, counts, |p| write(p, &volume));
         }
@@ -410,10 +427,11 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
     lags_ms.sort_by(f64::total_cmp);
     let q = |p: f64| sonotrack_shared::stats::quantile_of_sorted(&lags_ms, p);
     println!(
-        "{}: {} frames compounded ({} skipped), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        "{}: {} frames compounded ({} skipped), {} messages dropped (the compounding fell behind), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
         if wrote { final_path.display().to_string() } else { "no volume (no frame came)".into() },
         volume.frames,
         skipped + volume.refused,
+        dropped.load(Ordering::Relaxed),
         snapshots,
         q(0.5),
         q(0.99),
@@ -421,6 +439,11 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
     );
     if let Some(v) = view {
         let r = v.finish()?;
+        // Every slices message's latency, for a closer look than p50 and p99 (the benchmark's
+        // histogram).
+        let log = out.join("view-latency-ms.txt");
+        let text: String = r.latencies_ms.iter().map(|ms| format!("{ms:.3}\n")).collect();
+        std::fs::write(&log, text).map_err(|e| format!("{}: {e}", log.display()))?;
         let mut l = r.latencies_ms.clone();
         l.sort_by(f64::total_cmp);
         let q = |p: f64| if l.is_empty() { f64::NAN } else { sonotrack_shared::stats::quantile_of_sorted(&l, p) };

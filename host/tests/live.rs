@@ -336,3 +336,41 @@ fn live_on_plus_s_output_origin_and_extent_keeps_that_grid() {
     assert!(reached > 1000 && g.dims[2] < bounds.dims[2], "{reached}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_loop_that_falls_behind_drops_what_does_not_fit_counted_and_keeps_the_volume() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-behind-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let peer = listener.local_addr().unwrap().to_string();
+    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &peer, "--spacing", "0.1", "--out"])
+        .arg(dir.join("live"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (mut socket, _) = listener.accept().unwrap();
+    // 30 large frames (each some milliseconds of compounding), then 3000 small messages at
+    // once: they come while the loop still compounds, and its queue holds 512.
+    let pixels = vec![120u8; 1000 * 1000];
+    let frame = igtl::ImageFrame { width: 1000, height: 1000, pixels: &pixels, spacing_mm: [0.1, 0.1] };
+    for k in 0..30 {
+        let pose = nalgebra::Isometry3::translation(0.0, 0.0, 0.05 * k as f64);
+        socket.write_all(&igtl::image("Image_Reference", k * 33_333_333, k as u32, &frame, &pose)).unwrap();
+    }
+    for k in 0..3000u32 {
+        socket.write_all(&igtl::status("Tracking", 0, 100 + k, 1, "OK", "tracking")).unwrap();
+    }
+    drop(socket);
+    let out = client.wait_with_output().unwrap();
+    let printed = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let line = printed.lines().find(|l| l.contains("frames compounded")).unwrap();
+    assert!(line.contains("30 frames compounded (0 skipped)"), "every frame before the flood: {line}");
+    let dropped: u64 = line.split(" messages dropped").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap();
+    assert!(dropped > 1000 && dropped < 3000, "the flood past the queue dropped and counted: {line}");
+    assert!(dir.join("live/volume.nrrd").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
