@@ -490,3 +490,130 @@ fn keep<T>(list: &mut VecDeque<T>, item: T, kept: usize) {
     }
     list.push_back(item);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compound::Frame;
+
+    /// A page: a WebSocket client of the view, reading its messages as JSON.
+    struct Page(tungstenite::WebSocket<std::net::TcpStream>);
+
+    impl Page {
+        fn open(view: &LiveView) -> Page {
+            let stream = std::net::TcpStream::connect(view.local_addr()).unwrap();
+            stream.set_read_timeout(Some(Duration::from_millis(50))).unwrap();
+            let (ws, _) = tungstenite::client(format!("ws://{}/ws", view.local_addr()), stream).unwrap();
+            Page(ws)
+        }
+
+        fn send(&mut self, v: serde_json::Value) {
+            self.0.send(tungstenite::Message::text(v.to_string())).unwrap();
+        }
+
+        /// Ticks the view until a message of `kind` comes that `wanted` takes.
+        fn until(
+            &mut self,
+            view: &mut LiveView,
+            volume: &LiveVolume,
+            kind: &str,
+            wanted: impl Fn(&serde_json::Value) -> bool,
+        ) -> serde_json::Value {
+            let begun = Instant::now();
+            loop {
+                assert!(begun.elapsed() < Duration::from_secs(10), "no {kind} message as wanted");
+                view.tick(volume, LoopCounts::default(), |p| {
+                    std::fs::write(p, b"a volume").map_err(|e| e.to_string())?;
+                    Ok(true)
+                });
+                match self.0.read() {
+                    Ok(tungstenite::Message::Text(t)) => {
+                        let v: serde_json::Value = serde_json::from_str(t.as_str()).unwrap();
+                        if v["type"] == kind && wanted(&v) {
+                            return v;
+                        }
+                    }
+                    Ok(_) => {}
+                    Err(tungstenite::Error::Io(e)) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                    }
+                    Err(e) => panic!("{e}"),
+                }
+            }
+        }
+    }
+
+    fn plane_at(y_mm: f64) -> Matrix4<f64> {
+        // Columns along x, rows down z, the slice axis (as an IMAGE's matrix has it) along y.
+        let mut m = Matrix4::zeros();
+        (m[(0, 0)], m[(2, 1)], m[(1, 2)], m[(1, 3)], m[(3, 3)]) = (0.2, -0.2, 1.0, y_mm, 1.0);
+        m
+    }
+
+    #[test]
+    fn the_view_answers_its_pages_as_its_protocol_says() {
+        let out = std::env::temp_dir().join(format!("sonotrack-live-view-{}", std::process::id()));
+        std::fs::create_dir_all(&out).unwrap();
+        let config = LiveViewConfig {
+            addr: "127.0.0.1:0".parse().unwrap(),
+            roi: Some(([0.0, 0.0, -8.0], [10.0, 2.0, 0.0])),
+            out: out.clone(),
+            spacing_mm: 0.5,
+            interpolation: Interpolation::Linear,
+        };
+        let mut view = LiveView::start(config).unwrap();
+        let mut volume = LiveVolume::new(0.5, Interpolation::Linear);
+        let mut page = Page::open(&view);
+        let pixels = vec![100u8; 60 * 40];
+        let t0 = Instant::now();
+        let mut add = |view: &mut LiveView, volume: &mut LiveVolume, k: i64| {
+            let m = plane_at(0.1 * k as f64);
+            volume.add(&Frame { pixels: &pixels, width: 60, height: 40, t_reference_pixel: m }).unwrap();
+            view.frame(t0, k * 33_333_333, &pixels, 60, 40, &m).unwrap();
+        };
+        // A frame of no pixels is nothing to show, not an error that ends the view.
+        view.frame(t0, 0, &[], 0, 0, &Matrix4::identity()).unwrap();
+        for k in 0..20 {
+            add(&mut view, &mut volume, k);
+        }
+        view.tracking(r#"{"valid":true,"reason":null,"tags":[7,0],"sigma_mm":0.4,"us_dropped":2,"images_without_pose":1}"#).unwrap();
+        // Slices (drawn at once: the next come only then), the tracking, the coverage.
+        let first = page.until(&mut view, &volume, "slices", |_| true);
+        page.send(serde_json::json!({"type": "drawn", "id": first["id"]}));
+        let status = page.until(&mut view, &volume, "status", |s| s["tracking"]["known"] == true);
+        assert_eq!(status["tracking"]["cameras"], serde_json::json!([{"tags": 7}, {"tags": 0}]));
+        assert_eq!((status["tracking"]["valid"].as_bool(), status["frames"]["edge_dropped"].as_u64()), (Some(true), Some(3)));
+        let share = page.until(&mut view, &volume, "status", |s| s["coverage"]["roi_reached"].is_number());
+        assert!(share["coverage"]["roi_reached"].as_f64().unwrap() > 0.0);
+        // Slices again through a picked point, though no frame came since.
+        page.send(serde_json::json!({"type": "pick", "point": [3.0, 1.0, -2.0]}));
+        page.until(&mut view, &volume, "slices", |s| s["point"] == serde_json::json!([3.0, 1.0, -2.0]));
+        // A page that comes mid-scan is sent the path so far.
+        let mut late = Page::open(&view);
+        let path = late.until(&mut view, &volume, "path", |_| true);
+        assert_eq!((path["path"].as_array().unwrap().len(), path["outlines"].as_array().unwrap().len()), (20, 4));
+        // One snapshot at a time: a second at once is refused, named.
+        page.send(serde_json::json!({"type": "snapshot"}));
+        let snap = page.until(&mut view, &volume, "snapshot", |_| true);
+        assert!(snap["path"].as_str().unwrap().ends_with("view-snapshot-000.nrrd"));
+        page.send(serde_json::json!({"type": "snapshot"}));
+        let refused = page.until(&mut view, &volume, "error", |_| true);
+        assert!(refused["what"].as_str().unwrap().contains("less than 2 s ago"), "{refused}");
+        // Record: the frames after the button, a PLUS sequence on Stop.
+        page.send(serde_json::json!({"type": "record", "on": true}));
+        page.until(&mut view, &volume, "status", |s| s["recording"]["on"] == true);
+        for k in 20..26 {
+            add(&mut view, &mut volume, k);
+        }
+        page.send(serde_json::json!({"type": "record", "on": false}));
+        page.until(&mut view, &volume, "status", |s| s["recording"]["on"] == false);
+        // The edge gone quiet: its last word is not shown as the tracking now.
+        let stale =
+            page.until(&mut view, &volume, "status", |s| s["tracking"]["reason"].as_str().is_some_and(|r| r.contains("no tracking state")));
+        assert!(stale["tracking"]["valid"].is_null() && stale["tracking"]["cameras"].is_null());
+        let report = view.finish().unwrap();
+        assert_eq!(report.recordings, [std::fs::canonicalize(&out).unwrap().join("recording-000.igs.mhd")]);
+        assert_eq!(crate::plus::TrackedSequence::read(&report.recordings[0]).unwrap().frames.len(), 6);
+        assert!(report.latencies_ms.len() == 1 && report.pages_at_end == 2, "{:?} {}", report.latencies_ms, report.pages_at_end);
+        std::fs::remove_dir_all(&out).ok();
+    }
+}
