@@ -565,7 +565,7 @@ mod tests {
         let mut page = Page::open(&view);
         let pixels = vec![100u8; 60 * 40];
         let t0 = Instant::now();
-        let mut add = |view: &mut LiveView, volume: &mut LiveVolume, k: i64| {
+        let add = |view: &mut LiveView, volume: &mut LiveVolume, k: i64| {
             let m = plane_at(0.1 * k as f64);
             volume.add(&Frame { pixels: &pixels, width: 60, height: 40, t_reference_pixel: m }).unwrap();
             view.frame(t0, k * 33_333_333, &pixels, 60, 40, &m).unwrap();
