@@ -135,10 +135,10 @@ def main():
             d.switch_to.new_window("tab")
             d.get(args.url)
             wait(lambda: hook() and hook()["slicesDrawn"] > 2, "a second tab drawing slices", 20)
-            # Opened mid-scan, it was sent the path so far: more than its few statuses carried.
+            # Opened mid-scan, it was sent the path so far.
             h = hook()
-            if h["pathPoints"] <= 4 * h["statusCount"]:
-                fail("a tab opened mid-scan lacks the path so far", {"points": h["pathPoints"], "statuses": h["statusCount"]})
+            if h["pathMessages"] != 1 or h["pathPoints"] == 0:
+                fail("a tab opened mid-scan was not sent the path so far", {"histories": h["pathMessages"], "points": h["pathPoints"]})
             out["second_tab_path"] = h["pathPoints"]
             d.close()
             d.switch_to.window(first)

@@ -4,9 +4,9 @@
 //! compounds and every `TrackingState` it receives, and calls [`LiveView::tick`] several times a
 //! second. No page can make it wait: the server's queues are bounded and never waited on. What it
 //! does itself on the loop's thread is bounded too: the slices (at most 512 x 512 each), the
-//! coverage pass (spaced to take at most 1/40 of the time), a snapshot (one per 2 s at most) and
-//! the recording's header (see [`crate::sequence_writer`]); frames that come meanwhile wait in
-//! the loop's queue, none is lost.
+//! coverage pass (spaced to take at most 1/40 of the time), a snapshot (at most a tenth of the
+//! time, and never twice within 2 s) and the recording's header (see
+//! [`crate::sequence_writer`]); frames that come meanwhile wait in the loop's bounded queue.
 //!
 //! What it measures of itself: the latency from a frame's arrival at the host to the page having
 //! drawn the slices holding it (the page says when), and the CPU time the view costs on the
@@ -29,7 +29,7 @@ use crate::web::{thread_cpu_time, Request, WebServer};
 const STATUS_PERIOD: Duration = Duration::from_millis(100);
 /// A tracking state older than this is not shown as the tracking now.
 const TRACKING_STALE: Duration = Duration::from_secs(1);
-/// The shortest time between two snapshots.
+/// The shortest time between the end of a snapshot and the next (and ten times its writing).
 const SNAPSHOT_GAP: Duration = Duration::from_secs(2);
 /// Path points and outlines kept for a page that connects mid-scan (the page keeps as many).
 const PATH_KEPT: usize = 20_000;
@@ -108,7 +108,8 @@ pub struct LiveView {
     path: VecDeque<[f64; 3]>,
     outlines: VecDeque<[[f64; 3]; 4]>,
     point_moved: bool,
-    last_snapshot: Option<Instant>,
+    /// When the last snapshot was done, and how long it took.
+    last_snapshot: Option<(Instant, Duration)>,
     sweep: SweepMeter,
     new_path: Vec<[f64; 3]>,
     new_outlines: Vec<[[f64; 3]; 4]>,
@@ -240,12 +241,14 @@ impl LiveView {
             }
             // A frame the recording cannot hold (another size, another pixel spacing) is left
             // out of it and counted; the rest goes on.
+            // Said once (the next ones are like it), counted always.
             Err(e) => {
                 self.report.frames_not_recorded += 1;
-                let what = format!("a frame left out of the recording: {e}");
-                if self.report.frames_not_recorded == 1 {
-                    self.server.broadcast(serde_json::json!({"type": "error", "what": what}).to_string());
+                if self.report.frames_not_recorded > 1 {
+                    return Ok(());
                 }
+                let what = format!("a frame left out of the recording (the next such are counted): {e}");
+                self.server.broadcast(serde_json::json!({"type": "error", "what": what}).to_string());
                 Err(what)
             }
         }
@@ -298,12 +301,17 @@ impl LiveView {
     pub fn tick(&mut self, volume: &LiveVolume, counts: LoopCounts, mut snapshot: impl FnMut(&Path) -> Result<bool, String>) {
         let cpu = thread_cpu_time();
         let now = Instant::now();
-        // A page that connected mid-scan is sent the path so far.
-        for page in self.server.new_pages() {
+        // A page that connected mid-scan is sent the path so far (made once for all that came
+        // since the last tick) and the slices as they are.
+        let new_pages = self.server.new_pages();
+        if !new_pages.is_empty() {
             if !self.path.is_empty() {
-                let history = serde_json::json!({"type": "path", "path": self.path, "outlines": self.outlines});
-                self.server.send_to(page, history.to_string());
+                let history = serde_json::json!({"type": "path", "path": self.path, "outlines": self.outlines}).to_string();
+                for page in new_pages {
+                    self.server.send_to(page, history.clone());
+                }
             }
+            self.point_moved = true;
         }
         for r in self.server.requests() {
             match r {
@@ -333,12 +341,12 @@ impl LiveView {
                 }
                 // Writing the volume holds the loop for as long as it takes: one at a time, and
                 // not again within SNAPSHOT_GAP of the last.
-                Request::Snapshot { client } if self.last_snapshot.is_some_and(|t| now - t < SNAPSHOT_GAP) => {
+                Request::Snapshot { client } if self.last_snapshot.is_some_and(|(done, took)| now - done < SNAPSHOT_GAP.max(took * 10)) => {
                     let what = format!("a snapshot was written less than {} s ago: try again", SNAPSHOT_GAP.as_secs());
                     self.server.send_to(client, serde_json::json!({"type": "error", "what": what}).to_string());
                 }
                 Request::Snapshot { client } => {
-                    self.last_snapshot = Some(now);
+                    let begun = Instant::now();
                     let path = (self.snapshots..)
                         .map(|k| self.config.out.join(format!("view-snapshot-{k:03}.nrrd")))
                         .find(|p| !p.exists())
@@ -351,6 +359,8 @@ impl LiveView {
                         Ok(false) => serde_json::json!({"type": "error", "what": "no snapshot: no frame has been compounded yet"}),
                         Err(e) => serde_json::json!({"type": "error", "what": format!("snapshot {}: {e}", path.display())}),
                     };
+                    // The next waits at least ten times as long as this one took, from its end.
+                    self.last_snapshot = Some((Instant::now(), begun.elapsed()));
                     self.server.send_to(client, answer.to_string());
                 }
             }
@@ -442,7 +452,7 @@ impl LiveView {
             },
             "frames": {
                 "received": counts.received, "compounded": counts.compounded, "skipped": counts.skipped,
-                "edge_dropped": t.map(|t| t.us_dropped + t.images_without_pose),
+                "edge_dropped": t.map(|t| t.us_dropped.saturating_add(t.images_without_pose)),
                 "view_dropped": self.report.slices_not_sent + self.server.stats().status_dropped,
             },
             "latency_ms": {
@@ -552,6 +562,7 @@ mod tests {
     #[test]
     fn the_view_answers_its_pages_as_its_protocol_says() {
         let out = std::env::temp_dir().join(format!("sonotrack-live-view-{}", std::process::id()));
+        std::fs::remove_dir_all(&out).ok();
         std::fs::create_dir_all(&out).unwrap();
         let config = LiveViewConfig {
             addr: "127.0.0.1:0".parse().unwrap(),
@@ -575,10 +586,12 @@ mod tests {
         for k in 0..20 {
             add(&mut view, &mut volume, k);
         }
-        view.tracking(r#"{"valid":true,"reason":null,"tags":[7,0],"sigma_mm":0.4,"us_dropped":2,"images_without_pose":1}"#).unwrap();
+        let state = r#"{"valid":true,"reason":null,"tags":[7,0],"sigma_mm":0.4,"us_dropped":2,"images_without_pose":1}"#;
         // Slices (drawn at once: the next come only then), the tracking, the coverage.
         let first = page.until(&mut view, &volume, "slices", |_| true);
         page.send(serde_json::json!({"type": "drawn", "id": first["id"]}));
+        // Said just now: a state is shown for a second.
+        view.tracking(state).unwrap();
         let status = page.until(&mut view, &volume, "status", |s| s["tracking"]["known"] == true);
         assert_eq!(status["tracking"]["cameras"], serde_json::json!([{"tags": 7}, {"tags": 0}]));
         assert_eq!((status["tracking"]["valid"].as_bool(), status["frames"]["edge_dropped"].as_u64()), (Some(true), Some(3)));

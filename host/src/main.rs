@@ -179,7 +179,8 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
     // here up to a few seconds of a 30 frames/s stream; past that they are dropped and counted,
     // never queued without end.
     let (tx, rx) = std::sync::mpsc::sync_channel::<Incoming>(LIVE_QUEUE);
-    let dropped = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    // Messages dropped, and of them IMAGEs (frames lost), and serial poses.
+    let dropped = Arc::new([(); 3].map(|_| std::sync::atomic::AtomicU64::new(0)));
     let link_stats = Arc::new(Mutex::new(LinkStats::default()));
     if let Some((path, baud)) = serial {
         let mut port = serialport::new(path.to_string_lossy(), baud)
@@ -203,7 +204,7 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
                         match tx.try_send(Incoming::Pose(p)) {
                             Ok(()) => {}
                             Err(std::sync::mpsc::TrySendError::Full(_)) => {
-                                dropped_poses.fetch_add(1, Ordering::Relaxed);
+                                dropped_poses[2].fetch_add(1, Ordering::Relaxed);
                             }
                             Err(std::sync::mpsc::TrySendError::Disconnected(_)) => return,
                         }
@@ -239,7 +240,10 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
         match tx.try_send(Incoming::Message(std::time::Instant::now(), header, body)) {
             Ok(()) => {}
             Err(std::sync::mpsc::TrySendError::Full(_)) => {
-                dropped_messages.fetch_add(1, Ordering::Relaxed);
+                dropped_messages[0].fetch_add(1, Ordering::Relaxed);
+                if header[2..14].starts_with(b"IMAGE\0") {
+                    dropped_messages[1].fetch_add(1, Ordering::Relaxed);
+                }
             }
             Err(std::sync::mpsc::TrySendError::Disconnected(_)) => break,
         }
@@ -310,9 +314,10 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
         }
         if let Some(v) = &mut view {
             let counts = sonotrack_host::live_view::LoopCounts {
-                received,
                 compounded: volume.frames as u64,
-                skipped: (skipped + volume.refused) as u64 + dropped.load(Ordering::Relaxed),
+                // A frame dropped in the queue was received, and skipped.
+                received: received + dropped[1].load(Ordering::Relaxed),
+                skipped: (skipped + volume.refused) as u64 + dropped[1].load(Ordering::Relaxed),
             };
             v.tick(&volume, counts, |p| write(p, &volume));
         }
@@ -409,7 +414,9 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
                 ),
                 None => skipped += 1,
             },
-            Placement::Serial => match matcher.frame(arrived, m.stamp, (arrived, m.stamp, image)) {
+            // Its patience runs from now, not from its arrival: a frame that waited in the queue
+            // behind a snapshot has its pose right behind it there.
+            Placement::Serial => match matcher.frame(std::time::Instant::now(), m.stamp, (arrived, m.stamp, image)) {
                 Some(((arrived, stamp, image), Some(pose))) => {
                     add(&mut volume, &mut view, arrived, stamp, &image, with_spacing(&image, pose.to_homogeneous()))
                 }
@@ -418,6 +425,8 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
             },
         }
     }
+    // What was dropped while the loop ran (not what comes while the volume is written).
+    let dropped_at_end = dropped.each_ref().map(|d| d.load(Ordering::Relaxed));
     // Frames still waiting for a pose get none.
     let gave_up = matcher.give_up(std::time::Instant::now(), None).len();
     (skipped, pose_missing) = (skipped + gave_up, pose_missing + gave_up);
@@ -427,11 +436,13 @@ fn live(connect: &str, out: &std::path::Path, options: LiveOptions) -> Result<()
     lags_ms.sort_by(f64::total_cmp);
     let q = |p: f64| sonotrack_shared::stats::quantile_of_sorted(&lags_ms, p);
     println!(
-        "{}: {} frames compounded ({} skipped), {} messages dropped (the compounding fell behind), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        "{}: {} frames compounded ({} skipped), {} messages dropped (the compounding fell behind; {} IMAGEs, {} serial poses), {} snapshots; lag from arrival to compounded p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
         if wrote { final_path.display().to_string() } else { "no volume (no frame came)".into() },
         volume.frames,
         skipped + volume.refused,
-        dropped.load(Ordering::Relaxed),
+        dropped_at_end[0] + dropped_at_end[2],
+        dropped_at_end[1],
+        dropped_at_end[2],
         snapshots,
         q(0.5),
         q(0.99),

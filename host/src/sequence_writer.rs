@@ -8,9 +8,11 @@
 //! fields are kept as text (a few hundred bytes a frame), is rewritten whole about once a second of
 //! frames (or of the clock) and at [`TrackedSequenceWriter::finish`]: written to a temporary file,
 //! synced, renamed over the old one, the pixels synced first. A crash, or a writer dropped without
-//! `finish`, leaves a recording readable up to its last header. Past 1 MiB of header (some
-//! 40 minutes at 30 frames/s) a rewrite waits until 20 times its own last duration has passed, so
-//! the rewrites never take more than a twentieth of the time: a crash then loses that much.
+//! `finish`, leaves a recording readable up to its last header. Past 1 MiB of header (about
+//! 2400 frames, 80 s at 30 frames/s) a rewrite (the pixels' sync with it) waits until 20 times its
+//! own last duration has passed, so the rewrites never take more than a twentieth of the time: a
+//! crash then loses that much. The fields stay in memory (about 440 bytes a frame, 48 MB an
+//! hour at 30 frames/s).
 //!
 //! Where a frame lies. A frame's `t_reference_pixel` (pixel (column, row, 0) to reference mm, as
 //! [`crate::compound::Frame`] takes it) is PLUS's `ImageToReference` with the image frame in
@@ -267,6 +269,8 @@ impl TrackedSequenceWriter {
     /// counts are on disk first.
     fn write_header(&mut self) -> Result<(), SequenceWriteError> {
         let Some(c) = self.calibration else { return Ok(()) };
+        // Timed whole, the pixels' sync with it: that is what the rewrites cost the caller.
+        let begun = std::time::Instant::now();
         self.raw.sync_data().map_err(io(&self.raw_path, "syncing the pixels"))?;
         let raw_name = self.raw_path.file_name().expect("a file name").to_string_lossy();
         let text = format!(
@@ -284,7 +288,6 @@ impl TrackedSequenceWriter {
             },
             self.frame_fields
         );
-        let begun = std::time::Instant::now();
         replace_file(&self.header, text.as_bytes())?;
         self.header_written = Some((std::time::Instant::now(), begun.elapsed()));
         self.frames_in_header = self.frames;

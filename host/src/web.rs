@@ -35,6 +35,10 @@ const MAX_PAGES: usize = 16;
 const MAX_REQUEST: usize = 4096;
 /// Requests the loop has not answered yet, beyond which a page's are refused.
 const MAX_PENDING_REQUESTS: usize = 64;
+/// Connections served at once (pages and requests not yet answered).
+const MAX_CONNECTIONS: usize = 64;
+/// The time a client has to send its request's head.
+const HEAD_DEADLINE: Duration = Duration::from_secs(5);
 
 #[derive(Debug, thiserror::Error)]
 pub enum WebError {
@@ -93,6 +97,8 @@ struct Shared {
     requests: Mutex<SyncSender<Request>>,
     /// Pages connected since [`WebServer::new_pages`] was last asked.
     fresh: Mutex<Vec<u64>>,
+    /// Connections being served.
+    connections: std::sync::atomic::AtomicUsize,
     counters: Counters,
     next_client: AtomicU64,
     hello: String,
@@ -127,6 +133,7 @@ impl WebServer {
             clients: Mutex::new(Vec::new()),
             requests: Mutex::new(tx),
             fresh: Mutex::new(Vec::new()),
+            connections: std::sync::atomic::AtomicUsize::new(0),
             counters: Counters::default(),
             next_client: AtomicU64::new(0),
             hello,
@@ -137,10 +144,21 @@ impl WebServer {
             std::thread::spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
                     match listener.accept() {
+                        // Past the limit a connection is closed at once: no thread for it.
+                        Ok((_, peer)) if shared.connections.load(Ordering::Relaxed) >= MAX_CONNECTIONS => {
+                            if shared.counters.refused.fetch_add(1, Ordering::Relaxed) < 5 {
+                                tracing::warn!("web view: {peer} refused: {MAX_CONNECTIONS} connections already");
+                            }
+                        }
                         Ok((stream, peer)) => {
-                            let (shared, stop) = (shared.clone(), stop.clone());
-                            let serve = move || connection(stream, &shared, &stop);
+                            let (served, stop) = (shared.clone(), stop.clone());
+                            shared.connections.fetch_add(1, Ordering::Relaxed);
+                            let serve = move || {
+                                connection(stream, &served, &stop);
+                                served.connections.fetch_sub(1, Ordering::Relaxed);
+                            };
                             if let Err(e) = std::thread::Builder::new().name("web-page".into()).spawn(serve) {
+                                shared.connections.fetch_sub(1, Ordering::Relaxed);
                                 tracing::warn!("web view: no thread for {peer}: {e}");
                             }
                         }
@@ -253,7 +271,6 @@ impl Drop for WebServer {
 /// One connection: a page request or a WebSocket.
 fn connection(mut stream: TcpStream, shared: &Shared, stop: &AtomicBool) {
     let started = thread_cpu_time();
-    let _ = stream.set_read_timeout(Some(Duration::from_secs(5)));
     let _ = stream.set_nodelay(true);
     if let Some(head) = read_head(&mut stream) {
         let mut headers = [httparse::EMPTY_HEADER; 32];
@@ -265,10 +282,18 @@ fn connection(mut stream: TcpStream, shared: &Shared, stop: &AtomicBool) {
                 };
                 let upgrade = header("upgrade").is_some_and(|v| v.eq_ignore_ascii_case("websocket"));
                 let host = header("host").filter(|h| h.bytes().all(|b| b.is_ascii_alphanumeric() || b".-:[]".contains(&b)));
+                let by_address = host.is_some_and(host_is_an_address);
                 // A browser names the page that opens a WebSocket: only the view's own page may
                 // (another site open in the tablet's browser must not read the scan or record).
                 let foreign = header("origin").is_some_and(|o| host.is_none_or(|h| o != format!("http://{h}")));
                 match (req.method, req.path.map(|p| p.split('?').next().unwrap_or(p))) {
+                    (Some("GET"), _) if !by_address => respond(
+                        &mut stream,
+                        "421 Misdirected Request",
+                        "text/plain",
+                        b"open the bedside view by the unit's address (e.g. http://192.168.1.20:8080/), not by a name\n",
+                        None,
+                    ),
                     (Some("GET"), Some("/ws")) if upgrade && foreign => respond(
                         &mut stream,
                         "403 Forbidden",
@@ -299,14 +324,31 @@ fn connection(mut stream: TcpStream, shared: &Shared, stop: &AtomicBool) {
 fn read_head(stream: &mut TcpStream) -> Option<Vec<u8>> {
     let mut head = Vec::with_capacity(1024);
     let mut byte = [0u8; 1];
+    // The whole head within the deadline: a client that sends a byte now and then holds no
+    // thread for long.
+    let deadline = Instant::now() + HEAD_DEADLINE;
     // Byte by byte: what follows the head belongs to the WebSocket and must stay in the socket.
     while !head.ends_with(b"\r\n\r\n") {
+        let left = deadline.checked_duration_since(Instant::now()).filter(|d| !d.is_zero())?;
+        stream.set_read_timeout(Some(left)).ok()?;
         if head.len() >= MAX_REQUEST_HEAD || stream.read(&mut byte).ok()? == 0 {
             return None;
         }
         head.push(byte[0]);
     }
     Some(head)
+}
+
+/// Whether a request's `Host` names this machine by address (an IP literal with its port, or
+/// `localhost`): a page loaded under another name could be another site's, whose name was made
+/// to point here (DNS rebinding), and must not read the scan.
+fn host_is_an_address(host: &str) -> bool {
+    let name = match host.rsplit_once(':') {
+        Some((name, port)) if port.parse::<u16>().is_ok() => name,
+        _ => host,
+    };
+    let name = name.trim_start_matches('[').trim_end_matches(']');
+    name.eq_ignore_ascii_case("localhost") || name.parse::<std::net::IpAddr>().is_ok()
 }
 
 fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8], host: Option<&str>) {
@@ -411,12 +453,12 @@ fn request(text: &str, client: u64, shared: &Shared) {
         (p.len() == 3).then(|| [p[0], p[1], p[2]])
     };
     let r = match v["type"].as_str() {
-        Some("drawn") => v["id"].as_u64().map(|id| {
+        // Only the slices this page was sent and has not yet said it drew: no other id is timed.
+        Some("drawn") => v["id"].as_u64().and_then(|id| {
             let mut clients = shared.clients.lock().expect("the web view's clients");
-            if let Some(c) = clients.iter_mut().find(|c| c.id == client && c.awaiting == Some(id)) {
-                c.awaiting = None;
-            }
-            Request::Drawn { id, at: Instant::now() }
+            let c = clients.iter_mut().find(|c| c.id == client && c.awaiting == Some(id))?;
+            c.awaiting = None;
+            Some(Request::Drawn { id, at: Instant::now() })
         }),
         Some("pick") => point().map(Request::Pick),
         Some("record") => v["on"].as_bool().map(Request::Record),
@@ -431,9 +473,12 @@ fn request(text: &str, client: u64, shared: &Shared) {
             }
         }
         None => {
-            let text: String = text.chars().take(80).collect();
-            tracing::warn!("web view: page {client} sent {text:?}, not one of the requests of host/web/PROTOCOL.md; ignored");
-            shared.counters.refused.fetch_add(1, Ordering::Relaxed);
+            // The first few are logged; the rest only counted (a page sending garbage in a loop
+            // must not fill the log).
+            if shared.counters.refused.fetch_add(1, Ordering::Relaxed) < 5 {
+                let text: String = text.chars().take(80).collect();
+                tracing::warn!("web view: page {client} sent {text:?}, not one of the requests of host/web/PROTOCOL.md; ignored");
+            }
         }
     }
 }
@@ -471,6 +516,27 @@ mod tests {
         };
         assert_eq!(upgrade("http://elsewhere.example"), "HTTP/1.1 403");
         assert_eq!(upgrade(&format!("http://{}", server.local_addr())), "HTTP/1.1 101");
+    }
+
+    #[test]
+    fn the_view_is_served_only_by_address() {
+        for (host, ok) in [
+            ("127.0.0.1:8080", true),
+            ("192.168.1.20:8080", true),
+            ("[::1]:8080", true),
+            ("localhost:8080", true),
+            ("evil.example:8080", false),
+            ("unit.local", false),
+        ] {
+            assert_eq!(host_is_an_address(host), ok, "{host}");
+        }
+        let server = WebServer::bind("127.0.0.1:0".parse().unwrap(), "{}".into()).unwrap();
+        let mut s = TcpStream::connect(server.local_addr()).unwrap();
+        write!(s, "GET / HTTP/1.1\r\nHost: evil.example:{}\r\n\r\n", server.local_addr().port()).unwrap();
+        let mut out = String::new();
+        s.read_to_string(&mut out).unwrap();
+        assert!(out.starts_with("HTTP/1.1 421") && out.contains("by the unit's address"), "{out}");
+        assert_eq!(server.stats().pages_served, 0);
     }
 
     #[test]

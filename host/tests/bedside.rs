@@ -181,7 +181,7 @@ fn the_bedside_view_follows_a_replayed_scan_in_a_real_browser() {
     // The scan went on whatever the pages did (a stalled client, a tab closed): every frame
     // compounded, none skipped. (What a stalled page misses is counted: `web`'s unit tests.)
     let volume_line = printed.lines().find(|l| l.contains("frames compounded")).unwrap();
-    assert!(volume_line.contains("(0 skipped)"), "{volume_line}");
+    assert!(volume_line.contains("(0 skipped), 0 messages dropped"), "{volume_line}");
     let view_line = printed.lines().find(|l| l.starts_with("bedside view:")).unwrap();
     let number_before = |what: &str| -> f64 {
         let at = view_line.find(what).unwrap_or_else(|| panic!("{what:?} in {view_line}"));

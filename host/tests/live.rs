@@ -341,6 +341,7 @@ fn live_on_plus_s_output_origin_and_extent_keeps_that_grid() {
 fn a_loop_that_falls_behind_drops_what_does_not_fit_counted_and_keeps_the_volume() {
     let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
     let dir = std::env::temp_dir().join(format!("sonotrack-live-behind-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).unwrap();
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let peer = listener.local_addr().unwrap().to_string();
