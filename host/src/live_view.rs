@@ -397,10 +397,14 @@ impl LiveView {
                 match (slices_message(id, volume, point, bmode), self.newest_arrival) {
                     (Ok(Some(text)), Some(arrived)) => {
                         self.report.slices_sent += self.server.send_slices(id, text, &ready) as u64;
-                        if self.sent.len() == SENT_KEPT {
-                            self.sent.pop_front();
+                        // Timed only when they hold a new frame: slices sent for a moved point
+                        // or a new page hold none, and their frame's arrival says nothing.
+                        if volume.frames > self.slices_frames {
+                            if self.sent.len() == SENT_KEPT {
+                                self.sent.pop_front();
+                            }
+                            self.sent.push_back((id, arrived));
                         }
-                        self.sent.push_back((id, arrived));
                         self.next_slices += 1;
                         self.slices_frames = volume.frames;
                         self.point_moved = false;
