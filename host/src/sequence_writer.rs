@@ -479,6 +479,13 @@ mod tests {
         let config = PlusConfig::read(&device_set).unwrap();
         assert_eq!((back.width, back.height, back.frames.len()), (820, 616, 21));
         assert_eq!(back.reference_space, Some(ReferenceSpace::Ras), "the stream's board, said in the header");
+        // A space that is neither is refused, the field named.
+        let text = std::fs::read_to_string(&header).unwrap().replace("SonotrackReferenceSpace = RAS", "SonotrackReferenceSpace = XYZ");
+        let odd = dir.join("odd.igs.mhd");
+        std::fs::write(&odd, text).unwrap();
+        let e = TrackedSequence::read(&odd).err().unwrap().to_string();
+        assert!(e.contains("SonotrackReferenceSpace = XYZ: expected RAS or LPS"), "{e}");
+        std::fs::remove_file(&odd).unwrap();
         assert!(back.pixels == s.pixels, "the pixels as they were pushed, rows as they were");
         // Bit for bit: the numbers as written read back, and their product is the frame's matrix.
         assert_same_placements(&placements(&back, &config), &scan.placements);

@@ -602,4 +602,50 @@ mod tests {
         });
         assert_eq!(server.connected(), 1);
     }
+
+    #[test]
+    fn garbage_from_a_client_is_refused_and_counted_and_a_page_goes_on() {
+        let server = WebServer::bind("127.0.0.1:0".parse().unwrap(), "{}".into()).unwrap();
+        let addr = server.local_addr();
+        let answer = |bytes: &[u8]| {
+            let mut s = TcpStream::connect(addr).unwrap();
+            s.write_all(bytes).unwrap();
+            let _ = s.shutdown(std::net::Shutdown::Write);
+            let mut out = Vec::new();
+            let _ = s.read_to_end(&mut out);
+            String::from_utf8_lossy(&out).to_string()
+        };
+        // Not HTTP; a head cut short; a head past the limit: refused or closed, nothing served.
+        assert!(answer(b"\x00\xff garbage\r\n\r\n").starts_with("HTTP/1.1 400"));
+        assert_eq!(answer(b"GET / HTTP/1.1\r\nHost: 127.0.0.1"), "");
+        assert_eq!(answer(&[b'a'; MAX_REQUEST_HEAD + 10]), "");
+        // A page's requests that are not JSON, of no known type, or of the wrong shape.
+        let mut page = stalled(addr);
+        until("the page connected", || server.connected() == 1);
+        let frame = |text: &str| {
+            // A client's text frame, masked as the protocol wants (mask 0: the bytes as they are).
+            let mut f = vec![0x81, 0x80 | text.len() as u8, 0, 0, 0, 0];
+            f.extend_from_slice(text.as_bytes());
+            f
+        };
+        for bad in [
+            "not json",
+            r#"{"type":"fly"}"#,
+            r#"{"type":"pick","point":[1,2]}"#,
+            r#"{"type":"record","on":"yes"}"#,
+            r#"{"type":"drawn","id":7}"#,
+        ] {
+            page.write_all(&frame(bad)).unwrap();
+        }
+        page.write_all(&frame(r#"{"type":"pick","point":[1,2,3]}"#)).unwrap();
+        until("the good request after the bad", || !server.requests().is_empty());
+        // All five refused (a drawn for slices never sent is not one either), the pick taken.
+        assert_eq!(server.stats().requests_refused, 5);
+        assert_eq!(server.connected(), 1);
+        // A request past 4 KiB is no request: that page is closed.
+        let mut long = vec![0x81, 0x80 | 126, 0x20, 0x00, 0, 0, 0, 0];
+        long.extend(std::iter::repeat_n(b'x', 0x2000));
+        page.write_all(&long).unwrap();
+        until("the page with a request past the limit closed", || server.connected() == 0);
+    }
 }

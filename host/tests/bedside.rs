@@ -245,5 +245,11 @@ fn an_address_the_view_cannot_bind_is_named() {
         .output()
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).contains("give --web too"));
+    let o = Command::new(host())
+        .args(["live", "--connect", "127.0.0.1:1", "--web", "127.0.0.1:0", "--roi", "0", "0", "0", "1", "1e9", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("within 10 m of the board"), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::remove_dir_all(&out).ok();
 }

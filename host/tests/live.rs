@@ -244,21 +244,29 @@ fn live_names_a_serial_placement_it_cannot_take() {
     std::fs::remove_dir_all(&out).ok();
 }
 
-#[test]
-fn a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_volume() {
-    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
-    let dir = std::env::temp_dir().join(format!("sonotrack-live-claims-{}", std::process::id()));
+/// `live --spacing S --out DIR/live` against a server in the test that sends what the test
+/// writes to the socket: (DIR, the server's address, live, the socket).
+fn live_against_a_peer(name: &str, spacing: &str) -> (std::path::PathBuf, String, std::process::Child, std::net::TcpStream) {
+    let dir = std::env::temp_dir().join(format!("sonotrack-live-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).unwrap();
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let peer = listener.local_addr().unwrap().to_string();
-    let mut client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
-        .args(["live", "--connect", &peer, "--spacing", "0.5", "--out"])
+    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
+        .args(["live", "--connect", &peer, "--spacing", spacing, "--out"])
         .arg(dir.join("live"))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let (mut socket, _) = listener.accept().unwrap();
+    let (socket, _) = listener.accept().unwrap();
+    (dir, peer, client, socket)
+}
+
+#[test]
+fn a_peer_claiming_a_body_past_the_limit_ends_the_stream_named_and_keeps_the_volume() {
+    let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
+    let (dir, peer, mut client, mut socket) = live_against_a_peer("claims", "0.5");
     let pixels = vec![120u8; 32 * 24];
     let frame = igtl::ImageFrame { width: 32, height: 24, pixels: &pixels, spacing_mm: [0.2, 0.2] };
     for k in 0..3 {
@@ -340,19 +348,7 @@ fn live_on_plus_s_output_origin_and_extent_keeps_that_grid() {
 #[test]
 fn a_loop_that_falls_behind_drops_what_does_not_fit_counted_and_keeps_the_volume() {
     let _watchdog = sonotrack_hil_tests::watchdog::arm(std::time::Duration::from_secs(300));
-    let dir = std::env::temp_dir().join(format!("sonotrack-live-behind-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let peer = listener.local_addr().unwrap().to_string();
-    let client = Command::new(env!("CARGO_BIN_EXE_sonotrack-host"))
-        .args(["live", "--connect", &peer, "--spacing", "0.1", "--out"])
-        .arg(dir.join("live"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (mut socket, _) = listener.accept().unwrap();
+    let (dir, _, client, mut socket) = live_against_a_peer("behind", "0.1");
     // 30 large frames (each some milliseconds of compounding), then 3000 small messages at
     // once: they come while the loop still compounds, and its queue holds 512.
     let pixels = vec![120u8; 1000 * 1000];
