@@ -6,6 +6,7 @@ use nalgebra::Isometry3;
 use opencv::prelude::*;
 use rayon::prelude::*;
 use sonotrack_shared::calibration::{Calibration, CameraCalibration};
+use sonotrack_shared::clock::recorded_capture_times;
 use sonotrack_shared::image::GrayView;
 use sonotrack_shared::session::msgs::{CompressedImage, Image, PoseStamped};
 use sonotrack_shared::session::{topics, Session};
@@ -117,8 +118,17 @@ pub fn tracker_poses(session: &Session) -> Result<Vec<(Nanos, Isometry3<f64>)>, 
             what: format!("no {}: record the optical tracker's probe pose alongside", topics::TRACKER_PROBE_POSE),
         });
     }
-    let mut v: Vec<_> =
-        session.decode::<PoseStamped>(topics::TRACKER_PROBE_POSE)?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
+    // The tracker stamps on its own drifting clock, and restarts it when re-plugged: its capture
+    // times come from the clock fitted over the recording, not the recorder's constant offset.
+    let mut msgs = session.decode::<PoseStamped>(topics::TRACKER_PROBE_POSE)?;
+    if msgs.is_empty() {
+        return Ok(Vec::new());
+    }
+    msgs.sort_by_key(|(m, _)| m.log_time);
+    let samples: Vec<_> = msgs.iter().map(|(m, p)| (m.publish_time, m.log_time, p.header.stamp)).collect();
+    let fixed = recorded_capture_times(topics::TRACKER_PROBE_POSE, &samples)
+        .map_err(|e| CalibError::Input { file: session.file.clone(), what: e.to_string() })?;
+    let mut v: Vec<_> = fixed.capture.into_iter().zip(msgs).map(|(t, (_, p))| (t, p.pose)).collect();
     v.sort_by_key(|p| p.0);
     Ok(v)
 }

@@ -251,6 +251,9 @@ fn main() {
         })
         .collect();
     println!("CPU per node, share of one core over the run: {}", cpu_of.join(", "));
+    if let Some(line) = sonotrack_edge::bench::refine_stages_line(&summary, summary["seconds"].as_f64().unwrap()) {
+        println!("{line}");
+    }
     println!(
         "frames dropped on the bus: {dropped} (goal 0); fuser: {} US frames, {} posed, views missing {}",
         fuser["us_frames"], fuser["image_poses_valid"], fuser["views_missing"]

@@ -369,3 +369,34 @@ mod tests {
         assert!((t / 0.6 - 1.0).abs() < 0.03 && (r / 2e-3 - 1.0).abs() < 0.03, "{t} mm {r} rad");
     }
 }
+
+/// The refine node's CPU stage by stage, from its report in `run`'s JSON summary
+/// ([`crate::nodes::refine::RefineStages`]), for the runtime benchmark: per US frame (us) and as
+/// a share of one core over the run's `seconds`. `None` when the graph ran without the refinement.
+pub fn refine_stages_line(summary: &serde_json::Value, seconds: f64) -> Option<String> {
+    let report = summary["reports"].as_array()?.iter().find(|r| r[0] == "refine")?;
+    let st = &report[1]["stages"];
+    let frames = st["us_frames"].as_f64().filter(|&n| n > 0.0)?;
+    let ms = |k: &str| st[k].as_f64().unwrap_or(f64::NAN);
+    let stages = [
+        ("receive", ms("receive_ms")),
+        ("preprocess", ms("preprocess_ms")),
+        ("us_encoder", ms("encoder_ms")),
+        ("us_frame", ms("frame_graph_ms")),
+        ("window inputs", ms("window_inputs_ms")),
+        ("refine_window", ms("window_graph_ms")),
+        ("publish", ms("publish_ms")),
+        ("other (waits, loop)", ms("other_ms")),
+    ];
+    let share = |ms: f64| 100.0 * ms / 1e3 / seconds;
+    let parts: Vec<String> = stages.iter().map(|(name, t)| format!("{name} {:.0} us ({:.2} %)", 1e3 * t / frames, share(*t))).collect();
+    Some(format!(
+        "refine node by stage (thread CPU per US frame, share of one core; {frames:.0} frames): {}; model load {:.0} ms ({:.2} %); thread {:.2} %, process {:.2} % (other threads {:.2} %)",
+        parts.join(", "),
+        ms("load_ms"),
+        share(ms("load_ms")),
+        share(ms("thread_ms")),
+        share(ms("process_ms")),
+        share(ms("process_ms") - ms("thread_ms")),
+    ))
+}

@@ -7,7 +7,8 @@
 //! - [`bench`]: accuracy of the camera branch on recordings with ground truth;
 //! - [`bus`]: the iceoryx2 shared-memory services the frames travel on;
 //! - [`capture`]: V4L2 sources (mode negotiation, buffer stamps, drops) and their device adapter;
-//! - [`recording`]: tracking and refinement results written back into session files;
+//! - [`process`]: a recording tracked (and refined) offline in one streaming pass;
+//! - [`recording`]: a tracked recording's poses as the replays send them;
 //! - [`refine`]: the learned refinement of the Dual-Cam poses from the B-mode sequence (tract);
 //! - [`replay`]: a recording published into the bus in place of the devices;
 //! - [`jpeg`]: MJPEG to luma, decoded straight into a shared-memory sample;
@@ -21,6 +22,7 @@ pub mod bus;
 pub mod capture;
 pub mod jpeg;
 pub mod nodes;
+pub mod process;
 pub mod recording;
 pub mod refine;
 pub mod replay;

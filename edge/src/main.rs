@@ -74,9 +74,10 @@ enum Command {
         refine: Option<PathBuf>,
         #[arg(long, value_enum, default_value = "f32")]
         precision: Precision,
-        /// The scanner's nominal US frame rate: the refinement's lag is as many frames as fit in 300 ms.
-        #[arg(long, default_value_t = 30.0, value_parser = frame_rate)]
-        us_fps: f64,
+        /// The scanner's US frame rate: the refinement's lag is as many frames as fit in 300 ms
+        /// [default: measured from the recording's US stamps].
+        #[arg(long, value_parser = frame_rate)]
+        us_fps: Option<f64>,
     },
     /// Write the training data of the learned refinement (training/): track each session and
     /// write its 16-frame windows (stride 1) as NumPy arrays into OUT/<session name>/. Ground
@@ -173,7 +174,7 @@ enum Command {
         models: PathBuf,
         #[arg(long, value_enum, default_value = "f32")]
         precision: Precision,
-        /// The scanner's nominal US frame rate (sets the lag).
+        /// The US frame rate assumed only if the stream ends before its rate is measured (sets the lag).
         #[arg(long, default_value_t = 30.0, value_parser = frame_rate)]
         us_fps: f64,
         /// Also print every refined pose as a JSON line.
@@ -222,12 +223,22 @@ enum Command {
         report: ReportArg,
     },
     /// The recorder node: every stream on the bus into DIR/session-NNN.mcap (camera MJPEG passed
-    /// through, the calibration attached), a chunk closed at least every second.
+    /// through, the calibration attached), a chunk closed at least every second, the recording
+    /// continued in the next file at a size or time limit and stopped before the disk is full.
     Recorder {
         #[arg(long)]
         calibration: PathBuf,
         #[arg(long)]
         dir: PathBuf,
+        /// A file ends at the chunk before it would pass this size (bytes); the next continues.
+        #[arg(long, default_value_t = sonotrack_edge::nodes::recorder::DEFAULT_MAX_FILE_BYTES)]
+        max_file_bytes: u64,
+        /// A file's frames span at most this much log time (seconds).
+        #[arg(long, default_value_t = sonotrack_edge::nodes::recorder::DEFAULT_MAX_FILE_SECONDS)]
+        max_file_seconds: f64,
+        /// Free space the folder's disk keeps (bytes): recording stops before it has less (and two chunks).
+        #[arg(long, default_value_t = sonotrack_edge::nodes::recorder::DEFAULT_MIN_FREE_BYTES)]
+        min_free_bytes: u64,
         #[command(flatten)]
         report: ReportArg,
     },
@@ -399,7 +410,14 @@ fn main() -> ExitCode {
                 report,
             )
         }
-        Command::Recorder { calibration, dir, report } => nodes::recorder_node(calibration, dir, report),
+        Command::Recorder { calibration, dir, max_file_bytes, max_file_seconds, min_free_bytes, report } => {
+            let limits = sonotrack_edge::nodes::recorder::RecorderLimits {
+                max_file_bytes: *max_file_bytes,
+                max_file_seconds: *max_file_seconds,
+                min_free_bytes: *min_free_bytes,
+            };
+            nodes::recorder_node(calibration, dir, limits, report)
+        }
         Command::Capture { device, stream, calibration, report } => nodes::capture_node(device, stream, calibration, report),
         Command::Run(args) => live::run_graph(args),
         Command::IgtlReplay { session, port, bind, speed, wait_clients } => live::igtl_replay(session, *bind, *port, speed, *wait_clients),

@@ -1,11 +1,16 @@
 //! Replay: a recording's frames published into the bus services with their recorded stamps, in
 //! the order they arrived and at the recorded pace (or as fast as possible), standing in for the
-//! three V4L2 sources so that every node downstream runs exactly as it does live.
+//! three V4L2 sources so that every node downstream runs exactly as it does live. The recording
+//! is streamed (a second of it in memory), so an hour replays like a minute.
+//!
+//! The frame rates are the recording's: the nodes measure them from the stamps they receive, as
+//! live, and the replay logs each stream's (its median frame interval, a gap in the sequence
+//! counted as the frames it spans) so a session recorded at 15 fps says so.
 
 use std::time::{Duration, Instant};
 
-use sonotrack_shared::session::msgs::{CompressedImage, Image};
-use sonotrack_shared::session::{topics, Session};
+use sonotrack_shared::session::msgs::{CompressedImage, Image, RosMessage};
+use sonotrack_shared::session::{topics, SessionReader};
 use sonotrack_shared::Nanos;
 use sonotrack_vision::recorded::RecordingError;
 
@@ -36,6 +41,8 @@ pub struct ReplaySummary {
     /// Subscriptions to the frame streams when publishing began: fewer than were waited for
     /// means a reader was late and missed the start.
     pub subscribers: usize,
+    /// Each stream's frame rate in the recording (left, right, US), 0 for fewer than two frames.
+    pub fps: [f64; 3],
 }
 
 /// Sleeps until a recorded instant is due at the replay speed (`None`: never sleeps).
@@ -70,56 +77,63 @@ enum Payload {
 struct Recorded {
     stream: usize,
     log_time: Nanos,
+    /// Place in the file: frames of one log time keep it.
+    order: u64,
     device_sequence: u64,
     capture_ns: Nanos,
     device_ns: Nanos,
     payload: Payload,
 }
 
-/// Publishes every camera and US frame of `session` into the bus; `speed` 1.0 is the recorded
+impl PartialEq for Recorded {
+    fn eq(&self, other: &Self) -> bool {
+        (self.log_time, self.order) == (other.log_time, other.order)
+    }
+}
+impl Eq for Recorded {}
+impl PartialOrd for Recorded {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Recorded {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        // Reversed: the heap gives the earliest arrival first.
+        (other.log_time, other.order).cmp(&(self.log_time, self.order))
+    }
+}
+
+/// Log time a frame is held back to publish the streams in arrival order: a recorder writes
+/// frames as they arrive, but chunks of different writers may interleave streams a little.
+const REORDER_WINDOW_NS: Nanos = 1_000_000_000;
+
+/// Intervals each stream's frame-rate meter keeps.
+const RATE_INTERVALS: usize = 600;
+
+/// Publishes every camera and US frame of the session `reader` streams into the bus, in arrival
+/// (log time) order, one chunk of the file in memory at a time; `speed` 1.0 is the recorded
 /// pace, `None` as fast as possible; first waits (at most `wait`) until the streams have
-/// `subscribers` subscriptions between them. Each stream ends with an end-of-stream frame.
+/// `subscribers` subscriptions between them. Each stream ends with an end-of-stream frame. A
+/// recording cut short replays up to its damage, which is logged.
 pub fn replay(
-    session: &Session,
+    reader: &SessionReader,
     node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
     qos: &BusQos,
     speed: Option<f64>,
     subscribers: usize,
     wait: Duration,
 ) -> Result<ReplaySummary, ReplayError> {
-    let mut frames: Vec<Recorded> = Vec::new();
-    for (k, topic) in [topics::CAM_LEFT_COMPRESSED, topics::CAM_RIGHT_COMPRESSED].iter().enumerate() {
-        for (m, c) in session.decode::<CompressedImage>(topic)? {
-            frames.push(Recorded {
-                stream: k,
-                log_time: m.log_time as Nanos,
-                device_sequence: m.sequence as u64,
-                capture_ns: c.header.stamp,
-                device_ns: m.publish_time as Nanos,
-                payload: Payload::Jpeg(c.data),
-            });
+    let file = reader.file().to_string();
+    const TOPICS: [&str; 3] = [topics::CAM_LEFT_COMPRESSED, topics::CAM_RIGHT_COMPRESSED, topics::US_IMAGE];
+    for (k, topic) in TOPICS.iter().enumerate() {
+        if reader.channel_by_topic(topic).is_some() {
+            if k < 2 {
+                reader.expect_type::<CompressedImage>(topic)?;
+            } else {
+                reader.expect_type::<Image>(topic)?;
+            }
         }
     }
-    for (index, (m, i)) in session.decode::<Image>(topics::US_IMAGE)?.into_iter().enumerate() {
-        if i.encoding != "mono8" {
-            return Err(ReplayError::Frame {
-                file: session.file.clone(),
-                what: format!("{}: {} frames, expected mono8", topics::US_IMAGE, i.encoding),
-            });
-        }
-        if let Err(e) = sonotrack_shared::image::GrayView::new(i.width, i.height, i.step, &i.data) {
-            return Err(ReplayError::Frame { file: session.file.clone(), what: format!("{} message {index}: {e}", topics::US_IMAGE) });
-        }
-        frames.push(Recorded {
-            stream: 2,
-            log_time: m.log_time as Nanos,
-            device_sequence: m.sequence as u64,
-            capture_ns: i.header.stamp,
-            device_ns: m.publish_time as Nanos,
-            payload: Payload::Grey { width: i.width, height: i.height, step: i.step, data: i.data },
-        });
-    }
-    frames.sort_by_key(|f| f.log_time);
     let mut publishers = Stream::ALL.map(|s| FramePublisher::create(node, s, qos)).into_iter().collect::<Result<Vec<_>, _>>()?;
     let mut mjpeg = Stream::MJPEG.map(|s| FramePublisher::create(node, s, qos)).into_iter().collect::<Result<Vec<_>, _>>()?;
     let waiting = Instant::now();
@@ -135,55 +149,111 @@ pub fn replay(
             wait.as_secs_f64()
         );
     }
+    let mut meters: [crate::capture::FrameRateMeter; 3] = std::array::from_fn(|_| crate::capture::FrameRateMeter::new(RATE_INTERVALS));
+    let mut held: std::collections::BinaryHeap<Recorded> = std::collections::BinaryHeap::new();
     let mut pace = Pace::new(speed);
-    for f in &frames {
-        pace.wait_for(f.log_time);
-        let header = |width: u32, height: u32, pixel_format: u32| FrameHeader {
-            device_sequence: f.device_sequence,
-            capture_ns: f.capture_ns,
-            device_ns: f.device_ns,
-            arrival_ns: f.log_time,
-            width,
-            height,
-            stride: width,
-            pixel_format,
-            ..Default::default()
+    let mut counts = [0usize; 3];
+    for (order, item) in reader.messages(&TOPICS)?.intact().enumerate() {
+        let (stream, m) = item?;
+        let decode_error = |ty: &'static str, source| sonotrack_shared::session::SessionError::Decode {
+            file: file.clone(),
+            topic: TOPICS[stream].into(),
+            index: counts[stream],
+            ty,
+            source,
         };
-        match &f.payload {
-            Payload::Jpeg(data) => {
-                // As a V4L2 camera source does: the MJPEG as sent, for the recorder; its luma
-                // decoded straight into the grey stream's sample.
-                mjpeg[f.stream].publish(header(0, 0, FORMAT_MJPEG), data)?;
-                let Ok((w, h)) = jpeg::dimensions(data) else {
-                    summary.undecodable[f.stream] += 1;
-                    continue;
-                };
-                let mut failed = false;
-                publishers[f.stream].publish_with(header(w, h, FORMAT_GREY), (w * h) as usize, |out| {
-                    failed = jpeg::decode_luma_into(data, w, h, out).is_err();
-                    if failed {
-                        FLAG_UNREADABLE
-                    } else {
-                        0
-                    }
-                })?;
-                summary.undecodable[f.stream] += failed as u64;
+        let (capture_ns, payload) = if stream < 2 {
+            let c = CompressedImage::decode(&m.data).map_err(|e| decode_error(CompressedImage::TYPE, e))?;
+            (c.header.stamp, Payload::Jpeg(c.data))
+        } else {
+            let i = Image::decode(&m.data).map_err(|e| decode_error(Image::TYPE, e))?;
+            if i.encoding != "mono8" {
+                return Err(ReplayError::Frame { file, what: format!("{}: {} frames, expected mono8", topics::US_IMAGE, i.encoding) });
             }
-            Payload::Grey { width, height, step, data } => {
-                let (w, h) = (*width as usize, *height as usize);
-                publishers[f.stream].publish_with(header(*width, *height, FORMAT_GREY), w * h, |out| {
-                    for (row, dst) in out.chunks_exact_mut(w).enumerate() {
-                        dst.copy_from_slice(&data[row * *step as usize..row * *step as usize + w]);
-                    }
-                    0
-                })?;
+            if let Err(e) = sonotrack_shared::image::GrayView::new(i.width, i.height, i.step, &i.data) {
+                return Err(ReplayError::Frame { file, what: format!("{} message {}: {e}", topics::US_IMAGE, counts[stream]) });
             }
+            (i.header.stamp, Payload::Grey { width: i.width, height: i.height, step: i.step, data: i.data })
+        };
+        counts[stream] += 1;
+        meters[stream].observe(m.sequence as u64, capture_ns);
+        let newest = m.log_time;
+        held.push(Recorded {
+            stream,
+            log_time: m.log_time,
+            order: order as u64,
+            device_sequence: m.sequence as u64,
+            capture_ns,
+            device_ns: m.publish_time,
+            payload,
+        });
+        while held.peek().is_some_and(|f| f.log_time < newest - REORDER_WINDOW_NS) {
+            let f = held.pop().expect("peeked");
+            publish(&f, &mut pace, &mut publishers, &mut mjpeg, &mut summary)?;
         }
-        summary.frames[f.stream] += 1;
+    }
+    while let Some(f) = held.pop() {
+        publish(&f, &mut pace, &mut publishers, &mut mjpeg, &mut summary)?;
     }
     for p in publishers.iter_mut().chain(mjpeg.iter_mut()) {
         p.publish(FrameHeader { flags: FLAG_END_OF_STREAM, ..Default::default() }, &[])?;
     }
+    summary.fps = meters.map(|mut m| m.settle().unwrap_or(0.0));
+    tracing::info!(cam_left = summary.fps[0], cam_right = summary.fps[1], us = summary.fps[2], "the recording's frame rates");
     summary.seconds = pace.begun.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+/// Publishes one frame when it is due, as the V4L2 source of its stream would.
+fn publish(
+    f: &Recorded,
+    pace: &mut Pace,
+    publishers: &mut [FramePublisher],
+    mjpeg: &mut [FramePublisher],
+    summary: &mut ReplaySummary,
+) -> Result<(), ReplayError> {
+    pace.wait_for(f.log_time);
+    let header = |width: u32, height: u32, pixel_format: u32| FrameHeader {
+        device_sequence: f.device_sequence,
+        capture_ns: f.capture_ns,
+        device_ns: f.device_ns,
+        arrival_ns: f.log_time,
+        width,
+        height,
+        stride: width,
+        pixel_format,
+        ..Default::default()
+    };
+    match &f.payload {
+        Payload::Jpeg(data) => {
+            // As a V4L2 camera source does: the MJPEG as sent, for the recorder; its luma
+            // decoded straight into the grey stream's sample.
+            mjpeg[f.stream].publish(header(0, 0, FORMAT_MJPEG), data)?;
+            let Ok((w, h)) = jpeg::dimensions(data) else {
+                summary.undecodable[f.stream] += 1;
+                return Ok(());
+            };
+            let mut failed = false;
+            publishers[f.stream].publish_with(header(w, h, FORMAT_GREY), (w * h) as usize, |out| {
+                failed = jpeg::decode_luma_into(data, w, h, out).is_err();
+                if failed {
+                    FLAG_UNREADABLE
+                } else {
+                    0
+                }
+            })?;
+            summary.undecodable[f.stream] += failed as u64;
+        }
+        Payload::Grey { width, height, step, data } => {
+            let (w, h) = (*width as usize, *height as usize);
+            publishers[f.stream].publish_with(header(*width, *height, FORMAT_GREY), w * h, |out| {
+                for (row, dst) in out.chunks_exact_mut(w).enumerate() {
+                    dst.copy_from_slice(&data[row * *step as usize..row * *step as usize + w]);
+                }
+                0
+            })?;
+        }
+    }
+    summary.frames[f.stream] += 1;
+    Ok(())
 }

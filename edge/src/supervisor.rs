@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
+use crate::nodes::recorder::RecorderLimits;
 use crate::nodes::{NodeError, Stop};
 
 /// One node of the graph: its name and the subcommand that runs it.
@@ -298,6 +299,10 @@ pub struct EdgeConfig {
     pub igtl: IgtlConfig,
     pub serial: Option<SerialConfig>,
     pub record: Option<RecordConfig>,
+    /// `[record]`'s rotation and free-disk limits, kept apart from its folder so that
+    /// `run --record DIR` (a new `record`) keeps them.
+    #[serde(skip)]
+    pub record_limits: RecorderLimits,
     pub refine: Option<RefineConfig>,
 }
 
@@ -381,10 +386,44 @@ impl Default for RefineConfig {
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(from = "RecordSection")]
 pub struct RecordConfig {
     /// Folder for session-NNN.mcap, relative to the config file.
     pub dir: PathBuf,
+}
+
+/// `[record]` as written: the folder and the recorder's limits ([`RecorderLimits`]; absent
+/// keys take its defaults), which [`EdgeConfig::load`] puts in `record_limits`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RecordSection {
+    dir: PathBuf,
+    max_file_bytes: Option<u64>,
+    max_file_seconds: Option<f64>,
+    min_free_bytes: Option<u64>,
+}
+
+impl From<RecordSection> for RecordConfig {
+    fn from(s: RecordSection) -> Self {
+        RecordConfig { dir: s.dir }
+    }
+}
+
+impl RecordSection {
+    fn limits(&self) -> RecorderLimits {
+        let d = RecorderLimits::default();
+        RecorderLimits {
+            max_file_bytes: self.max_file_bytes.unwrap_or(d.max_file_bytes),
+            max_file_seconds: self.max_file_seconds.unwrap_or(d.max_file_seconds),
+            min_free_bytes: self.min_free_bytes.unwrap_or(d.min_free_bytes),
+        }
+    }
+}
+
+/// The `[record]` section alone (every other key is [`EdgeConfig`]'s to check).
+#[derive(Deserialize)]
+struct RecordOnly {
+    record: Option<RecordSection>,
 }
 
 impl EdgeConfig {
@@ -404,6 +443,12 @@ impl EdgeConfig {
         if let Some(r) = c.record.as_mut() {
             rebase(&mut r.dir)
         }
+        // Parsed once more for the limits, which `RecordConfig` does not hold.
+        let section = toml::from_str::<RecordOnly>(&text).map_err(|e| NodeError::Setup(format!("{}: {e}", path.display())))?.record;
+        c.record_limits = section
+            .map_or_else(RecorderLimits::default, |s| s.limits())
+            .validated()
+            .map_err(|e| NodeError::Setup(format!("{}: [record] {e}", path.display())))?;
         if let Some(r) = c.refine.as_mut() {
             rebase(&mut r.models);
             if !["f32", "int8"].contains(&r.precision.as_str()) {
@@ -441,6 +486,15 @@ pub fn graph(source: Source, calibration: &Path, config: &EdgeConfig) -> Vec<Nod
     if let Some(r) = &config.record {
         let mut args = os(&["recorder", "--calibration"]);
         args.extend([cal.clone(), "--dir".into(), r.dir.as_os_str().to_owned()]);
+        let l = &config.record_limits;
+        args.extend(os(&[
+            "--max-file-bytes",
+            &l.max_file_bytes.to_string(),
+            "--max-file-seconds",
+            &l.max_file_seconds.to_string(),
+            "--min-free-bytes",
+            &l.min_free_bytes.to_string(),
+        ]));
         nodes.push(NodeSpec { name: "recorder".into(), args, is_replay_source: false, reports_restarts: false });
         // Both cameras' MJPEG and the US frames.
         subscriptions += 3;
@@ -551,6 +605,7 @@ mod tests {
         let d = c.devices.as_ref().unwrap();
         assert!([&d.cam_left, &d.cam_right, &d.us].iter().all(|p| p.starts_with("/dev/sonotrack")), "{d:?}");
         assert_eq!(c.record.as_ref().unwrap().dir, Path::new("/var/lib/sonotrack/recordings"));
+        assert_eq!(c.record_limits, RecorderLimits::default(), "the documented limits are the defaults");
         assert!(c.igtl.enabled);
         let nodes = graph(Source::Devices(d), c.calibration.as_deref().unwrap(), &c);
         assert_eq!(nodes.len(), 8, "recorder, fuser, links, two trackers, three captures");
@@ -598,6 +653,27 @@ mod tests {
             names,
             ["recorder", "fuser", "links", "tracker-left", "tracker-right", "capture-cam_left", "capture-cam_right", "capture-us"]
         );
+        assert_eq!(c.record_limits, RecorderLimits::default());
+        // The recorder's limits: passed to its node, kept when --record replaces the folder,
+        // a limit that cannot work or a misspelt one refused by name.
+        std::fs::write(&path, "[record]\ndir = \"rec\"\nmax_file_bytes = 4194304\nmax_file_seconds = 30\nmin_free_bytes = 0\n").unwrap();
+        let mut c = EdgeConfig::load(&path).unwrap();
+        assert_eq!(c.record_limits, RecorderLimits { max_file_bytes: 4 << 20, max_file_seconds: 30.0, min_free_bytes: 0 });
+        c.record = Some(RecordConfig { dir: "elsewhere".into() });
+        let nodes = graph(Source::Replay { session: Path::new("s.mcap"), speed: "1.0" }, Path::new("s.mcap"), &c);
+        let recorder: Vec<String> = nodes[0].args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
+        assert!(
+            recorder.ends_with(
+                &["--dir", "elsewhere", "--max-file-bytes", "4194304", "--max-file-seconds", "30", "--min-free-bytes", "0"]
+                    .map(String::from)
+            ),
+            "{recorder:?}"
+        );
+        for (bad, field) in [("max_file_bytes = 1000", "max_file_bytes"), ("max_file_secs = 30", "max_file_secs")] {
+            std::fs::write(&path, format!("[record]\ndir = \"rec\"\n{bad}\n")).unwrap();
+            let e = EdgeConfig::load(&path).unwrap_err().to_string();
+            assert!(e.contains("edge.toml") && e.contains(field), "{e}");
+        }
         std::fs::write(&path, "[igtl]\nprot = 1\n").unwrap();
         let e = EdgeConfig::load(&path).unwrap_err().to_string();
         assert!(e.contains("edge.toml") && e.contains("prot"), "{e}");

@@ -6,12 +6,14 @@ use std::path::Path;
 use std::process::Command;
 
 use sonotrack_edge::bench::score_session;
+use sonotrack_edge::process::recorded_rate_hz;
 use sonotrack_hil_tests::motion::Pattern;
 use sonotrack_hil_tests::schedule::SimConfig;
 use sonotrack_hil_tests::session::simulate;
-use sonotrack_shared::session::msgs::{PoseStamped, TrackingQuality};
-use sonotrack_shared::session::{topics, Session};
-use sonotrack_vision::recorded::DetectorChoice;
+use sonotrack_shared::session::msgs::{PoseStamped, PoseWithCovarianceStamped, TrackingQuality};
+use sonotrack_shared::session::{topics, Session, SessionReader};
+use sonotrack_vision::recorded::{detect_session, DetectorChoice};
+use sonotrack_vision::track::{track, TrackingConfig};
 
 #[test]
 fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
@@ -66,6 +68,7 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
     );
 
     serial_replay_sends_every_frame(&output, us, images.len());
+    the_streamed_poses_are_the_whole_session_tracking(&input, &s);
 
     let cal = s.calibration().unwrap();
     let score = score_session(&input_session, &cal, DetectorChoice::Tracking).unwrap();
@@ -86,6 +89,39 @@ fn process_writes_poses_for_every_ultrasound_frame_and_they_are_accurate() {
     println!("on the true corners: Dual AD {:.3} mm, achieved {:.3} mm", perfect.metrics[2].ad_mm, perfect.achieved_rms_mm);
     assert!(perfect.achieved_rms_mm < 0.05 && perfect.achieved_rms_mm < score.achieved_rms_mm, "{}", perfect.achieved_rms_mm);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `process` streams the recording; its image and probe poses must be exactly what tracking
+/// the whole session at once (detections of every frame, then [`track`]) gives.
+fn the_streamed_poses_are_the_whole_session_tracking(input: &Path, processed: &Session) {
+    let session = Session::open(input).unwrap();
+    let cal = session.calibration().unwrap();
+    let fps = recorded_rate_hz(&SessionReader::open(input).unwrap(), topics::CAM_LEFT_COMPRESSED).unwrap().unwrap();
+    // 30 fps give or take the crystal; the meter may name it 29.97 (NTSC), as the live nodes do.
+    assert!((fps - 30.0).abs() < 0.05, "the simulator's cameras run at 30 fps, measured {fps}");
+    let cfg = TrackingConfig::from_calibration(&cal, fps);
+    let detected = detect_session(&session, &cal, DetectorChoice::Tracking, None).unwrap();
+    let us = sonotrack_edge::recording::us_captures(&session).unwrap();
+    let whole = track(&cfg, &detected.frames, &us);
+    let streamed: Vec<_> = processed.decode::<PoseStamped>(topics::IMAGE_POSE).unwrap().into_iter().map(|(_, p)| p).collect();
+    let batch: Vec<_> = whole.images.iter().filter_map(|i| i.t_board_image.map(|p| (i.capture, p))).collect();
+    assert_eq!(streamed.len(), batch.len());
+    for (s, (t, p)) in streamed.iter().zip(&batch) {
+        assert_eq!(s.header.stamp, *t);
+        let d = s.pose.inverse() * p;
+        assert!(d.translation.vector.norm() < 1e-9 && d.rotation.angle() < 1e-9, "image pose at {t}: {d}");
+    }
+    let fused = processed.decode::<PoseWithCovarianceStamped>(topics::PROBE_POSE).unwrap();
+    let batch_fused: Vec<_> = whole.fused.iter().filter_map(|f| f.estimate.as_ref().map(|e| (f.t, e.t_board_probe))).collect();
+    assert_eq!(fused.len(), batch_fused.len());
+    for ((_, s), (t, p)) in fused.iter().zip(&batch_fused) {
+        // Through the file's quaternion: equal to rounding.
+        let d = s.pose.inverse() * p;
+        assert!(s.header.stamp == *t && d.translation.vector.norm() < 1e-9 && d.rotation.angle() < 1e-9, "fused pose at {t}: {d}");
+    }
+    // New messages are merged into the input in log-time order.
+    let times: Vec<i64> = processed.messages.iter().map(|m| m.log_time).collect();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]), "the processed file is in log-time order");
 }
 
 /// `serial-replay` of the tracked file into one end of a pseudo-terminal pair: every US frame's

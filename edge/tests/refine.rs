@@ -180,8 +180,11 @@ fn process_refine_refines_flags_and_declares_its_lag() {
     let quality = s.decode::<TrackingQuality>(topics::TRACKING_QUALITY).unwrap();
     let refine: Vec<&TrackingQuality> = quality.iter().filter(|(_, q)| q.source == "refine").map(|(_, q)| q).collect();
     assert_eq!(refine.len(), us, "one refine record per US frame");
+    // The lag is as many frames as fit in 300 ms at the US rate measured on the recording (the
+    // simulated grabber runs at 30 fps give or take its crystal's error).
+    assert!(text.contains("US at 30.0") || text.contains("US at 29.9"), "{text}");
     assert!(
-        refine.iter().all(|q| q.reason.ends_with("lag 8 frames (267 ms)") || q.reason.ends_with("lag 9 frames (300 ms)")),
+        refine.iter().all(|q| ["lag 8 frames (26", "lag 9 frames (29", "lag 9 frames (30"].iter().any(|l| q.reason.contains(l))),
         "{:?}",
         refine[0].reason
     );
@@ -232,6 +235,29 @@ fn process_refine_refines_flags_and_declares_its_lag() {
     let (e_cam, e_ref) = (e_cam / n as f64, e_ref / n as f64);
     println!("image centre error, mean over the {n} refined frames: camera {e_cam:.4} mm, refined {e_ref:.4} mm");
     assert!(e_ref < e_cam, "refined {e_ref} mm vs camera {e_cam} mm");
+
+    // `process` streams; refining the whole tracked session at once gives the same poses.
+    let input_session = Session::open(&input).unwrap();
+    let cal = input_session.calibration().unwrap();
+    let cfg = sonotrack_vision::track::TrackingConfig::from_calibration(&cal, 30.0);
+    let detected =
+        sonotrack_vision::recorded::detect_session(&input_session, &cal, sonotrack_vision::recorded::DetectorChoice::Tracking, None)
+            .unwrap();
+    let us = sonotrack_edge::recording::us_captures(&input_session).unwrap();
+    let mut result = sonotrack_vision::track::track(&cfg, &detected.frames, &us);
+    let mut model = RefineModel::load(&models(), Precision::F32).unwrap();
+    sonotrack_edge::recording::refine_tracked(&input_session, &cfg, &mut result, &us, &mut model, 30.0).unwrap();
+    let batch: Vec<(i64, nalgebra::Isometry3<f64>)> =
+        result.images.iter().filter_map(|i| i.t_board_image.map(|p| (i.capture, p))).collect();
+    let streamed: Vec<(i64, nalgebra::Isometry3<f64>)> =
+        s.decode::<PoseStamped>(topics::IMAGE_POSE).unwrap().into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
+    assert_eq!(streamed.len(), batch.len());
+    let worst = streamed.iter().zip(&batch).map(|((ts, a), (tb, b))| {
+        assert_eq!(ts, tb);
+        (a.translation.vector - b.translation.vector).norm()
+    });
+    let worst = worst.fold(0.0f64, f64::max);
+    assert!(worst < 1e-6, "streamed and whole-session refinement differ by {worst} mm");
     std::fs::remove_dir_all(&dir).ok();
 }
 

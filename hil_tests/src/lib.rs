@@ -26,6 +26,7 @@ pub mod motion;
 pub mod phantom;
 pub mod preview;
 pub mod realism;
+pub mod repeat;
 pub mod rig;
 pub mod rng;
 pub mod schedule;

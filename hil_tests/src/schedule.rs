@@ -52,7 +52,15 @@ pub struct SimConfig {
     /// The error sources of a real scan (`realism`): none in the ideal profile.
     #[serde(default)]
     pub realism: Realism,
+    /// The optical tracker re-plugged this many seconds into the session: it delivers nothing for
+    /// [`TRACKER_REPLUG_NS`], and its clock restarts from 0 at the re-plug (still drifting). A
+    /// recorder stamping with a constant offset is then off by the whole time before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracker_clock_step_at_s: Option<f64>,
 }
+
+/// How long a re-plugged tracker is away, ns.
+pub const TRACKER_REPLUG_NS: i64 = 300_000_000;
 
 fn default_sweep_tilt() -> f64 {
     30.0
@@ -79,6 +87,7 @@ impl SimConfig {
             attach_calibration: None,
             attach_truth: false,
             realism: Realism::ideal(),
+            tracker_clock_step_at_s: None,
         }
     }
 
@@ -203,19 +212,25 @@ pub fn plan(cfg: &SimConfig, timing: &DeviceTiming, t0: i64, line_time_ns: i64, 
         us.push(UsEvent { sequence: k as u32, capture, stamp, log_time: stamp + 300_000, dropped: lost });
     }
     let tr_phase = r.range(0.0, 1.0 / cfg.tracker_hz) * NS as f64;
+    let replug = cfg.tracker_clock_step_at_s.map(|s| t0 + (s * NS as f64) as i64);
+    let tracker_rate = 1.0 + timing.tracker_drift_ppm * 1e-6;
     let mut tracker = Vec::new();
     for k in 0.. {
         let capture = t0 + (tr_phase + k as f64 * NS as f64 / cfg.tracker_hz) as i64;
         if capture >= end {
             break;
         }
-        let device_stamp = timing.tracker_at_t0_ns + ((capture - t0) as f64 * (1.0 + timing.tracker_drift_ppm * 1e-6)) as i64;
+        let device_stamp = match replug {
+            Some(at) if capture >= at => ((capture - at) as f64 * tracker_rate) as i64,
+            _ => timing.tracker_at_t0_ns + ((capture - t0) as f64 * tracker_rate) as i64,
+        };
+        let away = replug.is_some_and(|at| capture >= at && capture < at + TRACKER_REPLUG_NS);
         tracker.push(TrackerEvent {
             sequence: k as u32,
             capture,
             device_stamp,
             log_time: capture + timing.tracker_delivery_ns + (0.5e6 * r.normal().abs()) as i64,
-            dropped: dropped(cfg.seed, 3, k, cfg.drop_rate),
+            dropped: dropped(cfg.seed, 3, k, cfg.drop_rate) || away,
         });
     }
     Schedule { cameras, us, tracker }
@@ -239,6 +254,23 @@ mod tests {
         assert!(s.us.iter().all(|e| (e.stamp - e.capture - 83_000_000).abs() < 5_000_000));
         let drops: usize = s.cameras.iter().flatten().filter(|e| e.dropped).count();
         assert!(drops > 0 && drops < 30, "{drops}");
+        let replugged =
+            plan(&SimConfig { tracker_clock_step_at_s: Some(10.0), ..cfg.clone() }, &DeviceTiming::default(), 1_000 * NS, 52_000, 480);
+        let at = 1_010 * NS;
+        for (a, b) in s.tracker.iter().zip(&replugged.tracker) {
+            // Only the tracker's clock and its samples while away change.
+            assert_eq!((a.capture, a.log_time), (b.capture, b.log_time));
+            if a.capture < at {
+                assert_eq!((a.device_stamp, a.dropped), (b.device_stamp, b.dropped));
+            } else {
+                assert_eq!(b.device_stamp, ((b.capture - at) as f64 * (1.0 + 25e-6)) as i64);
+                assert!(b.dropped || b.capture >= at + TRACKER_REPLUG_NS);
+            }
+        }
+        assert_eq!(s.cameras[0].len(), replugged.cameras[0].len());
+        // Unset, the option leaves the ground truth's config as it was.
+        assert!(!toml::to_string(&cfg).unwrap().contains("tracker_clock_step"));
+        assert!(toml::to_string(&SimConfig { tracker_clock_step_at_s: Some(10.0), ..cfg.clone() }).unwrap().contains("tracker_clock_step"));
         let cfg10 = SimConfig { us_fps: 10.0, ..cfg };
         assert!((299..=301).contains(&plan(&cfg10, &DeviceTiming::default(), 0, 52_000, 480).us.len()));
     }

@@ -412,8 +412,9 @@ pub fn compound_volume_with(
 type SlabOut<'v> = (usize, &'v mut [u8], Option<&'v mut [u16]>);
 
 /// The bytes a voxel takes while it is being pasted ([`NearestVoxel`], [`LinearVoxel`],
-/// [`PlusLinearVoxel`]).
-fn accumulator_bytes(interpolation: Interpolation, compounding: Compounding, positions: Positions) -> usize {
+/// [`PlusLinearVoxel`]); the live volume's voxels take the same for good
+/// ([`crate::live::LiveVolume::bytes_per_voxel`]).
+pub fn accumulator_bytes(interpolation: Interpolation, compounding: Compounding, positions: Positions) -> usize {
     match (interpolation, positions) {
         // The importance mask's weights need 16 bits.
         (Interpolation::NearestNeighbor, _) if compounding == Compounding::ImportanceMask => std::mem::size_of::<PlusLinearVoxel>(),

@@ -2,15 +2,17 @@
 //! true ones, scored with the paper's metrics: the trajectory's (MAE, FDR, ADR, MD, AD, HD_traj of
 //! the US image centre, frames paired by sequence) and the reconstruction's (HD_surf, Chamfer,
 //! Dice, Jaccard of the vessel volumes compounded from the simulator's masks on one grid, surfaces
-//! at the mask's half level where the frames reached).
+//! at the mask's half level where the frames reached). The session is read as a stream (see
+//! [`evaluate`]): what is kept grows with the grid, and by 48 bytes a paired frame.
 
 use nalgebra::{Isometry3, Translation3};
-use sonotrack_shared::metrics::{trajectory_metrics, TrajectoryMetrics, DEFAULT_TAU_MM};
-use sonotrack_shared::session::{topics, Session};
+use sonotrack_shared::metrics::{MetricsError, TrajectoryMetrics, DEFAULT_TAU_MM};
+use sonotrack_shared::se3::to_report_vector;
+use sonotrack_shared::session::{topics, SessionReader};
 
-use crate::compound::{compound_volume, grid_around, Clip, Grid, Positions, Volume};
-use crate::plus::{Compounding, Interpolation};
-use crate::session::{frames_of, PoseSource, SessionFrames};
+use crate::compound::{Grid, Volume};
+use crate::plus::Interpolation;
+use crate::session::{FrameBounds, FrameStream, PoseSource, StreamCompounder};
 use crate::surface::{isosurface, reconstruction_metrics, Mesh, ReconstructionMetrics};
 
 /// What `eval` found.
@@ -31,21 +33,29 @@ pub struct Evaluation {
 /// Room around the true frames for the edge's, which may stray a little.
 const PAD_MM: f64 = 2.0;
 
-fn label_volume(grid: &Grid, sf: &SessionFrames, threads: usize) -> (Volume, Mesh) {
-    let fr = sf.frames();
-    let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
-    let volume = compound_volume(grid, &fr, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads);
+fn label_volume(volume: Volume) -> (Volume, Mesh) {
     let values: Vec<f32> = volume.values.iter().map(|&v| v as f32).collect();
-    let mesh = isosurface(grid, &values, 127.5, Some(&volume.hit));
+    let mesh = isosurface(&volume.grid, &values, 127.5, Some(&volume.hit));
     (volume, mesh)
 }
 
-pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Evaluation, String> {
+/// Scores a session read as a stream, in two passes over its masks and poses: the true frames'
+/// extent (the grid), then both vessel volumes pasted a frame at a time and the trajectory's
+/// pairs. Memory: the two volumes' sums and 48 bytes a paired frame, whatever the session's length.
+pub fn evaluate(session: &SessionReader, spacing_mm: f64, threads: usize) -> Result<Evaluation, String> {
     let e = |x: sonotrack_shared::session::SessionError| x.to_string();
-    let truth = frames_of(session, topics::GT_US_LABEL, PoseSource::GroundTruth).map_err(e)?;
-    let edge = frames_of(session, topics::GT_US_LABEL, PoseSource::Edge).map_err(e)?;
-    if truth.pixels.is_empty() || edge.pixels.is_empty() {
-        return Err(format!("{}: no US frame has both a vessel mask and a pose", session.file));
+    let sources = [PoseSource::GroundTruth, PoseSource::Edge];
+    // The first pass: which frames have poses, and the true ones' bounds.
+    let (mut bounds, mut frames_edge) = (FrameBounds::default(), 0);
+    for f in FrameStream::new(session, topics::GT_US_LABEL, &sources, "eval: the frames' extent").map_err(e)? {
+        let f = f.map_err(e)?;
+        if let Some((_, m)) = &f.poses[0] {
+            bounds.add(f.width, f.height, m);
+        }
+        frames_edge += f.poses[1].is_some() as usize;
+    }
+    if bounds.frames() == 0 || frames_edge == 0 {
+        return Err(format!("{}: no US frame has both a vessel mask and a pose", session.file()));
     }
     // The trajectory of the image centre, frames paired by sequence: the same pixel, which each
     // side places by its own pixel spacing (a holder calibrated as estimated has it slightly off).
@@ -63,23 +73,33 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
     let cal = session.calibration().map_err(e)?;
     let centre = centre_of(&cal);
     let true_centre = session.true_calibration().map_err(e)?.map_or(centre, |t| centre_of(&t));
-    let by_seq: std::collections::HashMap<u32, Isometry3<f64>> =
-        truth.sequences.iter().copied().zip(truth.t_board_image.iter().copied()).collect();
-    let (reference, estimate): (Vec<_>, Vec<_>) =
-        edge.sequences.iter().zip(&edge.t_board_image).filter_map(|(s, p)| by_seq.get(s).map(|t| (t * true_centre, p * centre))).unzip();
-    let trajectory = trajectory_metrics(&reference, &estimate, DEFAULT_TAU_MM).map_err(|x| format!("{}: {x}", session.file))?;
-    let xyz = |p: &Isometry3<f64>| [p.translation.x, p.translation.y, p.translation.z];
-    let centres = reference.iter().zip(&estimate).map(|(r, e)| (xyz(r), xyz(e))).collect();
     // One grid for both: around the true frames, with room.
-    let clip = Clip::from_rectangle([0, 0], [0, 0], truth.width, truth.height);
-    let mut grid = grid_around(&truth.frames(), &clip, [spacing_mm; 3]).expect("frames");
+    let mut grid = bounds.grid([spacing_mm; 3]).expect("frames");
     let pad = (PAD_MM / spacing_mm).ceil() as usize;
     for a in 0..3 {
         grid.origin[a] -= pad as f64 * spacing_mm;
         grid.dims[a] += 2 * pad;
     }
-    let t = label_volume(&grid, &truth, threads);
-    let p = label_volume(&grid, &edge, threads);
+    // The second pass: both volumes, and the pairs.
+    let mut truth = StreamCompounder::new(grid, Interpolation::Linear, threads)?;
+    let mut edge = StreamCompounder::new(grid, Interpolation::Linear, threads)?;
+    let mut pairs = TrajectoryPairs::default();
+    for f in FrameStream::new(session, topics::GT_US_LABEL, &sources, "eval: the vessel volumes").map_err(e)? {
+        let f = f.map_err(e)?;
+        if let Some((_, m)) = &f.poses[0] {
+            truth.add(&f.pixels, f.width, f.height, *m);
+        }
+        if let Some((_, m)) = &f.poses[1] {
+            edge.add(&f.pixels, f.width, f.height, *m);
+        }
+        if let (Some((t, _)), Some((p, _))) = (&f.poses[0], &f.poses[1]) {
+            pairs.push(&(t * true_centre), &(p * centre));
+        }
+    }
+    let trajectory = pairs.metrics(DEFAULT_TAU_MM).map_err(|x| format!("{}: {x}", session.file()))?;
+    let (frames_true, frames_edge) = (truth.frames(), edge.frames());
+    let t = label_volume(truth.finish());
+    let p = label_volume(edge.finish());
     let inside = |v: &Volume| v.values.iter().map(|&x| x > 127).collect::<Vec<bool>>();
     let reconstruction = reconstruction_metrics(&p.1, &t.1, &inside(&p.0), &inside(&t.0));
     let tree = crate::surface::KdTree::new(t.1.vertices());
@@ -88,18 +108,84 @@ pub fn evaluate(session: &Session, spacing_mm: f64, threads: usize) -> Result<Ev
         trajectory,
         reconstruction,
         grid,
-        frames_true: truth.pixels.len(),
-        frames_edge: edge.pixels.len(),
+        frames_true,
+        frames_edge,
         edge: p,
         truth: t,
-        centres,
+        centres: pairs.centres,
         surface_distances,
     })
 }
 
-/// The B-mode volume with the edge's poses on the evaluation's grid (for the report's slices).
-pub fn bmode_volume(session: &Session, grid: &Grid, threads: usize) -> Result<Volume, String> {
-    let sf = frames_of(session, topics::US_IMAGE, PoseSource::Edge).map_err(|e| e.to_string())?;
-    let clip = Clip::from_rectangle([0, 0], [0, 0], sf.width, sf.height);
-    Ok(compound_volume(grid, &sf.frames(), &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, threads))
+/// The B-mode volume with the edge's poses on the evaluation's grid (for the report's slices):
+/// one more pass, the US frames pasted as they come.
+pub fn bmode_volume(session: &SessionReader, grid: &Grid, threads: usize) -> Result<Volume, String> {
+    let mut v = StreamCompounder::new(*grid, Interpolation::Linear, threads)?;
+    for f in FrameStream::new(session, topics::US_IMAGE, &[PoseSource::Edge], "report: the B-mode volume").map_err(|e| e.to_string())? {
+        let f = f.map_err(|e| e.to_string())?;
+        if let Some((_, m)) = &f.poses[0] {
+            v.add(&f.pixels, f.width, f.height, *m);
+        }
+    }
+    Ok(v.finish())
+}
+
+/// The paper's trajectory metrics gathered a frame pair at a time: the same figures as
+/// [`sonotrack_shared::metrics::trajectory_metrics`] over the whole sequences, bit for bit, keeping of each pair only its two
+/// positions (48 bytes a frame; the report draws them). The alignment to the first frame moves a
+/// position by the first pose alone, so the aligned positions are made again from these at the end.
+#[derive(Default)]
+pub struct TrajectoryPairs {
+    /// The first reference and estimate, inverted: the alignment.
+    first: Option<(Isometry3<f64>, Isometry3<f64>)>,
+    mae: [f64; 6],
+    /// Per pair, the reference's position and the estimate's (board frame, mm).
+    pub centres: Vec<([f64; 3], [f64; 3])>,
+}
+
+fn wrap_degrees(d: f64) -> f64 {
+    let w = (d + 180.0).rem_euclid(360.0) - 180.0;
+    if w == -180.0 {
+        180.0
+    } else {
+        w
+    }
+}
+
+impl TrajectoryPairs {
+    /// One frame: the reference pose and the estimate's.
+    pub fn push(&mut self, reference: &Isometry3<f64>, estimate: &Isometry3<f64>) {
+        let (r0, e0) = *self.first.get_or_insert_with(|| (reference.inverse(), estimate.inverse()));
+        let (va, vb) = (to_report_vector(&(r0 * reference)), to_report_vector(&(e0 * estimate)));
+        for k in 0..6 {
+            let d = vb[k] - va[k];
+            self.mae[k] += if k < 3 { d.abs() } else { wrap_degrees(d).abs() };
+        }
+        let xyz = |p: &Isometry3<f64>| [p.translation.x, p.translation.y, p.translation.z];
+        self.centres.push((xyz(reference), xyz(estimate)));
+    }
+
+    pub fn len(&self) -> usize {
+        self.centres.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.centres.is_empty()
+    }
+
+    /// The metrics, as [`sonotrack_shared::metrics::trajectory_metrics`] computes them.
+    pub fn metrics(&self, tau_mm: f64) -> Result<TrajectoryMetrics, MetricsError> {
+        let Some((r0, e0)) = self.first else { return Err(MetricsError::Empty) };
+        let n = self.centres.len();
+        let mut mae = self.mae;
+        for m in &mut mae {
+            *m /= n as f64;
+        }
+        // (T_0^-1 T_i)'s translation: T_0^-1's plus its rotation of T_i's translation.
+        let aligned =
+            |first: &Isometry3<f64>, t: [f64; 3]| first.translation.vector + first.rotation.transform_vector(&nalgebra::Vector3::from(t));
+        let p: Vec<_> = self.centres.iter().map(|c| aligned(&r0, c.0)).collect();
+        let q: Vec<_> = self.centres.iter().map(|c| aligned(&e0, c.1)).collect();
+        Ok(sonotrack_shared::metrics::position_metrics(mae, &p, &q, tau_mm))
+    }
 }

@@ -5,6 +5,14 @@
 //! [`crate::splat`]'s loops, the offline compounding's, so a live volume is the offline one of the
 //! same frames on the same lattice. Pure: frames in, snapshots out.
 //!
+//! A live voxel is never done (the probe may come back to it at any time), so its accumulator is
+//! what the volume keeps, at the offline engine's bytes a voxel: nearest neighbour PLUS's 8-bit
+//! running mean and pixel count, the offline accumulator itself (2 bytes); trilinear the offline
+//! row sums of each cell blended into a 16-bit mean and a 16-bit weight
+//! ([`RunningLinearVoxel`], 4 bytes, the size of PLUS's trilinear accumulator), where the offline
+//! slabs hold float sums (8 bytes) only while they are pasted. So nearest neighbour is the
+//! offline volume byte for byte, and trilinear the same pixels' same sums, within a grey level.
+//!
 //! With PLUS's `OutputOrigin` and `OutputExtent` ([`LiveVolume::on_grid`]) the grid is given
 //! instead, as PLUS's live reconstruction takes it: one array over that extent, pixels outside it
 //! left out, every snapshot that whole grid.
@@ -21,7 +29,7 @@ use sonotrack_shared::Nanos;
 use crate::compound::{Clip, Frame, Grid, Positions, Slab};
 use crate::plus::{Compounding, Interpolation};
 use crate::splat::{
-    linear_value, nearest_value, paste_linear, paste_nearest, pixel_to_index, Block, LinearVoxel, NearestVoxel, Rows, VoxelStore,
+    nearest_value, paste_linear_mean, paste_nearest, pixel_to_index, Block, NearestVoxel, Rows, RunningLinearVoxel, VoxelStore,
     LOWEST_INDEX,
 };
 
@@ -191,10 +199,10 @@ impl<V: Copy + Default> VoxelStore for Bricks<V> {
 
 enum Accumulators {
     Nearest(Bricks<NearestVoxel>),
-    Linear(Bricks<LinearVoxel>),
+    Linear(Bricks<RunningLinearVoxel>),
     /// A given grid, all of it held.
     FixedNearest(Grid, Vec<NearestVoxel>),
-    FixedLinear(Grid, Vec<LinearVoxel>),
+    FixedLinear(Grid, Vec<RunningLinearVoxel>),
 }
 
 /// PLUS's `OutputOrigin` and `OutputExtent`: voxel (i, j, k) at `origin + (i, j, k) * spacing`,
@@ -217,7 +225,8 @@ pub fn plus_output_grid(origin: [f64; 3], extent: [i64; 6], spacing: [f64; 3]) -
 }
 
 /// The growing volume: MEAN compounding by the offline compounding's pixel loops
-/// ([`crate::splat`]), on the lattice of voxel centres at integer multiples of the spacing.
+/// ([`crate::splat`]) into the offline engine's accumulators, on the lattice of voxel centres at
+/// integer multiples of the spacing.
 pub struct LiveVolume {
     pub spacing_mm: f64,
     pub interpolation: Interpolation,
@@ -253,18 +262,32 @@ impl LiveVolume {
     pub fn on_grid(grid: Grid, interpolation: Interpolation) -> Self {
         let accumulators = match interpolation {
             Interpolation::NearestNeighbor => Accumulators::FixedNearest(grid, vec![NearestVoxel::default(); grid.voxels()]),
-            Interpolation::Linear => Accumulators::FixedLinear(grid, vec![LinearVoxel::default(); grid.voxels()]),
+            Interpolation::Linear => Accumulators::FixedLinear(grid, vec![RunningLinearVoxel::default(); grid.voxels()]),
         };
         LiveVolume { spacing_mm: grid.spacing[0], interpolation, accumulators, anchor: None, frames: 0, refused: 0 }
     }
 
     /// Bytes held (the bricks).
     pub fn bytes(&self) -> usize {
+        self.voxels_held() * self.bytes_per_voxel()
+    }
+
+    /// Voxels held: the bricks' (or the given grid's).
+    pub fn voxels_held(&self) -> usize {
         match &self.accumulators {
-            Accumulators::Nearest(b) => b.bricks.len() * BRICK_VOXELS * std::mem::size_of::<NearestVoxel>(),
-            Accumulators::Linear(b) => b.bricks.len() * BRICK_VOXELS * std::mem::size_of::<LinearVoxel>(),
-            Accumulators::FixedNearest(_, v) => std::mem::size_of_val(&v[..]),
-            Accumulators::FixedLinear(_, v) => std::mem::size_of_val(&v[..]),
+            Accumulators::Nearest(b) => b.bricks.len() * BRICK_VOXELS,
+            Accumulators::Linear(b) => b.bricks.len() * BRICK_VOXELS,
+            Accumulators::FixedNearest(_, v) => v.len(),
+            Accumulators::FixedLinear(_, v) => v.len(),
+        }
+    }
+
+    /// Bytes a voxel held takes: its accumulator, the offline engine's for the same
+    /// interpolation and arithmetic ([`crate::compound::accumulator_bytes`]).
+    pub fn bytes_per_voxel(&self) -> usize {
+        match &self.accumulators {
+            Accumulators::Nearest(_) | Accumulators::FixedNearest(..) => std::mem::size_of::<NearestVoxel>(),
+            Accumulators::Linear(_) | Accumulators::FixedLinear(..) => std::mem::size_of::<RunningLinearVoxel>(),
         }
     }
 
@@ -280,14 +303,14 @@ impl LiveVolume {
                 let clip = Clip::from_rectangle([0, 0], [0, 0], f.width, f.height);
                 match &mut self.accumulators {
                     Accumulators::Nearest(b) => paste_nearest(rows, f, &clip, Compounding::Mean, Positions::Double, None, b),
-                    Accumulators::Linear(b) => paste_linear(rows, f, &clip, Compounding::Mean, None, None, b),
+                    Accumulators::Linear(b) => paste_linear_mean(rows, f, &clip, None, b),
                     Accumulators::FixedNearest(grid, v) => {
                         let mut slab = Slab::new(grid, v, 0, grid.dims[2]);
                         paste_nearest(rows, f, &clip, Compounding::Mean, Positions::Double, None, &mut slab)
                     }
                     Accumulators::FixedLinear(grid, v) => {
                         let mut slab = Slab::new(grid, v, 0, grid.dims[2]);
-                        paste_linear(rows, f, &clip, Compounding::Mean, None, None, &mut slab)
+                        paste_linear_mean(rows, f, &clip, None, &mut slab)
                     }
                 }
                 self.frames += 1;
@@ -323,10 +346,10 @@ impl LiveVolume {
     pub fn snapshot(&self) -> Option<(Grid, Vec<u8>)> {
         let (lo, dims, values) = match &self.accumulators {
             Accumulators::Nearest(b) => b.snapshot(nearest_value)?,
-            Accumulators::Linear(b) => b.snapshot(|v| linear_value(Compounding::Mean, v))?,
+            Accumulators::Linear(b) => b.snapshot(RunningLinearVoxel::value)?,
             _ if self.frames == 0 => return None,
             Accumulators::FixedNearest(grid, v) => return Some((*grid, v.iter().map(|v| nearest_value(v).0).collect())),
-            Accumulators::FixedLinear(grid, v) => return Some((*grid, v.iter().map(|v| linear_value(Compounding::Mean, v).0).collect())),
+            Accumulators::FixedLinear(grid, v) => return Some((*grid, v.iter().map(|v| v.value().0).collect())),
         };
         let anchor = self.anchor.unwrap_or_default();
         let origin = std::array::from_fn(|i| (anchor[i] + lo[i]) as f64 * self.spacing_mm);
@@ -461,12 +484,11 @@ impl LiveVolume {
                 }
             }
         }
-        let mean = |v: &LinearVoxel| linear_value(Compounding::Mean, v);
         match &self.accumulators {
             Accumulators::Nearest(b) => bricks(b, only, nearest_value, &mut f),
-            Accumulators::Linear(b) => bricks(b, only, mean, &mut f),
+            Accumulators::Linear(b) => bricks(b, only, RunningLinearVoxel::value, &mut f),
             Accumulators::FixedNearest(g, v) => grid(g, v, only, nearest_value, &mut f),
-            Accumulators::FixedLinear(g, v) => grid(g, v, only, mean, &mut f),
+            Accumulators::FixedLinear(g, v) => grid(g, v, only, RunningLinearVoxel::value, &mut f),
         }
     }
 
@@ -628,7 +650,11 @@ mod tests {
             let clip = Clip::from_rectangle([0, 0], [0, 0], 40, 30);
             let offline = compound_volume(&grid, &frames, &clip, interpolation, Compounding::Mean, Positions::Double, 2);
             assert!(v.iter().filter(|&&x| x > 0).count() > 1000, "{interpolation:?}");
-            assert!(v == offline.values, "{interpolation:?}: the live volume differs from the offline one");
+            let (max, _) = differences(&live, &v, &offline);
+            match interpolation {
+                Interpolation::NearestNeighbor => assert!(v == offline.values, "the live volume differs from the offline one"),
+                Interpolation::Linear => assert!(max <= 1, "the live volume {max} grey levels from the offline one"),
+            }
         }
     }
 
@@ -657,7 +683,8 @@ mod tests {
             }
             let (g, v) = live.snapshot().unwrap();
             let offline = compound_volume(&grid, &frames, &clip, interpolation, Compounding::Mean, Positions::Double, 1);
-            assert!(g == grid && v == offline.values, "{interpolation:?}");
+            let (max, _) = differences(&live, &v, &offline);
+            assert!(g == grid && max <= (interpolation == Interpolation::Linear) as u8, "{interpolation:?}: {max} grey levels off");
             assert!(v.iter().filter(|&&x| x > 0).count() > 500 && live.bytes() >= grid.voxels() * 2);
         }
         assert!(plus_output_grid([0.0; 3], [0, 9, 5, 1, 0, 9], [0.5; 3]).unwrap_err().contains("OutputExtent"));
@@ -725,6 +752,86 @@ mod tests {
             let Some((part, of)) = live.coverage(Some(([-2.0, -2.0, 2.0], [0.0, 0.0, 4.0]))).roi else { panic!("a box was given") };
             // 5 lattice points a side on the spacing's own lattice, 4 on the fixed grid's (off it by 0.13 mm).
             assert!((of == 5 * 5 * 5 || of == 4 * 4 * 4) && part > 0 && part <= of, "{part} of {of}");
+        }
+    }
+
+    /// A sweep of `n` 128x96 frames (0.1 mm pixels, tilted, stepping 0.05 mm) through 0.3 mm
+    /// voxels: about 10 pixels of each frame in a voxel's reach, and a voxel in the reach of
+    /// about a dozen frames, as a slow freehand scan gives.
+    fn sweep(pixels: &[u8], n: usize) -> Vec<Frame<'_>> {
+        (0..n)
+            .map(|k| {
+                let r = nalgebra::Rotation3::from_euler_angles(1.2, 0.1 + 0.002 * k as f64, 0.3).to_homogeneous();
+                let mut m = r * Matrix4::new_nonuniform_scaling(&nalgebra::Vector3::new(0.1, 0.1, 1.0));
+                (m[(0, 3)], m[(1, 3)], m[(2, 3)]) = (-3.0 + 0.01 * k as f64, -2.0, 1.0 + 0.05 * k as f64);
+                Frame { pixels, width: 128, height: 96, t_reference_pixel: m }
+            })
+            .collect()
+    }
+
+    /// The largest difference between a live volume's snapshot `v` and the offline volume on
+    /// its grid, and the share of the voxels reached that are the same; the same voxels
+    /// reached in both (or a panic).
+    fn differences(live: &LiveVolume, v: &[u8], offline: &crate::compound::Volume) -> (u8, f64) {
+        assert_eq!(live.coverage(None).reached, offline.hit.count(), "other voxels reached");
+        let reached = (0..v.len()).filter(|&i| offline.hit.get(i));
+        let max = v.iter().zip(&offline.values).map(|(a, b)| a.abs_diff(*b)).max().unwrap_or(0);
+        let same = reached.clone().filter(|&i| v[i] == offline.values[i]).count() as f64 / reached.count().max(1) as f64;
+        (max, same)
+    }
+
+    #[test]
+    fn live_trilinear_is_the_offline_row_sums_within_a_grey_level() {
+        use crate::compound::compound_volume;
+        // Speckle-like values: a hash of the pixel.
+        let pixels: Vec<u8> = (0..128 * 96u32).map(|i| (i.wrapping_mul(2654435761) >> 24) as u8).collect();
+        let frames = sweep(&pixels, 120);
+        let mut live = LiveVolume::new(0.3, Interpolation::Linear);
+        for f in &frames {
+            live.add(f).unwrap();
+        }
+        let (grid, v) = live.snapshot().unwrap();
+        let clip = Clip::from_rectangle([0, 0], [0, 0], 128, 96);
+        let offline = compound_volume(&grid, &frames, &clip, Interpolation::Linear, Compounding::Mean, Positions::Double, 2);
+        let (max, same) = differences(&live, &v, &offline);
+        println!(
+            "live trilinear against offline, {} voxels reached: max |difference| {max} grey level, {:.3} % the same",
+            offline.hit.count(),
+            100.0 * same
+        );
+        assert!(offline.hit.count() > 10_000, "{} voxels", offline.hit.count());
+        assert!(max <= 1 && same > 0.98, "max {max}, {same} the same");
+    }
+
+    #[test]
+    fn a_live_voxel_takes_the_offline_engine_s_accumulator_bytes() {
+        use crate::compound::{accumulator_bytes, compound_volume};
+        let pixels: Vec<u8> = (0..128 * 96u32).map(|i| (i.wrapping_mul(2654435761) >> 24) as u8).collect();
+        let frames = sweep(&pixels, 60);
+        let clip = Clip::from_rectangle([0, 0], [0, 0], 128, 96);
+        for interpolation in [Interpolation::NearestNeighbor, Interpolation::Linear] {
+            let mut live = LiveVolume::new(0.3, interpolation);
+            for f in &frames {
+                live.add(f).unwrap();
+            }
+            let (grid, _) = live.snapshot().unwrap();
+            // Nearest neighbour: the offline accumulator itself; trilinear: PLUS's 16-bit one.
+            let positions = if interpolation == Interpolation::Linear { Positions::Fixed14 } else { Positions::Double };
+            let offline = accumulator_bytes(interpolation, Compounding::Mean, positions);
+            let volume = compound_volume(&grid, &frames, &clip, interpolation, Compounding::Mean, Positions::Double, 1);
+            // The offline volume keeps a byte and a bit a voxel once pasted.
+            let kept = (std::mem::size_of_val(&volume.values[..]) + grid.voxels().div_ceil(64) * 8) as f64 / grid.voxels() as f64;
+            println!(
+                "{interpolation:?}: live {} bytes a voxel ({} voxels held, {:.2} MiB); offline while pasted {} bytes a voxel \
+                 in our arithmetic, {offline} in PLUS's; {kept:.3} once compounded",
+                live.bytes_per_voxel(),
+                live.voxels_held(),
+                live.bytes() as f64 / 1048576.0,
+                accumulator_bytes(interpolation, Compounding::Mean, Positions::Double),
+            );
+            assert_eq!(live.bytes_per_voxel(), offline, "{interpolation:?}");
+            assert_eq!(live.bytes(), live.voxels_held() * offline);
+            assert!(live.voxels_held() > 0 && live.voxels_held() <= grid.voxels());
         }
     }
 }

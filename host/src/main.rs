@@ -10,9 +10,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use sonotrack_host::metaimage::ReferenceSpace;
-use sonotrack_shared::metrics::{pair_by_time, trajectory_metrics, DEFAULT_TAU_MM};
+use sonotrack_shared::metrics::{pair_by_time, DEFAULT_TAU_MM};
 use sonotrack_shared::session::msgs::PoseStamped;
-use sonotrack_shared::session::Session;
+use sonotrack_shared::session::SessionReader;
 
 #[derive(Parser)]
 #[command(name = "sonotrack-host", version, about = "sonotrack host: metrics and volumes from tracked ultrasound sessions")]
@@ -503,13 +503,19 @@ fn monotonic_ns() -> i64 {
     t.tv_sec * 1_000_000_000 + t.tv_nsec
 }
 
-/// Reads a session with a spinner: a 30 s recording takes a second or two.
-fn open_session(path: &std::path::Path) -> Result<Session, String> {
+/// Opens a session for streaming: its summary (a file without one, cut short, is read once
+/// through, with a spinner); its frames are then read pass by pass, each with its progress bar.
+fn open_session(path: &std::path::Path) -> Result<SessionReader, String> {
     let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_message(format!("reading {}", path.display()));
+    bar.set_message(format!("opening {}", path.display()));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    let s = Session::open_intact_part(path).map_err(|e| e.to_string());
+    let s = SessionReader::open(path).map_err(|e| e.to_string());
     bar.finish_and_clear();
+    if let Ok(s) = &s {
+        if let Some(damage) = s.damage() {
+            tracing::warn!("damaged recording: {damage}; using the complete chunks before it");
+        }
+    }
     s
 }
 
@@ -539,10 +545,10 @@ fn eval(
         }
     }
     if let Some(dir) = report {
-        let bar = indicatif::ProgressBar::new_spinner();
-        bar.set_message("compounding the B-mode volume and drawing the report");
-        bar.enable_steady_tick(std::time::Duration::from_millis(120));
         let bmode = sonotrack_host::evaluate::bmode_volume(&s, &ev.grid, threads)?;
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_message("drawing the report");
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
         let page = sonotrack_host::report::write(dir, &session.display().to_string(), &ev, &bmode)?;
         bar.finish_and_clear();
         eprintln!("report: {}", page.display());
@@ -682,7 +688,7 @@ struct ReconstructArgs {
 }
 
 fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
-    use sonotrack_host::plus::{Compounding, HoleFilling, Interpolation, PlusConfig, ReconstructionConfig, TrackedSequence};
+    use sonotrack_host::plus::{HoleFilling, Interpolation, PlusConfig, TrackedSequence};
     let begun = std::time::Instant::now();
     // PLUS's reference frame is written as PLUS writes it (LPS physical); a session's board is RAS.
     let (r, read_s, space) = match (a.plus_config.as_deref(), a.sequence.as_deref(), a.session.as_deref()) {
@@ -700,52 +706,74 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
             (sonotrack_host::reconstruct::reconstruct(&seq, &config, a.threads).map_err(|e| e.to_string())?, read_s, space)
         }
         (None, None, Some(session)) => {
-            use sonotrack_host::session::{session_frames, PoseSource};
+            use sonotrack_host::session::{FrameBounds, FrameStream, PoseSource, StreamCompounder};
+            use sonotrack_shared::session::topics;
             let spacing = a.spacing.filter(|s| *s > 0.0).ok_or("--spacing: a positive voxel size in mm")?;
             let s = open_session(session)?;
             let source = match a.poses {
                 Poses::Edge => PoseSource::Edge,
                 Poses::Gt => PoseSource::GroundTruth,
             };
-            let mut sf = match a.labels.as_deref() {
-                Some("gt") => sonotrack_host::session::frames_of(&s, sonotrack_shared::session::topics::GT_US_LABEL, source),
-                _ => session_frames(&s, source),
+            let image_topic = if a.labels.as_deref() == Some("gt") { topics::GT_US_LABEL } else { topics::US_IMAGE };
+            let masks = a.labels.as_deref().filter(|l| *l != "gt").map(std::path::Path::new);
+            let mask_of = |dir: &std::path::Path, sequence: u32| dir.join(format!("{sequence:06}.png"));
+            let e = |x: sonotrack_shared::session::SessionError| x.to_string();
+            // The first pass: the frames' extent (the grid), from their poses.
+            let (mut bounds, mut without_pose, mut missing) = (FrameBounds::default(), 0usize, 0usize);
+            for f in FrameStream::new(&s, image_topic, &[source], "reconstruct: the frames' extent").map_err(e)? {
+                let f = f.map_err(e)?;
+                match &f.poses[0] {
+                    None => without_pose += 1,
+                    // A frame without its mask is left out, as one without a pose.
+                    Some(_) if masks.is_some_and(|d| std::fs::File::open(mask_of(d, f.sequence)).is_err()) => missing += 1,
+                    Some((_, m)) => bounds.add(f.width, f.height, m),
+                }
             }
-            .map_err(|e| e.to_string())?;
             if let Some(dir) = a.labels.as_deref().filter(|l| *l != "gt") {
-                let missing = sonotrack_host::session::use_masks(&mut sf, std::path::Path::new(dir)).map_err(|e| e.to_string())?;
-                if sf.pixels.is_empty() {
+                if bounds.frames() == 0 {
                     return Err(format!("{dir}: no mask for any US frame (expected NNNNNN.png by sequence number)"));
                 }
-                eprintln!("{dir}: masks for {} frames, {missing} frames without one left out", sf.pixels.len());
+                eprintln!("{dir}: masks for {} frames, {} frames without one left out", bounds.frames(), missing);
             }
-            let frames = sf.frames();
-            let settings = ReconstructionConfig {
-                spacing_mm: [spacing; 3],
-                clip_origin: [0, 0],
-                clip_size: [0, 0],
-                interpolation: match a.interpolation {
-                    InterpolationArg::Nn => Interpolation::NearestNeighbor,
-                    InterpolationArg::Linear => Interpolation::Linear,
-                },
-                compounding: Compounding::Mean,
-                fill_holes: if a.fill_holes { vec![HoleFilling::Stick { length_limit: 9, sticks_to_use: 1 }] } else { Vec::new() },
-                positions: sonotrack_host::compound::Positions::Double,
-                skip_interval: 1,
-                pixel_rejection_threshold: None,
-                fan: None,
-                fan_detection: None,
-                recompute_spacing: false,
-                importance_mask: None,
-                output_origin: None,
-                output_extent: None,
-                image_frame: "us_image".into(),
-                reference_frame: "board".into(),
+            let grid = bounds.grid([spacing; 3]).ok_or_else(|| format!("{}: no frames to compound", session.display()))?;
+            let interpolation = match a.interpolation {
+                InterpolationArg::Nn => Interpolation::NearestNeighbor,
+                InterpolationArg::Linear => Interpolation::Linear,
             };
             let read_s = begun.elapsed().as_secs_f64();
-            let mut r =
-                sonotrack_host::reconstruct::compound(&frames, &settings, a.threads).map_err(|e| format!("{}: {e}", session.display()))?;
-            r.frames_skipped = sf.without_pose;
+            // The second pass: the frames pasted as they come.
+            let mut volume = StreamCompounder::new(grid, interpolation, a.threads)?;
+            for f in FrameStream::new(&s, image_topic, &[source], "reconstruct: compounding").map_err(e)? {
+                let f = f.map_err(e)?;
+                let Some((_, m)) = &f.poses[0] else { continue };
+                match masks {
+                    Some(dir) => {
+                        let mask =
+                            sonotrack_host::session::read_mask(&mask_of(dir, f.sequence), f.width, f.height).map_err(|e| e.to_string())?;
+                        if let Some(mask) = mask {
+                            volume.add(&mask, f.width, f.height, *m);
+                        }
+                    }
+                    None => volume.add(&f.pixels, f.width, f.height, *m),
+                }
+            }
+            let frames_used = volume.frames();
+            let mut volume = volume.finish();
+            let voxels_hit = volume.hit.count();
+            let holes_filled = match a.fill_holes {
+                true => sonotrack_host::compound::fill_holes(&mut volume, &[HoleFilling::Stick { length_limit: 9, sticks_to_use: 1 }]),
+                false => 0,
+            };
+            let r = sonotrack_host::reconstruct::Reconstruction {
+                grid,
+                values: volume.values,
+                float_values: None,
+                reached: volume.hit,
+                frames_used,
+                frames_skipped: without_pose + missing,
+                voxels_hit,
+                holes_filled,
+            };
             (r, read_s, ReferenceSpace::Ras)
         }
         _ => return Err("reconstruct: give --plus-config and --sequence, or --session and --spacing".into()),
@@ -793,20 +821,98 @@ fn reconstruct(a: &ReconstructArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn poses(s: &Session, topic: &str) -> Result<Vec<(i64, nalgebra::Isometry3<f64>)>, String> {
-    let mut v: Vec<_> =
-        s.decode::<PoseStamped>(topic).map_err(|e| e.to_string())?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect();
+/// A pose topic streamed as (stamp, pose), as far as the recording is intact.
+fn pose_stream(s: &SessionReader, topic: &str) -> Result<impl Iterator<Item = Result<(i64, nalgebra::Isometry3<f64>), String>>, String> {
+    let poses = sonotrack_host::session::intact_messages::<PoseStamped>(s, topic).map_err(|e| e.to_string())?;
+    Ok(poses.map(|r| r.map(|(_, p)| (p.header.stamp, p.pose)).map_err(|e| e.to_string())))
+}
+
+/// A pose topic whole, sorted by stamp: for topics whose stamps are out of file order.
+fn poses(s: &SessionReader, topic: &str) -> Result<Vec<(i64, nalgebra::Isometry3<f64>)>, String> {
+    let mut v = pose_stream(s, topic)?.collect::<Result<Vec<_>, String>>()?;
     v.sort_by_key(|p| p.0);
     Ok(v)
 }
 
+/// [`pair_by_time`] over two streams read side by side, each in stamp order: the estimates around
+/// the reference's stamp are all that is held. `None` when a stream turns out not to be in stamp
+/// order (then both are read whole and sorted).
+fn pair_streams(
+    s: &SessionReader,
+    reference: &str,
+    estimate: &str,
+    max_gap_ns: i64,
+    pairs: &mut sonotrack_host::evaluate::TrajectoryPairs,
+) -> Result<Option<usize>, String> {
+    let bar = sonotrack_host::session::pass_bar(s.count(reference), "trajectory-metrics: pairing");
+    let mut est = pose_stream(s, estimate)?;
+    let mut last_estimate = i64::MIN;
+    let mut next_estimate = || -> Result<Option<Option<(i64, nalgebra::Isometry3<f64>)>>, String> {
+        match est.next().transpose()? {
+            Some(p) if p.0 < last_estimate => Ok(None),
+            Some(p) => {
+                last_estimate = p.0;
+                Ok(Some(Some(p)))
+            }
+            None => Ok(Some(None)),
+        }
+    };
+    let (mut a, mut b) = (None, None);
+    for slot in [&mut a, &mut b] {
+        match next_estimate()? {
+            Some(p) => *slot = p,
+            None => return Ok(None),
+        }
+    }
+    let (mut unmatched, mut last_reference) = (0, i64::MIN);
+    for r in pose_stream(s, reference)? {
+        let (t, r) = r?;
+        bar.inc(1);
+        if t < last_reference {
+            return Ok(None);
+        }
+        last_reference = t;
+        while let Some(next) = b.filter(|(tb, _)| *tb <= t) {
+            a = Some(next);
+            b = match next_estimate()? {
+                Some(p) => p,
+                None => return Ok(None),
+            };
+        }
+        let pair = match (a, b) {
+            (Some((ta, pa)), _) if ta == t => Some(pa),
+            (Some((ta, pa)), Some((tb, pb))) if ta <= t && t <= tb && tb - ta <= max_gap_ns => {
+                Some(sonotrack_shared::se3::interpolate(&pa, ta, &pb, tb, t))
+            }
+            _ => None,
+        };
+        match pair {
+            Some(e) => pairs.push(&r, &e),
+            None => unmatched += 1,
+        }
+    }
+    bar.finish_and_clear();
+    Ok(Some(unmatched))
+}
+
 fn trajectory(session: &std::path::Path, reference: &str, estimate: &str, tau_mm: f64, max_gap_ms: f64) -> Result<(), String> {
-    let s = Session::open_intact_part(session).map_err(|e| e.to_string())?;
-    let r = poses(&s, reference)?;
-    let e = poses(&s, estimate)?;
-    let (pairs, unmatched) = pair_by_time(&r, &e, (max_gap_ms * 1e6) as i64);
-    let (rp, ep): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
-    let m = trajectory_metrics(&rp, &ep, tau_mm).map_err(|e| format!("{}: {e}", session.display()))?;
+    let s = SessionReader::open(session).map_err(|e| e.to_string())?;
+    let max_gap_ns = (max_gap_ms * 1e6) as i64;
+    let mut pairs = sonotrack_host::evaluate::TrajectoryPairs::default();
+    let unmatched = match pair_streams(&s, reference, estimate, max_gap_ns, &mut pairs)? {
+        Some(n) => n,
+        None => {
+            tracing::info!("{}: stamps out of file order; reading {reference} and {estimate} whole", session.display());
+            let (r, e) = (poses(&s, reference)?, poses(&s, estimate)?);
+            let (found, unmatched) = pair_by_time(&r, &e, max_gap_ns);
+            pairs = sonotrack_host::evaluate::TrajectoryPairs::default();
+            for (r, e) in &found {
+                pairs.push(r, e);
+            }
+            unmatched
+        }
+    };
+    let m = pairs.metrics(tau_mm).map_err(|e| format!("{}: {e}", session.display()))?;
     println!("{estimate} against {reference}: {} frames ({unmatched} reference frames without an estimate around them)", m.frames);
     println!(
         "{:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8}",

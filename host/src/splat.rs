@@ -9,7 +9,9 @@
 //! per pixel, but for PLUS's `Optimization="NONE"`, which takes one). A nearest-neighbour voxel
 //! keeps PLUS's integer running mean (or the maximum or the latest value) and a pixel count; a
 //! trilinear voxel keeps a weighted sum and a weight in f32, or, where PLUS's own arithmetic is
-//! asked for ([`paste_linear_plus`]), PLUS's 8-bit running mean and 16-bit accumulation.
+//! asked for ([`paste_linear_plus`]), PLUS's 8-bit running mean and 16-bit accumulation. A voxel
+//! that is never done (the live volume's) takes the same row sums into 4 bytes instead
+//! ([`RunningLinearVoxel`], through [`paste_linear_mean`]).
 
 use nalgebra::Matrix4;
 
@@ -24,6 +26,90 @@ pub type LinearVoxel = [f32; 2];
 /// A trilinear voxel as PLUS keeps it: the value so far (8-bit, held in 16) and the accumulation
 /// buffer's 16-bit weight, in 1/256 of a whole pixel.
 pub type PlusLinearVoxel = [u16; 2];
+
+/// A trilinear MEAN voxel in 4 bytes, for a volume whose voxels are never done (the live one):
+/// the mean so far in 1/256 of a grey level and the weight (pixels) as an IEEE half float, each
+/// cell's row sums ([`mean_row`]) blended in as they come. A half keeps a corner's weights of a
+/// few 1e-5 pixel as well as thousands of pixels, to 1/2048 of the weight (a fixed-point weight,
+/// PLUS's 1/256 of a pixel, makes the first of those 1/256 and outweighs the rest by far). Its
+/// value is [`linear_value`]'s of the float sums of the same pixels but where the mean lies
+/// within the running mean's rounding of a half. Once a cell's weight is under half a step of
+/// the voxel's (about 250 pixels' weight for cells of 0.25), the weight stays while the mean
+/// keeps blending: a recursive filter, as PLUS's full accumulation is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunningLinearVoxel {
+    mean: u16,
+    weight: u16,
+}
+
+impl RunningLinearVoxel {
+    /// The voxel's value and whether a pixel reached it (weighed more than 0); 0 where none did.
+    pub fn value(&self) -> (u8, bool) {
+        (((self.mean as u32 + 128) >> 8).min(255) as u8, self.weight != 0)
+    }
+}
+
+/// The IEEE half nearest a weight (0 or more, finite; ties up), at most the largest finite half.
+#[inline(always)]
+fn to_half(x: f32) -> u16 {
+    let bits = x.to_bits();
+    let exponent = ((bits >> 23) & 0xff) as i32 - 127 + 15;
+    if exponent <= 0 {
+        // Subnormal: a multiple of 2^-24 (1024 of them is the smallest normal's bit pattern).
+        return (x * 16_777_216.0).round() as u16;
+    }
+    if exponent >= 31 {
+        return 0x7bff;
+    }
+    let mantissa = bits & 0x7f_ffff;
+    // A carry out of the mantissa steps the exponent, as it should.
+    let half = ((exponent as u32) << 10 | mantissa >> 13) + ((mantissa >> 12) & 1);
+    half.min(0x7bff) as u16
+}
+
+#[inline(always)]
+fn from_half(h: u16) -> f32 {
+    let (exponent, mantissa) = ((h >> 10) as u32, (h & 0x3ff) as u32);
+    if exponent == 0 {
+        mantissa as f32 * (1.0 / 16_777_216.0)
+    } else {
+        f32::from_bits((exponent + 112) << 23 | mantissa << 13)
+    }
+}
+
+/// A trilinear voxel the row sums of MEAN ([`mean_row`]) can be added to: a cell's weighted sum
+/// and weight at each of its corners.
+pub trait LinearSums: Copy + Default {
+    /// Whether the voxel is a [`LinearVoxel`], whose two f32 the AVX2 loop adds in place.
+    const F32_PAIR: bool = false;
+    fn add(&mut self, weighted: f32, weight: f32);
+}
+
+impl LinearSums for LinearVoxel {
+    const F32_PAIR: bool = true;
+
+    #[inline(always)]
+    fn add(&mut self, weighted: f32, weight: f32) {
+        self[0] += weighted;
+        self[1] += weight;
+    }
+}
+
+impl LinearSums for RunningLinearVoxel {
+    #[inline(always)]
+    fn add(&mut self, weighted: f32, weight: f32) {
+        // A corner a pixel's cell does not weigh (its fraction 0) stays unreached, as a sum does.
+        if weight <= 0.0 {
+            return;
+        }
+        let old = from_half(self.weight);
+        let total = old + weight;
+        let mean = (self.mean as f32 * (1.0 / 256.0) * old + weighted) / total;
+        self.mean = (mean * 256.0).round().clamp(0.0, 65535.0) as u16;
+        // At least the least half: a voxel some pixel weighed is reached.
+        self.weight = to_half(total).max(1);
+    }
+}
 
 /// Where pasted pixels accumulate: one accumulator a voxel, addressed by its integer index on the
 /// lattice the frame was put on ([`Rows::new`]).
@@ -65,11 +151,8 @@ pub(crate) fn cell<S: VoxelStore>(store: &mut S, b: [i64; 3], mut put: impl FnMu
 
 /// Adds a cell's summed weights and weighted values to its voxels.
 #[inline(always)]
-fn add_cell(store: &mut impl VoxelStore<Voxel = LinearVoxel>, b: [i64; 3], weights: &[f32; 8], weighted: &[f32; 8]) {
-    cell(store, b, |voxel, c| {
-        voxel[0] += weighted[c];
-        voxel[1] += weights[c];
-    });
+fn add_cell<V: LinearSums>(store: &mut impl VoxelStore<Voxel = V>, b: [i64; 3], weights: &[f32; 8], weighted: &[f32; 8]) {
+    cell(store, b, |voxel, c| voxel.add(weighted[c], weights[c]));
 }
 
 /// A nearest-neighbour voxel's value and whether a pixel reached it.
@@ -593,13 +676,16 @@ pub fn paste_linear(
     mask: Option<&[u8]>,
     store: &mut impl VoxelStore<Voxel = LinearVoxel>,
 ) {
+    if compounding == Compounding::Mean {
+        return paste_linear_mean(rows, f, clip, planes, store);
+    }
     // A pixel reaches the voxels below and above it in z.
     let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 1.0, z1 as f64));
     for (y, xa, xb) in runs_in(clip, rows, zl, zh, 1e-9) {
         let row = &f.pixels[y * f.width..(y + 1) * f.width];
         let s = rows.start(y);
         match compounding {
-            Compounding::Mean => mean_row(store, row, xa, xb, clip.min_value, s, rows.dx),
+            Compounding::Mean => unreachable!("pasted by the row sums above"),
             Compounding::ImportanceMask => {
                 let weights = mask.map(|m| &m[y * f.width..(y + 1) * f.width]);
                 for x in xa..=xb {
@@ -636,12 +722,32 @@ pub fn paste_linear(
     }
 }
 
+/// [`paste_linear`]'s MEAN into any voxel that takes row sums: the same pixels, the same cells'
+/// sums in the same order, whether they are added to float sums ([`LinearVoxel`]) or blended
+/// into a running mean ([`RunningLinearVoxel`]).
+pub fn paste_linear_mean<V: LinearSums>(rows: &Rows, f: &Frame, clip: &Clip, planes: Planes, store: &mut impl VoxelStore<Voxel = V>) {
+    // A pixel reaches the voxels below and above it in z.
+    let (zl, zh) = planes.map_or((f64::NEG_INFINITY, f64::INFINITY), |(z0, z1)| (z0 as f64 - 1.0, z1 as f64));
+    for (y, xa, xb) in runs_in(clip, rows, zl, zh, 1e-9) {
+        let row = &f.pixels[y * f.width..(y + 1) * f.width];
+        mean_row(store, row, xa, xb, clip.min_value, rows.start(y), rows.dx);
+    }
+}
+
 /// Trilinear MEAN over the columns `xa..=xb` of one row that starts at `s` (index space) and steps
 /// `dx` a pixel. The pixels of a row in one cell (about six of a 0.08 mm frame in a 0.5 mm cell)
 /// are summed here and added to its voxels once. A cell's pixels are consecutive and every paste
 /// that reaches the cell takes all of them, so each voxel gets the same sums in the same order
 /// however the lattice is cut into slabs or bricks.
-fn mean_row(store: &mut impl VoxelStore<Voxel = LinearVoxel>, row: &[u8], xa: usize, xb: usize, min_value: u16, s: [f64; 3], dx: [f64; 3]) {
+fn mean_row<V: LinearSums>(
+    store: &mut impl VoxelStore<Voxel = V>,
+    row: &[u8],
+    xa: usize,
+    xb: usize,
+    min_value: u16,
+    s: [f64; 3],
+    dx: [f64; 3],
+) {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above).
@@ -652,8 +758,8 @@ fn mean_row(store: &mut impl VoxelStore<Voxel = LinearVoxel>, row: &[u8], xa: us
 
 /// A row's pixels from column `xa` on, one at a time. Its arithmetic is the AVX2 version's, step
 /// for step, so both give the same sums bit for bit.
-fn mean_row_portable(
-    store: &mut impl VoxelStore<Voxel = LinearVoxel>,
+fn mean_row_portable<V: LinearSums>(
+    store: &mut impl VoxelStore<Voxel = V>,
     pixels: &[u8],
     xa: usize,
     min_value: u16,
@@ -702,13 +808,13 @@ fn mean_row_portable(
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{add_cell, LinearVoxel, VoxelStore};
+    use super::{add_cell, LinearSums, VoxelStore};
 
     /// # Safety
     /// The CPU must have AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn mean_row(
-        store: &mut impl VoxelStore<Voxel = LinearVoxel>,
+    pub(super) unsafe fn mean_row<V: LinearSums>(
+        store: &mut impl VoxelStore<Voxel = V>,
         pixels: &[u8],
         xa: usize,
         min_value: u16,
@@ -759,11 +865,14 @@ mod avx2 {
     }
 
     #[inline(always)]
-    unsafe fn flush(store: &mut impl VoxelStore<Voxel = LinearVoxel>, cell: __m128i, sw: __m256, svw: __m256) {
+    unsafe fn flush<V: LinearSums>(store: &mut impl VoxelStore<Voxel = V>, cell: __m128i, sw: __m256, svw: __m256) {
         let mut b = [0i32; 4];
         _mm_storeu_si128(b.as_mut_ptr().cast(), cell);
         let b = [b[0] as i64, b[1] as i64, b[2] as i64];
-        if let Some(block) = store.block(b) {
+        // Only a voxel of two f32 (`LinearVoxel`, by `F32_PAIR`) is added to in place; others
+        // blend the cell's sums in one corner at a time.
+        let in_place = V::F32_PAIR && std::mem::size_of::<V>() == 8;
+        if let Some(block) = in_place.then(|| store.block(b)).flatten() {
             // A voxel is (weighted sum, weight), and corners 0 and 1 (2 and 3, ...) are
             // neighbours in x: one 128-bit add takes two voxels.
             let (lo, hi) = (_mm256_unpacklo_ps(svw, sw), _mm256_unpackhi_ps(svw, sw));
@@ -777,7 +886,7 @@ mod avx2 {
                 (plane + row, _mm256_extractf128_ps(hi, 1)),
             ] {
                 // SAFETY: voxels `offset` and `offset + 1` are inside the slice (checked by the
-                // slicing above).
+                // slicing above), and a voxel is two f32 (`in_place`).
                 let p = unsafe { at.add(2 * offset) };
                 unsafe { _mm_storeu_ps(p, _mm_add_ps(_mm_loadu_ps(p), add)) };
             }
@@ -859,6 +968,21 @@ mod tests {
         let mut voxel: PlusLinearVoxel = [90, 512];
         plus_update(&mut voxel, 8000, 10, 0, Compounding::ImportanceMask);
         assert_eq!(voxel, [90, 512]);
+    }
+
+    #[test]
+    fn a_weight_s_half_is_the_nearest_half_to_it() {
+        // Every finite non-negative half comes back as itself, and a value between two halves
+        // goes to the nearer (the upper at a tie).
+        for h in 0..0x7bffu16 {
+            let (a, b) = (from_half(h), from_half(h + 1));
+            assert!(a < b, "{h:#x}");
+            assert_eq!(to_half(a), h, "{a}");
+            let mid = a + (b - a) / 2.0;
+            assert_eq!(to_half(mid), h + 1, "{mid}");
+            assert_eq!(to_half(a + (b - a) * 0.25), h, "{a}");
+        }
+        assert_eq!((from_half(0x3c00), from_half(0x7bff), to_half(1e9)), (1.0, 65504.0, 0x7bff));
     }
 
     #[test]

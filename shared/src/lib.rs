@@ -23,6 +23,8 @@ pub mod bench;
 #[cfg(feature = "std")]
 pub mod calibration;
 #[cfg(feature = "std")]
+pub mod clock;
+#[cfg(feature = "std")]
 pub mod igtl;
 #[cfg(feature = "std")]
 pub mod logging;

@@ -110,10 +110,17 @@ pub fn trajectory_metrics(reference: &[Pose], estimate: &[Pose], tau_mm: f64) ->
     for m in &mut mae {
         *m /= n as f64;
     }
-
     let p: Vec<_> = r.iter().map(|t| t.translation.vector).collect();
     let q: Vec<_> = e.iter().map(|t| t.translation.vector).collect();
-    let err: Vec<f64> = p.iter().zip(&q).map(|(a, b)| (b - a).norm()).collect();
+    Ok(position_metrics(mae, &p, &q, tau_mm))
+}
+
+/// The position metrics (drift rates, MD, AD, HD_traj) of aligned positions `q` against `p`
+/// (frame i with frame i, at least one), with the MAE already averaged: the part of
+/// [`trajectory_metrics`] a streaming caller that gathered the aligned positions shares.
+pub fn position_metrics(mae: [f64; 6], p: &[nalgebra::Vector3<f64>], q: &[nalgebra::Vector3<f64>], tau_mm: f64) -> TrajectoryMetrics {
+    let n = p.len();
+    let err: Vec<f64> = p.iter().zip(q).map(|(a, b)| (b - a).norm()).collect();
     let mut path = vec![0.0; n];
     for i in 1..n {
         path[i] = path[i - 1] + (p[i] - p[i - 1]).norm();
@@ -126,8 +133,8 @@ pub fn trajectory_metrics(reference: &[Pose], estimate: &[Pose], tau_mm: f64) ->
     let directed = |from: &[nalgebra::Vector3<f64>], to: &[nalgebra::Vector3<f64>]| {
         from.iter().map(|a| to.iter().map(|b| (a - b).norm_squared()).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max).sqrt()
     };
-    let hd = directed(&p, &q).max(directed(&q, &p));
-    Ok(TrajectoryMetrics { mae, fdr_percent: fdr, adr_percent: adr, md_mm: md, ad_mm: ad, hd_traj_mm: hd, frames: n })
+    let hd = directed(p, q).max(directed(q, p));
+    TrajectoryMetrics { mae, fdr_percent: fdr, adr_percent: adr, md_mm: md, ad_mm: ad, hd_traj_mm: hd, frames: n }
 }
 
 #[cfg(test)]

@@ -43,12 +43,13 @@ pub struct DetectTiming {
 }
 
 /// A camera frame's pixels as recorded: MJPEG, or raw mono8.
-enum Pixels {
+pub enum Pixels {
     Jpeg(Vec<u8>),
     Mono8 { width: u32, height: u32, step: u32, data: Vec<u8> },
 }
 
-const CAMERAS: [(&str, &str, &str); 2] =
+/// Per camera: its calibration name, its MJPEG topic and its raw topic.
+pub const CAMERAS: [(&str, &str, &str); 2] =
     [("left", topics::CAM_LEFT_COMPRESSED, "/cam_left/image_raw"), ("right", topics::CAM_RIGHT_COMPRESSED, "/cam_right/image_raw")];
 
 /// Decodes and detects every camera frame of a session. A frame that cannot be decoded or
@@ -112,7 +113,7 @@ fn timing(mut ms: Vec<f64>) -> DetectTiming {
 }
 
 /// Decodes a recorded frame and hands its grey view (or why there is none) to `f`.
-fn with_view(px: &Pixels, c: &CameraCalibration, name: &str, f: impl FnOnce(Result<GrayView, String>)) {
+pub fn with_view(px: &Pixels, c: &CameraCalibration, name: &str, f: impl FnOnce(Result<GrayView, String>)) {
     let mat;
     let view = match px {
         Pixels::Jpeg(bytes) => {
@@ -267,6 +268,18 @@ pub fn detect_session(
     }
 }
 
+/// The simulator's true corners of a frame's fully visible tags, as detections.
+pub fn true_detections(t: &TagCorners) -> Vec<TagDetection> {
+    (0..t.ids.len())
+        .filter(|&k| t.visible[4 * k..4 * k + 4].iter().all(|&v| v == 1))
+        .map(|k| TagDetection {
+            id: t.ids[k] as u32,
+            corners: std::array::from_fn(|j| [t.corners[8 * k + 2 * j] as f64, t.corners[8 * k + 2 * j + 1] as f64]),
+            decision_margin: None,
+        })
+        .collect()
+}
+
 /// Every camera frame with the simulator's true corners of its fully visible tags.
 fn true_corner_frames(session: &Session) -> Result<DetectedFrames, RecordingError> {
     let mut frames: [Vec<CameraFrame>; 2] = [Vec::new(), Vec::new()];
@@ -275,14 +288,7 @@ fn true_corner_frames(session: &Session) -> Result<DetectedFrames, RecordingErro
             return Err(RecordingError::Content { file: session.file.clone(), what: format!("no {topic}: not a simulated session") });
         }
         for (m, t) in session.decode::<TagCorners>(topic)? {
-            let detections = (0..t.ids.len())
-                .filter(|&k| t.visible[4 * k..4 * k + 4].iter().all(|&v| v == 1))
-                .map(|k| TagDetection {
-                    id: t.ids[k] as u32,
-                    corners: std::array::from_fn(|j| [t.corners[8 * k + 2 * j] as f64, t.corners[8 * k + 2 * j + 1] as f64]),
-                    decision_margin: None,
-                })
-                .collect();
+            let detections = true_detections(&t);
             frames[cam].push(CameraFrame { camera: cam, sequence: m.sequence, start: t.header.stamp, detections, error: None });
         }
         frames[cam].sort_by_key(|f| f.start);

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use sonotrack_edge::refine::model::{Precision, RefineModel};
-use sonotrack_shared::session::Session;
+use sonotrack_shared::session::SessionReader;
 
 use crate::commands::{bar, parse_speed};
 use crate::RunArgs;
@@ -117,7 +117,7 @@ pub(crate) fn bus_replay(input: &Path, speed: &str, wait_subscribers: usize, rep
     use sonotrack_edge::bus::{clean_up_dead_nodes, node, BusQos, Stream};
     let speed = parse_speed(speed)?;
     // A recording cut short (a crash, a full disk) replays up to its damage, which is named.
-    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
+    let session = sonotrack_shared::session::SessionReader::open(input).map_err(|e| e.to_string())?;
     let cleaned = clean_up_dead_nodes();
     let qos = BusQos::default();
     let footprint: usize = Stream::ALL.iter().chain(Stream::MJPEG.iter()).map(|s| qos.footprint_bytes(*s)).sum();
@@ -203,25 +203,29 @@ pub(crate) fn bus_monitor(timeout_s: f64, json: bool) -> Result<bool, String> {
 
 pub(crate) fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed: &str, wait_clients: usize) -> Result<bool, String> {
     use sonotrack_edge::transport::igtl::IgtlServer;
+    use sonotrack_shared::session::topics;
     let speed = parse_speed(speed)?;
-    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
-    let messages = sonotrack_edge::recording::igtl_stream(&session).map_err(|e| e.to_string())?;
+    // A recording cut short (a crash, a full disk) is served up to its damage, which is named.
+    let reader = SessionReader::open(input).map_err(|e| e.to_string())?;
+    let mut messages = sonotrack_edge::recording::igtl_stream(&reader).map_err(|e| e.to_string())?;
     let server = IgtlServer::bind(std::net::SocketAddr::new(bind, port)).map_err(|e| e.to_string())?;
-    eprintln!("OpenIGTLink on {}: {} messages to send", server.local_addr(), messages.len());
+    let (probes, frames) = (reader.count(topics::PROBE_POSE), reader.count(topics::US_IMAGE));
+    eprintln!("OpenIGTLink on {}: {probes} probe poses and {frames} US frames to send", server.local_addr());
     while server.clients() < wait_clients {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     let pb = bar("serving");
-    pb.set_length(messages.len() as u64);
+    pb.set_length(frames);
     let mut pace = sonotrack_edge::replay::Pace::new(speed);
-    for (t, m) in messages {
+    while let Some(m) = messages.next() {
+        let (t, m) = m.map_err(|e| e.to_string())?;
         pace.wait_for(t);
         match speed {
             Some(_) => server.broadcast(m),
             // As fast as the clients that keep up take it.
             None => server.offer(m, std::time::Duration::from_millis(200)),
         }
-        pb.inc(1);
+        pb.set_position(messages.frames_sent());
     }
     server.flush(std::time::Duration::from_secs(10));
     pb.finish_and_clear();
@@ -241,17 +245,21 @@ pub(crate) fn igtl_replay(input: &Path, bind: std::net::IpAddr, port: u16, speed
 pub(crate) fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -> Result<bool, String> {
     use sonotrack_edge::transport::serial::{open_port, SerialLink};
     let speed = parse_speed(speed)?;
-    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
-    let poses = sonotrack_edge::recording::image_pose_stream(&session).map_err(|e| e.to_string())?;
+    // A recording cut short (a crash, a full disk) is sent up to its damage, which is named.
+    let reader = SessionReader::open(input).map_err(|e| e.to_string())?;
+    let poses = sonotrack_edge::recording::image_pose_stream(&reader).map_err(|e| e.to_string())?;
     let mut link =
         SerialLink::new(open_port(port, baud, std::time::Duration::from_millis(1)).map_err(|e| e.to_string())?, port.display().to_string());
     let pb = bar("sending");
-    pb.set_length(poses.len() as u64);
+    pb.set_length(reader.count(sonotrack_shared::session::topics::US_IMAGE));
     let mut pace = sonotrack_edge::replay::Pace::new(speed);
-    let mut events = 0;
-    for p in &poses {
+    let (mut events, mut sent, mut valid) = (0, 0usize, 0usize);
+    for p in poses {
+        let p = p.map_err(|e| e.to_string())?;
         pace.wait_for(p.capture_ns);
-        link.send_pose(p).map_err(|e| e.to_string())?;
+        link.send_pose(&p).map_err(|e| e.to_string())?;
+        sent += 1;
+        valid += usize::from(p.valid);
         for e in link.events().map_err(|e| e.to_string())? {
             events += 1;
             pb.println(format!(
@@ -265,14 +273,13 @@ pub(crate) fn serial_replay(input: &Path, port: &Path, baud: u32, speed: &str) -
         pb.inc(1);
     }
     pb.finish_and_clear();
-    let valid = poses.iter().filter(|p| p.valid).count();
     let stats = link.stats();
     println!(
         "{}: sent {} US frame poses ({} valid, {} invalid) in {:.1} s; {} holder events; {} damaged frames received ({} bytes dropped)",
         port.display(),
-        poses.len(),
+        sent,
         valid,
-        poses.len() - valid,
+        sent - valid,
         pace.begun.elapsed().as_secs_f64(),
         events,
         stats.damaged(),

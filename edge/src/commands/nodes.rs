@@ -5,7 +5,6 @@ use std::path::Path;
 
 use sonotrack_edge::nodes::links::LinksConfig;
 use sonotrack_edge::refine::model::Precision;
-use sonotrack_vision::track::TrackingConfig;
 
 use crate::commands::finish_node;
 use crate::ReportArg;
@@ -54,7 +53,7 @@ pub(crate) fn refine_node(
     use sonotrack_edge::nodes::{load_calibration, refine, Stop};
     let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
-    let centre_back = TrackingConfig::from_calibration(&cal, 30.0).centre_offset().inverse();
+    let centre_back = sonotrack_edge::nodes::geometry_config(&cal).centre_offset().inverse();
     let r = refine::run(&cal, models, precision, us_fps, &sonotrack_edge::bus::BusQos::default(), &stop, |s| {
         if json {
             let pose = s.t_board_centre.map(|p| {
@@ -78,11 +77,17 @@ pub(crate) fn links_node(calibration: &Path, config: LinksConfig, report: &Repor
     finish_node(report, &r)
 }
 
-pub(crate) fn recorder_node(calibration: &Path, dir: &Path, report: &ReportArg) -> Result<bool, String> {
+pub(crate) fn recorder_node(
+    calibration: &Path,
+    dir: &Path,
+    limits: sonotrack_edge::nodes::recorder::RecorderLimits,
+    report: &ReportArg,
+) -> Result<bool, String> {
     use sonotrack_edge::nodes::{load_calibration, recorder, Stop};
     let cal = load_calibration(calibration).map_err(|e| e.to_string())?;
+    let limits = limits.validated()?;
     let stop = Stop::on_signals().map_err(|e| e.to_string())?;
-    let r = recorder::run(&cal, dir, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
+    let r = recorder::run(&cal, dir, limits, &sonotrack_edge::bus::BusQos::default(), &stop).map_err(|e| e.to_string())?;
     finish_node(report, &r)
 }
 

@@ -5,14 +5,13 @@
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use sonotrack_edge::recording::{refine_tracked, us_captures, write_tracked_refined};
+use sonotrack_edge::process::{process_session, ProcessOptions};
+use sonotrack_edge::recording::us_captures;
 use sonotrack_edge::refine::dataset::{write_dataset, TruthSource};
 use sonotrack_edge::refine::inputs::refine_frames;
 use sonotrack_edge::refine::model::{Precision, RefineModel};
 use sonotrack_shared::image::GrayView;
-use sonotrack_shared::session::summary::summarize;
 use sonotrack_shared::session::Session;
-use sonotrack_shared::stats::median;
 use sonotrack_vision::detect::apriltag3::AprilTag3Detector;
 use sonotrack_vision::detect::opencv_aruco::OpenCvArucoDetector;
 use sonotrack_vision::detect::quad::QuadDetector;
@@ -70,27 +69,52 @@ pub(crate) fn detect(images: &[PathBuf], kind: DetectorKind, json: bool) -> Resu
 }
 
 pub(crate) fn inspect(path: &std::path::Path) -> Result<bool, String> {
-    let report = Session::open_recovering(path).map_err(|e| e.to_string())?;
-    let s = &report.session;
+    use sonotrack_shared::session::summary::TopicStats;
+    use sonotrack_shared::session::SessionReader;
+    let reader = SessionReader::open(path).map_err(|e| e.to_string())?;
+    let topics: Vec<&str> =
+        reader.channels().values().map(|c| c.topic.as_str()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let mut stats: Vec<TopicStats> = topics.iter().map(|_| TopicStats::default()).collect();
+    let pb = indicatif::ProgressBar::new(reader.message_count());
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("reading [{bar:40}] {pos}/{len} messages ({eta} left)").unwrap().progress_chars("=> "),
+    );
+    let (mut read, mut damage) = (0usize, None);
+    for r in reader.messages(&topics).map_err(|e| e.to_string())? {
+        match r {
+            Ok((k, m)) => {
+                stats[k].push(&m);
+                read += 1;
+                pb.inc(1);
+            }
+            Err(e) => {
+                damage = Some(e);
+                break;
+            }
+        }
+    }
+    pb.finish_and_clear();
     println!(
         "{}: profile {:?}, {} messages on {} topics, {} attachments",
         path.display(),
-        s.profile,
-        s.messages.len(),
-        s.channels.len(),
-        s.attachments.len()
+        reader.profile(),
+        read,
+        reader.channels().len(),
+        reader.attachments().len()
     );
     println!("{:<34} {:<44} {:>8} {:>9} {:>8} {:>10}", "topic", "schema", "messages", "rate Hz", "dropped", "span s");
-    for t in summarize(s) {
+    for (topic, t) in topics.iter().zip(&stats) {
+        let schema = reader.channel_by_topic(topic).map_or("", |c| c.schema_name.as_str());
+        let t = t.summary(topic, schema);
         let span = (t.last_log_time - t.first_log_time) as f64 * 1e-9;
-        println!("{:<34} {:<44} {:>8} {:>9.2} {:>8} {:>10.3}", t.topic, t.schema, t.messages, t.rate_hz, t.sequence_gaps, span);
+        println!("{:<34} {:<44} {:>8} {:>9.2} {:>8} {:>10.3}", topic, schema, t.messages, t.rate_hz, t.sequence_gaps, span);
     }
-    for a in &s.attachments {
-        println!("attachment {} ({}, {} bytes)", a.name, a.media_type, a.data.len());
+    for a in reader.attachments() {
+        println!("attachment {} ({}, {} bytes)", a.name, a.media_type, a.data_size);
     }
-    match &report.damage {
+    match damage {
         Some(e) => {
-            eprintln!("damaged: {e}; the {} messages before it were read", s.messages.len());
+            eprintln!("damaged: {e}; the {read} messages before it were read");
             Ok(false)
         }
         None => Ok(true),
@@ -98,36 +122,54 @@ pub(crate) fn inspect(path: &std::path::Path) -> Result<bool, String> {
 }
 
 pub(crate) fn recover(input: &Path, output: &Path) -> Result<bool, String> {
+    use sonotrack_shared::session::SessionReader;
     // Paths that do not resolve (a missing input, an output not yet written) are not the same file.
     if let (Ok(a), Ok(b)) = (std::fs::canonicalize(input), std::fs::canonicalize(output)) {
         if a == b {
             return Err(format!("{}: the recovered session must go to another file", output.display()));
         }
     }
-    let report = Session::open_recovering(input).map_err(|e| e.to_string())?;
-    let s = &report.session;
-    if let (Some(e), true) = (&report.damage, s.messages.is_empty() && s.attachments.is_empty()) {
+    // A file that gives nothing at all (not MCAP, damaged before its first chunk) is an error here.
+    let reader = SessionReader::open(input).map_err(|e| e.to_string())?;
+    if let (Some(e), true) = (reader.damage(), reader.message_count() == 0 && reader.attachments().is_empty()) {
         return Err(format!("nothing to recover: {e}"));
     }
     let mut w = sonotrack_shared::session::SessionWriter::create(output).map_err(|e| e.to_string())?;
-    for a in &s.attachments {
-        w.attach(&a.name, &a.media_type, &a.data, 0).map_err(|e| e.to_string())?;
+    // Attachments first (the calibration where a reader looks for it), each read on its own.
+    for entry in reader.attachments() {
+        if let Some(a) = reader.attachment(&entry.name).map_err(|e| e.to_string())? {
+            w.attach(&a.name, &a.media_type, &a.data, 0).map_err(|e| e.to_string())?;
+        }
     }
-    let pb = indicatif::ProgressBar::new(s.messages.len() as u64);
-    for m in &s.messages {
-        let channel = &s.channels[&m.channel];
-        w.write_raw(channel, m).map_err(|e| e.to_string())?;
-        pb.inc(1);
+    let topics: Vec<&str> =
+        reader.channels().values().map(|c| c.topic.as_str()).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+    let pb = indicatif::ProgressBar::new(reader.message_count());
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("copying [{bar:40}] {pos}/{len} messages ({eta} left)").unwrap().progress_chars("=> "),
+    );
+    let (mut copied, mut damage) = (0usize, None);
+    for r in reader.messages(&topics).map_err(|e| e.to_string())? {
+        match r {
+            Ok((_, m)) => {
+                w.write_raw(&reader.channels()[&m.channel], &m).map_err(|e| e.to_string())?;
+                copied += 1;
+                pb.inc(1);
+            }
+            Err(e) => {
+                damage = Some(e);
+                break;
+            }
+        }
     }
     pb.finish_and_clear();
     w.finish().map_err(|e| e.to_string())?;
-    let damage = report.damage.as_ref().map_or("the input was whole".to_string(), |e| format!("damage: {e}"));
+    let damage = damage.map_or("the input was whole".to_string(), |e| format!("damage: {e}"));
     println!(
         "{}: {} messages on {} topics and {} attachments recovered ({damage})",
         output.display(),
-        s.messages.len(),
-        s.channels.len(),
-        s.attachments.len()
+        copied,
+        reader.channels().len(),
+        reader.attachments().len()
     );
     Ok(true)
 }
@@ -167,76 +209,51 @@ pub(crate) fn process(
     kind: DetectorKind,
     refine: Option<&Path>,
     precision: Precision,
-    us_fps: f64,
+    us_fps: Option<f64>,
 ) -> Result<bool, String> {
-    let session = Session::open_intact_part(input).map_err(|e| e.to_string())?;
-    let cal = session.calibration().map_err(|e| e.to_string())?;
-    let cfg = TrackingConfig::from_calibration(&cal, 30.0);
-    let pb = bar("detecting");
-    let DetectedFrames { frames, timing, tracked } = detect_session(&session, &cal, kind.choice(), Some(&pb)).map_err(|e| e.to_string())?;
-    pb.finish_and_clear();
-    let us = us_captures(&session).map_err(|e| e.to_string())?;
-    let mut result = track(&cfg, &frames, &us);
-    let refined = match refine {
-        Some(dir) => {
-            let mut model = RefineModel::load(dir, precision).map_err(|e| e.to_string())?;
-            Some(refine_tracked(&session, &cfg, &mut result, &us, &mut model, us_fps).map_err(|e| e.to_string())?)
-        }
+    let mut model = match refine {
+        Some(dir) => Some(RefineModel::load(dir, precision).map_err(|e| e.to_string())?),
         None => None,
     };
-    write_tracked_refined(&session, &cfg, &result, refined.as_ref(), out).map_err(|e| e.to_string())?;
-    let bad_frames: usize = frames.iter().flatten().filter(|f| f.error.is_some()).count();
-    let views: Vec<String> = result
-        .views
-        .iter()
-        .zip(["left", "right"])
-        .map(|(v, n)| format!("{n} {}/{}", v.iter().filter(|s| s.t_board_probe.is_some()).count(), v.len()))
-        .collect();
-    let fused_both = result.fused.iter().filter(|f| f.estimate.as_ref().is_some_and(|e| e.both_views())).count();
-    let fused_one = result.fused.iter().filter(|f| f.estimate.as_ref().is_some_and(|e| !e.both_views())).count();
-    let images_ok = result.images.iter().filter(|i| i.t_board_image.is_some()).count();
+    let options = ProcessOptions { detector: kind.choice(), refine: model.as_mut().map(|m| (m, us_fps)) };
+    let pb = bar("processing");
+    let s = process_session(input, out, options, Some(&pb)).map_err(|e| e.to_string())?;
+    pb.finish_and_clear();
+    let views: Vec<String> = s.views.iter().zip(["left", "right"]).map(|(v, n)| format!("{n} {}/{}", v.1, v.0)).collect();
     println!(
         "{}: view poses {}; fused {} with both views, {} with one, {} without; {} frames unreadable",
         out.display(),
         views.join(", "),
-        fused_both,
-        fused_one,
-        result.fused.len() - fused_both - fused_one,
-        bad_frames
+        s.fused_both,
+        s.fused_one,
+        s.fused_none,
+        s.unreadable_frames
     );
     println!(
-        "ultrasound frames with a pose: {images_ok} of {}; detection {:.2} ms median, {:.2} ms p90 per frame; {} of {} frames found by tracking",
-        result.images.len(),
-        timing.median_ms,
-        timing.p90_ms,
-        tracked[0] + tracked[1],
-        timing.frames
+        "ultrasound frames with a pose: {} of {}; cameras at {:.2} fps (from the recording); detection {:.2} ms median, {:.2} ms p90 per frame; {} of {} frames found by tracking",
+        s.images.1,
+        s.images.0,
+        s.camera_fps,
+        s.detect_ms.0,
+        s.detect_ms.1,
+        s.tracked[0] + s.tracked[1],
+        s.frames_searched
     );
-    let mut reasons: std::collections::BTreeMap<&str, usize> = Default::default();
-    for r in result
-        .images
-        .iter()
-        .filter(|i| i.t_board_image.is_none())
-        .map(|i| i.reason.as_str())
-        .chain(result.fused.iter().filter(|f| f.estimate.is_none()).map(|f| f.reason.as_str()))
-    {
-        *reasons.entry(r).or_default() += 1;
-    }
-    for (r, n) in reasons {
+    for (r, n) in &s.invalid {
         println!("  invalid ({n}): {r}");
     }
-    if let Some(r) = &refined {
-        let passed: Vec<&str> = r.samples.iter().filter(|s| !s.refined && s.t_board_centre.is_some()).map(|s| s.reason.as_str()).collect();
+    if let Some(r) = &s.refine {
         println!(
-            "refined ({}): {} of {} US frames, {} passed through with the camera pose; lag {} frames ({:.0} ms); per frame {:.2} ms frame graphs + {:.2} ms window (medians, tract, one thread)",
+            "refined ({}): {} of {} US frames, {} passed through with the camera pose; US at {:.2} fps; lag {} frames ({:.0} ms); per frame {:.2} ms frame graphs + {:.2} ms window (medians, tract, one thread)",
             precision.name(),
-            r.samples.iter().filter(|s| s.refined).count(),
-            r.samples.len(),
-            passed.len(),
+            r.refined,
+            r.samples,
+            r.passed,
+            r.us_fps,
             r.lag_frames,
             r.lag_ns as f64 / 1e6,
-            median(&r.frame_ms),
-            median(&r.window_ms)
+            r.frame_ms_median,
+            r.window_ms_median
         );
     }
     Ok(true)

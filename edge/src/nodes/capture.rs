@@ -7,6 +7,10 @@
 //! Stamps come from the buffer (CLOCK_MONOTONIC), brought to the start of exposure as the buffer
 //! flags say, minus the calibrated latency. Gaps in the buffer sequence are counted as frames the
 //! device dropped. A device that fails or vanishes is reopened with backoff, logged, never fatal.
+//!
+//! The frame rate is the mode the driver applied (its frame interval after `set_params`),
+//! logged and reported with the rate the frames actually come at, measured from their stamps
+//! ([`FrameRateMeter`], as every node downstream measures it; see [`crate::capture`]).
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -19,7 +23,7 @@ use v4l::io::traits::CaptureStream;
 
 use super::{NodeError, Stop};
 use crate::bus::{monotonic_ns, node, BusQos, FrameHeader, FramePublisher, Stream, FLAG_UNREADABLE, FORMAT_GREY, FORMAT_MJPEG};
-use crate::capture::{check_applied, choose_mode, exposure_start_ns, CaptureError, Mode, Role, SequenceGaps, V4l2Device};
+use crate::capture::{check_applied, choose_mode, exposure_start_ns, CaptureError, FrameRateMeter, Mode, Role, SequenceGaps, V4l2Device};
 use crate::jpeg;
 
 /// Which device feeds which stream.
@@ -34,6 +38,9 @@ pub struct CaptureConfig {
 pub struct CaptureReport {
     pub device: String,
     pub mode: String,
+    /// The frame rate of the mode the driver applied, and the one measured from the stamps.
+    pub negotiated_fps: f64,
+    pub measured_fps: f64,
     pub frames: u64,
     pub device_dropped: u64,
     pub unreadable: u64,
@@ -128,6 +135,7 @@ fn stream_once(
     let applied = device.apply(&mode)?;
     check_applied(&name, &mode, &applied, Some(calibrated))?;
     report.mode = applied.to_string();
+    report.negotiated_fps = applied.fps;
     let conversion = match config.stream {
         Stream::Us => {
             let u = &cal.ultrasound;
@@ -152,6 +160,7 @@ fn stream_once(
     // A device that stops delivering is as good as gone: it is reopened.
     stream.set_timeout(Duration::from_secs(2));
     let mut gaps = SequenceGaps::default();
+    let mut rate = FrameRateMeter::new(FrameRateMeter::INTERVALS);
     while !stop.requested() {
         let (raw, meta) = stream.next().map_err(|source| CaptureError::Io { device: name.clone(), source })?;
         let raw = &raw[..(meta.bytesused as usize).min(raw.len())];
@@ -168,6 +177,16 @@ fn stream_once(
             ..Default::default()
         };
         report.device_dropped += gaps.observe(meta.sequence);
+        if rate.fps().is_none() {
+            if let Some(fps) = rate.observe(meta.sequence as u64, device_ns) {
+                report.measured_fps = fps;
+                if (report.measured_fps - applied.fps).abs() > 0.1 * applied.fps {
+                    tracing::warn!(device = %name, negotiated = applied.fps, measured = report.measured_fps, "frames come at another rate than the mode's");
+                } else {
+                    tracing::info!(device = %name, fps = report.measured_fps, "frame rate");
+                }
+            }
+        }
         let bus = |e: crate::bus::BusError| CaptureError::Io { device: name.clone(), source: std::io::Error::other(e.to_string()) };
         if let (Some(mjpeg), b"MJPG") = (&mut publishers.1, &conversion.fourcc) {
             mjpeg.publish(FrameHeader { pixel_format: FORMAT_MJPEG, width: 0, height: 0, stride: 0, ..header }, raw).map_err(bus)?;

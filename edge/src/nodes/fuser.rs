@@ -4,6 +4,16 @@
 //! tracker stops (it died and is being restarted), the other view carries the pose alone and
 //! the samples say so; when both stop, the US frames' poses turn invalid with the reason. Each
 //! view's own pose of every US frame goes out too, for the refine node's camera branch.
+//!
+//! The stages' timing (which frames of the two cameras pair up, how long a lone view waits, how
+//! far a US frame's pose may be interpolated) is in camera frame periods, and the period is the
+//! cameras' own, measured from both views' stamps ([`crate::capture::FrameRateMeter`]): a
+//! calibration camera at 15 fps is fused at 15 fps. Until it is known (a few frames of each
+//! camera: 70 ms at 30 fps, 130 at 15; a rate no device mode has takes a quarter of a second) the
+//! views and US frames wait, in arrival order, and then go through the stages as they came. The
+//! links hold a US frame for its pose up to [`crate::bus::BusQos::us_subscriber_borrowed`]
+//! frames: with the refinement's lag on top, the first frames of a 15 fps session may go out
+//! without a pose.
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
@@ -20,6 +30,7 @@ use crate::bus::{
     ProbePoseSample, SamplePublisher, SampleSubscriber, Stream, ViewPoseSample, Wakeup, FLAG_END_OF_STREAM, IMAGE_POSE_SERVICE,
     PROBE_POSE_SERVICE,
 };
+use crate::capture::FrameRateMeter;
 
 /// What the fuser did.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -37,7 +48,24 @@ pub struct FuserReport {
     /// From a US frame's write into shared memory to its pose's publication, ms.
     pub pose_latency_ms_p50: f64,
     pub pose_latency_ms_p99: f64,
+    /// The camera frame rate the stages ran at, measured from the views' stamps (0 if no view
+    /// came); false if the streams ended before it was measured in full.
+    pub camera_fps: f64,
+    pub camera_fps_measured: bool,
 }
+
+/// An input that came before the camera rate was known.
+enum Held {
+    View(usize, Box<ViewPoseSample>),
+    Us(u64, Nanos, i64),
+}
+
+/// The camera rate used when no view came at all (nothing is fused then; the US frames' poses
+/// are invalid whatever the rate).
+const NO_VIEWS_FPS: f64 = 30.0;
+/// The longest the inputs are held for the rate, wall time: a tracker that is slow to start
+/// should not hold the US frames' poses back for longer.
+const RATE_PATIENCE: Duration = Duration::from_secs(2);
 
 /// A tracker's sample as the fusion stage takes it.
 pub fn camera_frame(camera: usize, s: &ViewPoseSample) -> CameraFrame {
@@ -54,10 +82,31 @@ pub fn camera_frame(camera: usize, s: &ViewPoseSample) -> CameraFrame {
     }
 }
 
+/// The fusion's stages at the cameras' measured rate (see the module docs).
+fn fusion_stages(
+    cal: &Calibration,
+    rate: &mut FrameRateMeter,
+    report: &mut FuserReport,
+) -> (FusionStage, ImagePoseStage, [ImagePoseStage; 2]) {
+    let full = rate.fps();
+    let measured = full.or_else(|| rate.settle());
+    report.camera_fps_measured = full.is_some();
+    let fps = match measured {
+        Some(f) => f,
+        None => {
+            tracing::warn!(fps = NO_VIEWS_FPS, "no camera view came to measure the frame rate from");
+            NO_VIEWS_FPS
+        }
+    };
+    report.camera_fps = if measured.is_some() { fps } else { 0.0 };
+    tracing::info!(camera_fps = fps, measured = report.camera_fps_measured, "camera frame rate");
+    let cfg = TrackingConfig::from_calibration(cal, fps);
+    (FusionStage::new(&cfg), ImagePoseStage::new(&cfg), [ImagePoseStage::new(&cfg), ImagePoseStage::new(&cfg)])
+}
+
 /// Runs the fuser until the US stream and both views end (or the views stay silent for a second
 /// after the US stream ended), or `stop`.
 pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, NodeError> {
-    let cfg = TrackingConfig::from_calibration(cal, 30.0);
     let node = node("sonotrack-fuser")?;
     let probe_out = SamplePublisher::<ProbePoseSample>::create(&node, PROBE_POSE_SERVICE, qos)?;
     let image_out = SamplePublisher::<ImagePoseSample>::create(&node, IMAGE_POSE_SERVICE, qos)?;
@@ -71,9 +120,11 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
     let mut us = FrameSubscriber::create(&node, Stream::Us, qos)?;
     let wake = Wakeup::new(&node, &[view_pose_service_name(0), view_pose_service_name(1), Stream::Us.service_name()], qos)?;
     tracing::info!("fuser listening");
-    let mut fusion = FusionStage::new(&cfg);
-    let mut images = ImagePoseStage::new(&cfg);
-    let mut view_images = [ImagePoseStage::new(&cfg), ImagePoseStage::new(&cfg)];
+    let mut rate = FrameRateMeter::new(FrameRateMeter::INTERVALS);
+    let mut held: Vec<Held> = Vec::new();
+    let mut held_since: Option<Instant> = None;
+    // Made once the camera rate is known.
+    let mut stages: Option<(FusionStage, ImagePoseStage, [ImagePoseStage; 2])> = None;
     let mut report = FuserReport::default();
     let mut last_view: [Option<u64>; 2] = [None, None];
     let mut views_ended = [false, false];
@@ -159,13 +210,8 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
                     report.views_missing[k] += s.device_sequence.saturating_sub(last + 1);
                 }
                 last_view[k] = Some(s.device_sequence);
-                for g in fusion.push(camera_frame(k, &s)) {
-                    publish_fused(&g.fused, &mut report)?;
-                    publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
-                    for v in &g.views {
-                        publish_view_images(v.camera, view_images[v.camera].push_view(v))?;
-                    }
-                }
+                rate.observe_source(k, s.device_sequence, s.capture_ns);
+                held.push(Held::View(k, Box::new(s)));
             }
         }
         loop {
@@ -174,10 +220,36 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
             idle = false;
             if let Some((device_sequence, capture, written)) = frame {
                 report.us_frames += 1;
-                waiting.insert(capture, (device_sequence, written));
-                publish_images(images.push_us(device_sequence as u32, capture), &mut waiting, &mut report, &mut latencies)?;
-                for (k, stage) in view_images.iter_mut().enumerate() {
-                    publish_view_images(k, stage.push_us(device_sequence as u32, capture))?;
+                held.push(Held::Us(device_sequence, capture, written));
+            }
+        }
+        if !held.is_empty() {
+            held_since.get_or_insert_with(Instant::now);
+        }
+        let ending = us.stats.ended && views_ended == [true, true];
+        let patience_over = held_since.is_some_and(|t| t.elapsed() > RATE_PATIENCE);
+        if stages.is_none() && (rate.fps().is_some() || ending || patience_over || stop.requested()) {
+            stages = Some(fusion_stages(cal, &mut rate, &mut report));
+        }
+        if let Some((fusion, images, view_images)) = stages.as_mut() {
+            for h in held.drain(..) {
+                match h {
+                    Held::View(k, s) => {
+                        for g in fusion.push(camera_frame(k, &s)) {
+                            publish_fused(&g.fused, &mut report)?;
+                            publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
+                            for v in &g.views {
+                                publish_view_images(v.camera, view_images[v.camera].push_view(v))?;
+                            }
+                        }
+                    }
+                    Held::Us(device_sequence, capture, written) => {
+                        waiting.insert(capture, (device_sequence, written));
+                        publish_images(images.push_us(device_sequence as u32, capture), &mut waiting, &mut report, &mut latencies)?;
+                        for (k, stage) in view_images.iter_mut().enumerate() {
+                            publish_view_images(k, stage.push_us(device_sequence as u32, capture))?;
+                        }
+                    }
                 }
             }
         }
@@ -191,17 +263,21 @@ pub fn run(cal: &Calibration, qos: &BusQos, stop: &Stop) -> Result<FuserReport, 
             wake.wait(IDLE_WAKE)?;
         }
     }
-    for g in fusion.finish() {
-        publish_fused(&g.fused, &mut report)?;
-        publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
-        for v in &g.views {
-            publish_view_images(v.camera, view_images[v.camera].push_view(v))?;
+    if let Some((fusion, images, view_images)) = stages.as_mut() {
+        for g in fusion.finish() {
+            publish_fused(&g.fused, &mut report)?;
+            publish_images(images.push_fused(&g.fused), &mut waiting, &mut report, &mut latencies)?;
+            for v in &g.views {
+                publish_view_images(v.camera, view_images[v.camera].push_view(v))?;
+            }
+        }
+        publish_images(images.finish(), &mut waiting, &mut report, &mut latencies)?;
+        for (k, stage) in view_images.iter_mut().enumerate() {
+            publish_view_images(k, stage.finish())?;
         }
     }
-    publish_images(images.finish(), &mut waiting, &mut report, &mut latencies)?;
-    for (k, stage) in view_images.iter_mut().enumerate() {
-        publish_view_images(k, stage.finish())?;
-        view_images_out[k].publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
+    for out in &view_images_out {
+        out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     }
     probe_out.publish(&ProbePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     image_out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;

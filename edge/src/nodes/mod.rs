@@ -23,7 +23,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use sonotrack_shared::calibration::Calibration;
-use sonotrack_shared::session::Session;
+use sonotrack_shared::session::SessionReader;
 
 /// Set when the node was asked to stop.
 #[derive(Clone)]
@@ -68,7 +68,7 @@ pub enum NodeError {
 /// A calibration file, or the calibration attached to a session.
 pub fn load_calibration(path: &Path) -> Result<Calibration, NodeError> {
     if path.extension().is_some_and(|e| e == "mcap") {
-        Ok(Session::open_recovering(path)?.session.calibration()?)
+        Ok(SessionReader::open(path)?.calibration()?)
     } else {
         Ok(Calibration::load(path)?)
     }
@@ -77,3 +77,13 @@ pub fn load_calibration(path: &Path) -> Result<Calibration, NodeError> {
 /// The longest an idle node sleeps without news from its inputs (it wakes on every sample):
 /// how soon it sees a stop request or an input that has gone silent.
 pub const IDLE_WAKE: Duration = Duration::from_millis(50);
+
+/// The calibration's geometry for a node that uses no camera timing (a tracker's rig, the
+/// recorder's transforms, the image centre): its `camera_period_ns` is 0, so a stage that
+/// needs the rate cannot be given it by mistake unnoticed (pairing and gap limits of zero pass
+/// nothing). A node that needs the rate measures it ([`crate::capture::FrameRateMeter`]).
+pub fn geometry_config(cal: &Calibration) -> sonotrack_vision::track::TrackingConfig {
+    let mut cfg = sonotrack_vision::track::TrackingConfig::from_calibration(cal, 1.0);
+    cfg.camera_period_ns = 0;
+    cfg
+}

@@ -4,6 +4,12 @@
 //! `process --refine` runs over a recording, on frames in capture order, so the poses are the
 //! same. A frame the refinement cannot refine goes out with its Dual-Cam pose, flagged
 //! `FLAG_CAMERA_ONLY`, with the reason.
+//!
+//! The lag is counted in US frames at the US stream's own rate, measured from the frames' stamps
+//! ([`crate::capture::FrameRateMeter`]: the first frames wait in the node until it is known; the
+//! `us_fps` given is taken only if the stream ends before that). Where the node's thread spends
+//! its CPU is measured stage by stage ([`RefineStages`], thread CPU time), for the runtime
+//! benchmark.
 
 use std::collections::{HashMap, VecDeque};
 use std::path::Path;
@@ -12,13 +18,14 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::Nanos;
-use sonotrack_vision::track::TrackingConfig;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
-    node, pose_parts, view_image_pose_service_name, BusQos, FrameSubscriber, ImagePoseSample, SamplePublisher, SampleSubscriber, Stream,
-    Wakeup, FLAG_CAMERA_ONLY, FLAG_END_OF_STREAM, FLAG_UNREADABLE, IMAGE_POSE_SERVICE, REFINED_IMAGE_POSE_SERVICE,
+    node, pose_parts, thread_cpu_ns, view_image_pose_service_name, BusQos, FrameSubscriber, ImagePoseSample, SamplePublisher,
+    SampleSubscriber, Stream, Wakeup, FLAG_CAMERA_ONLY, FLAG_END_OF_STREAM, FLAG_UNREADABLE, IMAGE_POSE_SERVICE,
+    REFINED_IMAGE_POSE_SERVICE,
 };
+use crate::capture::FrameRateMeter;
 use crate::refine::inputs::{us_input, RefineFrame, US_SIDE};
 use crate::refine::merge::lag_frames;
 use crate::refine::model::{Precision, RefineModel};
@@ -37,6 +44,85 @@ pub struct RefineReport {
     /// Median per-frame cost: the per-frame graphs, and one window, ms (tract, one thread).
     pub frame_ms_p50: f64,
     pub window_ms_p50: f64,
+    /// The US stream's rate the lag is counted at: measured from its stamps, or the `us_fps`
+    /// given when the stream ended before it could be.
+    pub us_fps: f64,
+    pub us_fps_measured: bool,
+    pub stages: RefineStages,
+}
+
+/// The refine node's CPU stage by stage (its thread's CPU time, `CLOCK_THREAD_CPUTIME_ID`), in
+/// total over the run, ms; `*_us_per_frame` divides by the US frames received.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RefineStages {
+    /// Loading the three graphs and making their plans (tract's optimisation), once.
+    pub load_ms: f64,
+    /// US frames and poses taken from the bus, read in place, and the frames' bookkeeping.
+    pub receive_ms: f64,
+    /// The B-mode frame read out of shared memory and area-resampled to 64 x 64 in [0, 1].
+    pub preprocess_ms: f64,
+    /// The per-frame graphs: `us_encoder` and `us_frame`.
+    pub encoder_ms: f64,
+    pub frame_graph_ms: f64,
+    /// A window's camera inputs and its features gathered, then the `refine_window` graph.
+    pub window_inputs_ms: f64,
+    pub window_graph_ms: f64,
+    /// Merging the windows into each frame's pose and publishing it.
+    pub publish_ms: f64,
+    /// Everything else on the thread: waiting for news (the wakeup), the loop itself.
+    pub other_ms: f64,
+    /// The whole thread from the start of `run`, and the whole process (every thread, model
+    /// loading and all) until the report.
+    pub thread_ms: f64,
+    pub process_ms: f64,
+    pub us_frames: u64,
+    pub receive_us_per_frame: f64,
+    pub preprocess_us_per_frame: f64,
+    pub encoder_us_per_frame: f64,
+    pub frame_graph_us_per_frame: f64,
+    pub window_us_per_frame: f64,
+    pub publish_us_per_frame: f64,
+    pub other_us_per_frame: f64,
+}
+
+impl RefineStages {
+    fn finish(&mut self, frames: u64) {
+        let per = |ms: f64| if frames > 0 { ms * 1e3 / frames as f64 } else { 0.0 };
+        self.us_frames = frames;
+        self.other_ms = (self.thread_ms
+            - self.load_ms
+            - self.receive_ms
+            - self.preprocess_ms
+            - self.encoder_ms
+            - self.frame_graph_ms
+            - self.window_inputs_ms
+            - self.window_graph_ms
+            - self.publish_ms)
+            .max(0.0);
+        self.receive_us_per_frame = per(self.receive_ms);
+        self.preprocess_us_per_frame = per(self.preprocess_ms);
+        self.encoder_us_per_frame = per(self.encoder_ms);
+        self.frame_graph_us_per_frame = per(self.frame_graph_ms);
+        self.window_us_per_frame = per(self.window_inputs_ms + self.window_graph_ms);
+        self.publish_us_per_frame = per(self.publish_ms);
+        self.other_us_per_frame = per(self.other_ms);
+    }
+}
+
+/// CPU time of the calling process, every thread, ns.
+fn process_cpu_ns() -> i64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes the timespec it is given; the clock exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
+}
+
+/// Thread CPU since `t0` (from [`thread_cpu_ns`]), ms, and the clock read again.
+fn lap(t0: &mut i64) -> f64 {
+    let now = thread_cpu_ns();
+    let ms = (now - *t0) as f64 / 1e6;
+    *t0 = now;
+    ms
 }
 
 /// A US frame waiting for its three poses.
@@ -60,8 +146,12 @@ pub fn run(
     stop: &Stop,
     mut on_sample: impl FnMut(&RefinedSample),
 ) -> Result<RefineReport, NodeError> {
-    let cfg = TrackingConfig::from_calibration(cal, 30.0);
+    let thread_start = thread_cpu_ns();
+    let mut clock = thread_start;
+    // Geometry only (the image centre): the node's timing is the US stream's.
+    let cfg = super::geometry_config(cal);
     let mut model = RefineModel::load(models, precision).map_err(|e| NodeError::Setup(e.to_string()))?;
+    let mut stages = RefineStages { load_ms: lap(&mut clock), ..Default::default() };
     let node = node("sonotrack-refine")?;
     let out = SamplePublisher::<ImagePoseSample>::create(&node, REFINED_IMAGE_POSE_SERVICE, qos)?;
     let poses = [
@@ -76,10 +166,10 @@ pub fn run(
         qos,
     )?;
     tracing::info!("refine listening");
-    let period = (1e9 / us_fps) as Nanos;
-    let lag = lag_frames(period);
-    let mut stage = RefineStage::new(&mut model, lag);
-    let mut report = RefineReport { lag_frames: lag, lag_ms: (lag as Nanos * period) as f64 / 1e6, ..Default::default() };
+    let mut rate = FrameRateMeter::new(FrameRateMeter::INTERVALS);
+    // Made once the US stream's rate is known.
+    let mut stage: Option<RefineStage> = None;
+    let mut report = RefineReport::default();
     let centre = cfg.centre_offset();
     let back = centre.inverse();
     let mut order: VecDeque<Nanos> = VecDeque::new();
@@ -88,6 +178,7 @@ pub fn run(
     // The newest frame each pose stream decided: it decides in capture order, so a frame older
     // than that without a pose from it (a US frame the fuser missed) will never get one.
     let mut decided_upto: [Nanos; 3] = [Nanos::MIN; 3];
+    let mut preprocess_ns = 0i64;
 
     let mut publish = |s: &RefinedSample, report: &mut RefineReport| -> Result<(), NodeError> {
         let mut m = ImagePoseSample { device_sequence: s.sequence as u64, capture_ns: s.capture, ..Default::default() };
@@ -121,20 +212,28 @@ pub fn run(
                     return None;
                 }
                 let readable = h.flags & FLAG_UNREADABLE == 0 && h.width as usize >= US_SIDE && h.height as usize >= US_SIDE;
+                let t0 = thread_cpu_ns();
                 let input = readable.then(|| {
                     let (w, hgt, stride) = (h.width as usize, h.height as usize, h.stride as usize);
-                    let rows: Vec<u8> = (0..hgt).flat_map(|y| &px[y * stride..y * stride + w]).copied().collect();
-                    us_input(&rows, w, hgt)
+                    // Packed rows are read where they lie; a padded frame is packed first.
+                    if stride == w {
+                        us_input(&px[..w * hgt], w, hgt)
+                    } else {
+                        let rows: Vec<u8> = (0..hgt).flat_map(|y| &px[y * stride..y * stride + w]).copied().collect();
+                        us_input(&rows, w, hgt)
+                    }
                 });
-                Some((h.device_sequence as u32, h.capture_ns, input))
+                preprocess_ns += thread_cpu_ns() - t0;
+                Some((h.device_sequence, h.capture_ns, input))
             })?;
             let Some(frame) = got else { break };
             idle = false;
             match frame {
                 Some((sequence, capture, input)) => {
                     report.us_frames += 1;
+                    rate.observe(sequence, capture);
                     let p = pending.entry(capture).or_default();
-                    p.sequence = sequence;
+                    p.sequence = sequence as u32;
                     p.input = input;
                     order.push_back(capture);
                 }
@@ -156,8 +255,22 @@ pub fn run(
                 }
             }
         }
+        stages.receive_ms += lap(&mut clock);
+        let all_ended = ended.iter().all(|&e| e);
+        if stage.is_none() && (rate.fps().is_some() || all_ended || stop.requested()) {
+            let (fps, measured) = match rate.settle() {
+                Some(f) => (f, true),
+                None => (us_fps, false),
+            };
+            let period = FrameRateMeter::period_ns(fps);
+            let lag = lag_frames(period);
+            (report.us_fps, report.us_fps_measured) = (fps, measured);
+            (report.lag_frames, report.lag_ms) = (lag, (lag as Nanos * period) as f64 / 1e6);
+            tracing::info!(us_fps = report.us_fps, measured, lag_frames = lag, "US frame rate");
+            stage = Some(RefineStage::new(&mut model, lag));
+        }
         // In capture order: a frame goes in once its image and its three poses are in.
-        while let Some(&capture) = order.front() {
+        while let (Some(&capture), Some(stage)) = (order.front(), stage.as_mut()) {
             let ready = pending.get(&capture).is_some_and(|p| (0..3).all(|k| p.poses[k].is_some() || decided_upto[k] > capture));
             if !ready && !ended.iter().all(|&e| e) {
                 break;
@@ -173,9 +286,13 @@ pub fn run(
                 dual: dual.map(|q| q * centre),
                 reason: if p.reason.is_empty() { "no Dual-Cam pose".into() } else { p.reason },
             };
-            for s in stage.push(frame, p.input.as_deref()).map_err(|e| NodeError::Setup(e.to_string()))? {
+            stages.receive_ms += lap(&mut clock);
+            let refined = stage.push(frame, p.input.as_deref()).map_err(|e| NodeError::Setup(e.to_string()))?;
+            lap(&mut clock);
+            for s in refined {
                 publish(&s, &mut report)?;
             }
+            stages.publish_ms += lap(&mut clock);
         }
         if ended.iter().all(|&e| e) && order.is_empty() {
             break;
@@ -186,14 +303,32 @@ pub fn run(
         if idle {
             wake.wait(IDLE_WAKE)?;
         }
+        lap(&mut clock);
     }
-    for s in stage.finish() {
-        publish(&s, &mut report)?;
+    if let Some(stage) = stage.as_mut() {
+        for s in stage.finish() {
+            publish(&s, &mut report)?;
+        }
     }
     out.publish(&ImagePoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
-    let (frame_ms, window_ms) = stage.timing();
-    report.frame_ms_p50 = sonotrack_shared::stats::median(&frame_ms);
-    report.window_ms_p50 = sonotrack_shared::stats::median(&window_ms);
+    stages.publish_ms += lap(&mut clock);
+    if let Some(stage) = &stage {
+        let (frame_ms, window_ms) = stage.timing();
+        report.frame_ms_p50 = sonotrack_shared::stats::median(&frame_ms);
+        report.window_ms_p50 = sonotrack_shared::stats::median(&window_ms);
+        let cpu = stage.cpu;
+        stages.encoder_ms = cpu.encoder_ns as f64 / 1e6;
+        stages.frame_graph_ms = cpu.frame_ns as f64 / 1e6;
+        stages.window_inputs_ms = cpu.window_inputs_ns as f64 / 1e6;
+        stages.window_graph_ms = cpu.window_ns as f64 / 1e6;
+    }
+    // The stage's own figures were counted in no lap: the receive laps hold the preprocessing.
+    stages.preprocess_ms = preprocess_ns as f64 / 1e6;
+    stages.receive_ms -= stages.preprocess_ms;
+    stages.thread_ms = (thread_cpu_ns() - thread_start) as f64 / 1e6;
+    stages.process_ms = process_cpu_ns() as f64 / 1e6;
+    stages.finish(report.us_frames);
+    report.stages = stages;
     report.us_missed = us.stats.missed;
     Ok(report)
 }

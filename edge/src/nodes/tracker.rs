@@ -2,19 +2,23 @@
 //! tracked frame by frame ([`sonotrack_vision::recorded::CameraTracker`], the same step `process` runs),
 //! and for every frame a [`ViewPoseSample`] out: the view's own probe pose and the detections
 //! the fuser solves both views from.
+//!
+//! Tracking a frame needs no frame rate; the tracker measures its camera's anyway, from the
+//! frames' stamps ([`crate::capture::FrameRateMeter`]), logs it once and reports it, so a
+//! camera that runs slower than its mode (dim light, a 15 fps calibration camera) is seen.
 
 use serde::Serialize;
 use sonotrack_shared::calibration::Calibration;
 use sonotrack_shared::image::GrayView;
 use sonotrack_vision::fuse::adjoint;
 use sonotrack_vision::recorded::CameraTracker;
-use sonotrack_vision::track::TrackingConfig;
 
 use super::{NodeError, Stop, IDLE_WAKE};
 use crate::bus::{
     node, pose_parts, view_pose_service_name, BusQos, FrameSubscriber, SamplePublisher, Stream, StreamStats, TagSample, ViewPoseSample,
     Wakeup, FLAG_END_OF_STREAM, FLAG_UNREADABLE, MAX_TAGS,
 };
+use crate::capture::FrameRateMeter;
 
 /// What a tracker saw.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -27,6 +31,8 @@ pub struct TrackerReport {
     /// Tags found beyond what a sample carries (0 unless the board is seen unusually whole).
     pub detections_dropped: u64,
     pub ended: bool,
+    /// The camera's frame rate measured from its stamps (0 before enough frames came).
+    pub camera_fps: f64,
 }
 
 /// Runs the tracker of `camera` (0 left, 1 right) until its stream ends or `stop`;
@@ -39,7 +45,7 @@ pub fn run(
     mut on_pose: impl FnMut(&ViewPoseSample),
 ) -> Result<TrackerReport, NodeError> {
     let name = ["left", "right"][camera];
-    let cfg = TrackingConfig::from_calibration(cal, 30.0);
+    let cfg = super::geometry_config(cal);
     let rig = &cfg.rig[camera];
     let mut tracker = CameraTracker::new(cal.board(), rig.model.clone()).map_err(|e| NodeError::Setup(e.to_string()))?;
     let node = node(&format!("sonotrack-tracker-{name}"))?;
@@ -50,6 +56,7 @@ pub fn run(
     tracing::info!(service = stream.service_name(), "tracker listening");
     let t_cam_probe = rig.t_probe_cam.inverse();
     let mut report = TrackerReport { camera: name.into(), ..Default::default() };
+    let mut rate = FrameRateMeter::new(FrameRateMeter::INTERVALS);
     while !frames.stats.ended && !stop.requested() {
         let sample = frames.receive(|h, pixels| {
             if h.flags & FLAG_END_OF_STREAM != 0 {
@@ -101,6 +108,10 @@ pub fn run(
             None => wake.wait(IDLE_WAKE)?,
             Some(None) => {}
             Some(Some(s)) => {
+                if rate.fps().is_none() && rate.observe(s.device_sequence, s.capture_ns).is_some() {
+                    report.camera_fps = rate.fps().unwrap_or(0.0);
+                    tracing::info!(camera = name, fps = report.camera_fps, "camera frame rate");
+                }
                 poses.publish(&s)?;
                 report.valid_views += s.valid as u64;
                 report.detections_dropped += s.detections_dropped as u64;
@@ -111,5 +122,6 @@ pub fn run(
     poses.publish(&ViewPoseSample { flags: FLAG_END_OF_STREAM, ..Default::default() })?;
     let StreamStats { received, missed, device_dropped, ended } = frames.stats;
     (report.frames, report.missed, report.device_dropped, report.ended) = (received, missed, device_dropped, ended);
+    report.camera_fps = rate.settle().unwrap_or(0.0);
     Ok(report)
 }

@@ -17,6 +17,7 @@ use std::io::Write;
 use std::path::Path;
 
 use nalgebra::Isometry3;
+use sonotrack_shared::clock::recorded_capture_times;
 use sonotrack_shared::se3::mean_pose;
 use sonotrack_shared::session::msgs::PoseStamped;
 use sonotrack_shared::session::{topics, Session};
@@ -145,9 +146,16 @@ pub fn truth_poses(
             what: format!("no ground truth to train on: neither {} nor {}", topics::GT_IMAGE_POSE, topics::TRACKER_PROBE_POSE),
         });
     }
-    let tracker = SampledTrajectory::new(
-        session.decode::<PoseStamped>(topics::TRACKER_PROBE_POSE)?.into_iter().map(|(_, p)| (p.header.stamp, p.pose)).collect(),
-    );
+    // The tracker's own clock drifts and restarts when re-plugged: capture times from the clock
+    // fitted over the recording, not the recorder's constant offset.
+    let mut msgs = session.decode::<PoseStamped>(topics::TRACKER_PROBE_POSE)?;
+    msgs.sort_by_key(|(m, _)| m.log_time);
+    let samples: Vec<_> = msgs.iter().map(|(m, p)| (m.publish_time, m.log_time, p.header.stamp)).collect();
+    let captures = match recorded_capture_times(topics::TRACKER_PROBE_POSE, &samples) {
+        Ok(fixed) => fixed.capture,
+        Err(e) => return Err(RecordingError::Content { file: session.file.clone(), what: e.to_string() }),
+    };
+    let tracker = SampledTrajectory::new(captures.into_iter().zip(msgs).map(|(t, (_, p))| (t, p.pose)).collect());
     let image = cfg.t_probe_image * centre;
     // Tracker samples are 8 ms apart or closer; a wider gap is a lost marker.
     let at = |f: &RefineFrame| tracker.at(f.capture, 20_000_000, 0).map(|p| p * image);

@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use tract_onnx::prelude::*;
+use tract_onnx::tract_core::ops::OpState;
 
 use super::inputs::{WindowInputs, US_SIDE, WINDOW};
 use super::merge::WindowOutputs;
@@ -41,13 +42,16 @@ pub enum RefineError {
     Run { file: String, what: String },
 }
 
-/// One loaded graph.
+/// One loaded graph, with the one state it runs in.
 struct Graph {
     file: PathBuf,
-    plan: TypedSimplePlan,
+    state: TypedSimpleState,
+    /// The operators' states as a new state has them (the GRUs' zero hidden state): every run
+    /// starts from these.
+    fresh: Vec<Option<Box<dyn OpState>>>,
 }
 
-type TypedSimplePlan = std::sync::Arc<tract_onnx::tract_core::plan::SimplePlan<TypedFact, Box<dyn TypedOp>>>;
+type TypedSimpleState = tract_onnx::tract_core::plan::SimpleState<TypedFact, Box<dyn TypedOp>>;
 
 impl Graph {
     fn load(file: &Path, expected: &[&[usize]]) -> Result<(Self, Vec<Vec<usize>>), RefineError> {
@@ -74,13 +78,19 @@ impl Graph {
             .map(|i| typed.output_fact(i).ok().and_then(|f| f.shape.as_concrete().map(|s| s.to_vec())).unwrap_or_default())
             .collect();
         let plan = typed.into_runnable().map_err(|e| load(format!("{e:#}")))?;
-        Ok((Graph { file: file.to_path_buf(), plan }, outputs))
+        let state = plan.spawn().map_err(|e| load(format!("{e:#}")))?;
+        let fresh = state.op_states.clone();
+        Ok((Graph { file: file.to_path_buf(), state, fresh }, outputs))
     }
 
     /// Runs the graph from a fresh state: a tract state keeps its operators' state between runs
-    /// (the GRUs' hidden state, for streaming), and every window must start from zero as in training.
+    /// (the GRUs' hidden state, for streaming), and every window must start from zero as in
+    /// training. The state itself is kept, with its operators' states put back as new: a new
+    /// state per run (tract's `SimplePlan::run`) is a new session, whose matrix-product scratch
+    /// buffers are allocated again and freed after every run.
     fn run(&mut self, inputs: TVec<TValue>) -> Result<TVec<TValue>, RefineError> {
-        self.plan.run(inputs).map_err(|e| RefineError::Run { file: self.file.display().to_string(), what: format!("{e:#}") })
+        self.state.op_states.clone_from(&self.fresh);
+        self.state.run(inputs).map_err(|e| RefineError::Run { file: self.file.display().to_string(), what: format!("{e:#}") })
     }
 }
 

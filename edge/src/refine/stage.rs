@@ -16,6 +16,17 @@ use sonotrack_shared::Nanos;
 use super::inputs::{from_net_vector, rested_window, window_inputs, RefineFrame, WINDOW};
 use super::merge::{merge_at, RanWindow};
 use super::model::{RefineError, RefineModel};
+use crate::bus::thread_cpu_ns;
+
+/// The stage's CPU by graph so far (the calling thread's CPU time), ns.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageCpu {
+    pub encoder_ns: i64,
+    pub frame_ns: i64,
+    /// A window's camera inputs and features gathered.
+    pub window_inputs_ns: i64,
+    pub window_ns: i64,
+}
 
 /// One refined US frame.
 #[derive(Clone, Debug)]
@@ -57,6 +68,7 @@ pub struct RefineStage<'m> {
     window_features: Vec<f32>,
     frame_ms: Vec<f64>,
     window_ms: Vec<f64>,
+    pub cpu: StageCpu,
 }
 
 impl<'m> RefineStage<'m> {
@@ -75,6 +87,7 @@ impl<'m> RefineStage<'m> {
             window_features: Vec::new(),
             frame_ms: Vec::new(),
             window_ms: Vec::new(),
+            cpu: StageCpu::default(),
         }
     }
 
@@ -85,7 +98,10 @@ impl<'m> RefineStage<'m> {
     /// One US frame: its camera poses and its B-mode input (`None` if the image was unreadable).
     pub fn push(&mut self, frame: RefineFrame, us: Option<&[f32]>) -> Result<Vec<RefinedSample>, RefineError> {
         let begun = Instant::now();
+        let t0 = thread_cpu_ns();
         let tokens = us.map(|u| self.model.encode(u)).transpose()?;
+        let t1 = thread_cpu_ns();
+        self.cpu.encoder_ns += t1 - t0;
         let features = match &tokens {
             Some(t) => {
                 let f = self.model.frame_features(&self.with_predecessors(&frame, t))?;
@@ -94,6 +110,7 @@ impl<'m> RefineStage<'m> {
             }
             None => None,
         };
+        self.cpu.frame_ns += thread_cpu_ns() - t1;
         let newest = self.base + self.slots.len();
         let follows = self.slots.back().is_some_and(|s| s.frame.sequence.wrapping_add(1) == frame.sequence);
         let refinable = frame.dual.is_some() && features.is_some();
@@ -147,6 +164,7 @@ impl<'m> RefineStage<'m> {
 
     /// The window ending at frame `end`, in a run of refinable frames that began at `run_start`.
     fn run_window(&mut self, end: usize, run_start: usize) -> Result<(), RefineError> {
+        let t0 = thread_cpu_ns();
         let first = run_start.max((end + 1).saturating_sub(WINDOW));
         let real: Vec<RefineFrame> = (first..=end).map(|i| self.slot(i).frame.clone()).collect();
         let inputs = window_inputs(&rested_window(&real)).expect("a run of refinable frames makes a window");
@@ -159,8 +177,11 @@ impl<'m> RefineStage<'m> {
             self.window_features.extend_from_slice(features(i));
         }
         let begun = Instant::now();
+        let t1 = thread_cpu_ns();
+        self.cpu.window_inputs_ns += t1 - t0;
         let outputs = self.model.window(&self.window_features, &inputs)?;
         self.window_ms.push(begun.elapsed().as_secs_f64() * 1e3);
+        self.cpu.window_ns += thread_cpu_ns() - t1;
         self.windows.insert(end, RanWindow { outputs, first });
         self.refined_windows += 1;
         Ok(())

@@ -82,6 +82,10 @@ struct SessionArgs {
     /// The board sweep's largest tilt each way, degrees.
     #[arg(long = "sweep-tilt-deg", default_value_t = 30.0)]
     sweep_tilt_deg: f64,
+    /// Re-plug the optical tracker this many seconds in: it is away for 0.3 s and its clock
+    /// restarts from 0 (the recorded stamps' constant offset no longer holds).
+    #[arg(long = "tracker-clock-step-s")]
+    tracker_clock_step_s: Option<f64>,
     /// Error sources: `realistic` (board as printed, webcam optics, clocks, scanner and grabber,
     /// the holder's estimated calibration) or `ideal` (none: the floor of every figure).
     #[arg(long, value_enum, default_value = "realistic")]
@@ -201,6 +205,12 @@ fn run_session(a: &SessionArgs) -> Result<(), String> {
             .map_err(|_| format!("--latency-error-ms: expected 4 values (left,right,us,tracker), found {}", v.len()))?;
     }
     cfg.sweep_tilt_deg = a.sweep_tilt_deg;
+    if let Some(at) = a.tracker_clock_step_s {
+        if !(at > 0.0 && at < a.duration_s) {
+            return Err(format!("--tracker-clock-step-s {at}: expected a time within the session, 0 < s < {}", a.duration_s));
+        }
+        cfg.tracker_clock_step_at_s = Some(at);
+    }
     if a.calibration.is_some() && a.holder_seed.is_none() {
         return Err("--calibration FILE is a holder's estimate: give that holder's --holder-seed too".into());
     }

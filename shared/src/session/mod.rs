@@ -13,8 +13,11 @@
 
 pub mod cdr;
 pub mod msgs;
+pub mod reader;
 mod records;
 pub mod summary;
+
+pub use reader::{Messages, SessionReader};
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -360,8 +363,10 @@ impl Session {
     /// Reads what can be read: every message of the complete chunks before any damage.
     pub fn open_recovering(path: &Path) -> Result<ReadReport, SessionError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| SessionError::Io { file: file.clone(), source })?;
-        Ok(Self::read_recovering(&bytes, &file))
+        let io = |source| SessionError::Io { file: file.clone(), source };
+        let f = File::open(path).map_err(io)?;
+        let len = f.metadata().map_err(io)?.len();
+        Ok(Self::read_from(std::io::BufReader::with_capacity(1 << 20, f), len, &file))
     }
 
     /// Reads a session as far as it is intact, as every offline command does: a recording cut
@@ -385,8 +390,22 @@ impl Session {
 
     /// As [`Session::open_recovering`], on bytes in memory; `file` names them in errors.
     pub fn read_recovering(bytes: &[u8], file: &str) -> ReadReport {
+        Self::read_from(std::io::Cursor::new(bytes), bytes.len() as u64, file)
+    }
+
+    fn read_from<R: std::io::Read + Seek>(mut input: R, len: u64, file: &str) -> ReadReport {
         let mut session = Session { file: file.to_string(), ..Default::default() };
-        let damage = read_records(bytes, &mut session).err();
+        let mut head = [0u8; 8];
+        let got = (len as usize).min(8);
+        let magic = input.read_exact(&mut head[..got]).map_err(|source| SessionError::Io { file: file.into(), source });
+        let damage = match magic {
+            Err(e) => Some(e),
+            Ok(()) if got < MAGIC.len() && MAGIC.starts_with(&head[..got]) => {
+                Some(SessionError::Truncated { file: file.into(), offset: got as u64, what: "file ends inside the leading magic".into() })
+            }
+            Ok(()) if &head != MAGIC => Some(SessionError::NotMcap { file: file.into() }),
+            Ok(()) => reader::read_whole(input, len, &mut session).err(),
+        };
         ReadReport { session, damage }
     }
 
@@ -414,18 +433,7 @@ impl Session {
     /// Decodes every message of a topic as `M`; a missing topic, a schema of another type or a
     /// message that does not decode is an error naming the topic and the message.
     pub fn decode<M: RosMessage>(&self, topic: &str) -> Result<Vec<(&RawMessage, M)>, SessionError> {
-        let channel = self.channel_by_topic(topic).ok_or_else(|| SessionError::Topic {
-            file: self.file.clone(),
-            topic: topic.into(),
-            what: "no such topic in the session".into(),
-        })?;
-        if channel.schema_name != M::TYPE || channel.message_encoding != "cdr" {
-            return Err(SessionError::Topic {
-                file: self.file.clone(),
-                topic: topic.into(),
-                what: format!("expected {} in cdr, found {} in {}", M::TYPE, channel.schema_name, channel.message_encoding),
-            });
-        }
+        expect_type::<M>(&self.file, topic, self.channel_by_topic(topic))?;
         self.raw(topic)
             .enumerate()
             .map(|(index, m)| {
@@ -449,121 +457,39 @@ impl Session {
         let a = self
             .attachment(CALIBRATION_ATTACHMENT)
             .ok_or_else(|| SessionError::MissingAttachment { file: self.file.clone(), name: CALIBRATION_ATTACHMENT.into() })?;
-        let origin = format!("{}:{CALIBRATION_ATTACHMENT}", self.file);
-        let text = std::str::from_utf8(&a.data)
-            .map_err(|_| crate::calibration::CalibrationError::Syntax { file: origin.clone(), message: "not UTF-8".into() })?;
-        Ok(crate::calibration::Calibration::from_toml_str(text, &origin)?)
+        calibration_from_attachment(&self.file, a)
     }
 
     /// The attached true calibration (simulated sessions only), validated; `None` without one.
     pub fn true_calibration(&self) -> Result<Option<crate::calibration::Calibration>, SessionError> {
-        let Some(a) = self.attachment(TRUE_CALIBRATION_ATTACHMENT) else { return Ok(None) };
-        let origin = format!("{}:{TRUE_CALIBRATION_ATTACHMENT}", self.file);
-        let text = std::str::from_utf8(&a.data)
-            .map_err(|_| crate::calibration::CalibrationError::Syntax { file: origin.clone(), message: "not UTF-8".into() })?;
-        Ok(Some(crate::calibration::Calibration::from_toml_str(text, &origin)?))
+        self.attachment(TRUE_CALIBRATION_ATTACHMENT).map(|a| calibration_from_attachment(&self.file, a)).transpose()
     }
 }
 
-fn read_records(bytes: &[u8], session: &mut Session) -> Result<(), SessionError> {
-    use records::Record;
-    let file = session.file.clone();
-    let truncated = |offset: usize, what: String| SessionError::Truncated { file: file.clone(), offset: offset as u64, what };
-    let corrupt = |offset: usize, what: String| SessionError::Corrupt { file: file.clone(), offset: offset as u64, what };
-    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
-        return Err(if bytes.len() < MAGIC.len() && MAGIC.starts_with(bytes) {
-            truncated(bytes.len(), "file ends inside the leading magic".into())
-        } else {
-            SessionError::NotMcap { file: file.clone() }
+/// Checks that `channel` (the one of `topic`, if any) carries `M` in CDR.
+fn expect_type<M: RosMessage>(file: &str, topic: &str, channel: Option<&ChannelInfo>) -> Result<(), SessionError> {
+    let channel = channel.ok_or_else(|| SessionError::Topic {
+        file: file.into(),
+        topic: topic.into(),
+        what: "no such topic in the session".into(),
+    })?;
+    if channel.schema_name != M::TYPE || channel.message_encoding != "cdr" {
+        return Err(SessionError::Topic {
+            file: file.into(),
+            topic: topic.into(),
+            what: format!("expected {} in cdr, found {} in {}", M::TYPE, channel.schema_name, channel.message_encoding),
         });
     }
-    let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
-    let mut pending_channels: Vec<records::Channel> = Vec::new();
-    let mut pos = MAGIC.len();
-    loop {
-        if pos == bytes.len() {
-            return Err(truncated(pos, "file ends without a footer (recording not finished)".into()));
-        }
-        if pos + 9 > bytes.len() {
-            return Err(truncated(pos, format!("{} bytes left, a record header needs 9", bytes.len() - pos)));
-        }
-        let opcode = bytes[pos];
-        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap());
-        let body_start = pos + 9;
-        if len > (bytes.len() - body_start) as u64 {
-            return Err(truncated(pos, format!("record opcode 0x{opcode:02x} of {len} bytes, only {} left", bytes.len() - body_start)));
-        }
-        let body = &bytes[body_start..body_start + len as usize];
-        let record = records::parse(opcode, body).map_err(|e| corrupt(pos, format!("record opcode 0x{opcode:02x}: {e}")))?;
-        let mut messages = Vec::new();
-        match record {
-            Record::Chunk { uncompressed_size, uncompressed_crc, compression, records } => {
-                // A chunk counts only when all of it decodes (and its CRC matches).
-                let content = chunk_content(uncompressed_size, uncompressed_crc, &compression, records)
-                    .map_err(|what| corrupt(pos, format!("chunk: {what}")))?;
-                let mut inner_channels = Vec::new();
-                let mut at = 0;
-                while at < content.len() {
-                    let rest = &content[at..];
-                    let (opcode, len) = match rest.get(..9) {
-                        Some(h) => (h[0], u64::from_le_bytes(h[1..9].try_into().expect("8 bytes"))),
-                        None => return Err(corrupt(pos, format!("chunk: a record header cut short at byte {at} of {}", content.len()))),
-                    };
-                    if len > (rest.len() - 9) as u64 {
-                        return Err(corrupt(
-                            pos,
-                            format!("chunk: record opcode 0x{opcode:02x} of {len} bytes at byte {at}, only {} left", rest.len() - 9),
-                        ));
-                    }
-                    match records::parse(opcode, &rest[9..9 + len as usize])
-                        .map_err(|e| corrupt(pos, format!("chunk: record opcode 0x{opcode:02x} at byte {at}: {e}")))?
-                    {
-                        Record::Message { channel_id, sequence, log_time, publish_time, data } => {
-                            messages.push((channel_id, sequence, log_time, publish_time, data.to_vec()))
-                        }
-                        Record::Schema { id, name, encoding, data } => {
-                            schemas.insert(id, (name, encoding, data.to_vec()));
-                        }
-                        Record::Channel(c) => inner_channels.push(c),
-                        _ => {}
-                    }
-                    at += 9 + len as usize;
-                }
-                pending_channels.extend(inner_channels);
-            }
-            Record::Message { channel_id, sequence, log_time, publish_time, data } => {
-                messages.push((channel_id, sequence, log_time, publish_time, data.to_vec()))
-            }
-            Record::Schema { id, name, encoding, data } => {
-                schemas.insert(id, (name, encoding, data.to_vec()));
-            }
-            Record::Channel(c) => pending_channels.push(c),
-            Record::Header { profile } => session.profile = profile,
-            Record::Attachment { name, media_type, data } => {
-                session.attachments.push(AttachmentData { name, media_type, data: data.to_vec() })
-            }
-            Record::Footer => {
-                let end = body_start + len as usize;
-                if bytes.len() < end + MAGIC.len() {
-                    return Err(truncated(end, "file ends inside the trailing magic".into()));
-                }
-                if &bytes[end..end + MAGIC.len()] != MAGIC {
-                    return Err(corrupt(end, "footer is not followed by the MCAP magic".into()));
-                }
-                register_channels(&mut pending_channels, &schemas, session);
-                return Ok(());
-            }
-            Record::Other => {}
-        }
-        register_channels(&mut pending_channels, &schemas, session);
-        for (channel, sequence, log_time, publish_time, data) in messages {
-            if !session.channels.contains_key(&channel) {
-                return Err(corrupt(pos, format!("message on unknown channel {channel}")));
-            }
-            session.messages.push(RawMessage { channel, sequence, log_time: log_time as Nanos, publish_time: publish_time as Nanos, data });
-        }
-        pos = body_start + len as usize;
-    }
+    Ok(())
+}
+
+/// An attached calibration file, validated; errors name the session file, the attachment and
+/// the field.
+fn calibration_from_attachment(file: &str, a: &AttachmentData) -> Result<crate::calibration::Calibration, SessionError> {
+    let origin = format!("{file}:{}", a.name);
+    let text = std::str::from_utf8(&a.data)
+        .map_err(|_| crate::calibration::CalibrationError::Syntax { file: origin.clone(), message: "not UTF-8".into() })?;
+    Ok(crate::calibration::Calibration::from_toml_str(text, &origin)?)
 }
 
 /// A chunk's records, decompressed (at most what it claims, and the claim at most
@@ -591,21 +517,6 @@ fn chunk_content<'a>(claimed: u64, crc: u32, compression: &str, data: &'a [u8]) 
         return Err("CRC of the records does not match".into());
     }
     Ok(content)
-}
-
-fn register_channels(pending: &mut Vec<records::Channel>, schemas: &HashMap<u16, (String, String, Vec<u8>)>, session: &mut Session) {
-    for c in pending.drain(..) {
-        let (schema_name, schema_encoding, schema) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-        session.channels.entry(c.id).or_insert(ChannelInfo {
-            id: c.id,
-            topic: c.topic,
-            message_encoding: c.message_encoding,
-            schema_name,
-            schema_encoding,
-            schema,
-            metadata: c.metadata,
-        });
-    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! MCAP records as the session reader takes them from untrusted bytes: every length and count is
 //! checked against the bytes of its record before anything is reserved (the records a session
-//! needs: header, footer, schema, channel, message, chunk, attachment; the rest are skipped).
+//! needs: header, footer, schema, channel, message, chunk, attachment, and the summary's chunk
+//! and attachment indexes and statistics; the rest are skipped).
 //! Writing goes through the `mcap` crate.
 
 use std::collections::BTreeMap;
@@ -36,7 +37,27 @@ pub enum Record<'a> {
         media_type: String,
         data: &'a [u8],
     },
-    /// A record a session reader has no use for (indexes, statistics, metadata, ...).
+    /// Where a chunk is and which channels it holds messages of.
+    ChunkIndex {
+        chunk_start_offset: u64,
+        chunk_length: u64,
+        channels: Vec<u16>,
+    },
+    /// Where an attachment record is.
+    AttachmentIndex {
+        offset: u64,
+        length: u64,
+        data_size: u64,
+        name: String,
+        media_type: String,
+    },
+    /// Message counts per channel.
+    Statistics {
+        channel_message_counts: BTreeMap<u16, u64>,
+    },
+    /// The end of the data section.
+    DataEnd,
+    /// A record a session reader has no use for (message indexes, metadata, ...).
     Other,
 }
 
@@ -152,6 +173,37 @@ pub fn parse(opcode: u8, body: &[u8]) -> Result<Record<'_>, String> {
             }
             Record::Attachment { name, media_type, data }
         }
+        0x08 => {
+            f.take(16, "chunk index times")?;
+            let chunk_start_offset = f.u64("chunk index start offset")?;
+            let chunk_length = f.u64("chunk index length")?;
+            let map = f.bytes32("chunk index message index offsets")?;
+            if map.len() % 10 != 0 {
+                return Err(format!("chunk index message index offsets: {} bytes, not a multiple of 10", map.len()));
+            }
+            let channels = map.chunks_exact(10).map(|e| u16::from_le_bytes([e[0], e[1]])).collect();
+            Record::ChunkIndex { chunk_start_offset, chunk_length, channels }
+        }
+        0x0a => {
+            let (offset, length) = (f.u64("attachment index offset")?, f.u64("attachment index length")?);
+            f.take(16, "attachment index times")?;
+            let data_size = f.u64("attachment index data size")?;
+            let name = f.string("attachment index name")?;
+            Record::AttachmentIndex { offset, length, data_size, name, media_type: f.string("attachment index media type")? }
+        }
+        0x0b => {
+            f.take(8 + 2 + 4 * 4 + 16, "statistics counts")?;
+            let map = f.bytes32("statistics channel message counts")?;
+            if map.len() % 10 != 0 {
+                return Err(format!("statistics channel message counts: {} bytes, not a multiple of 10", map.len()));
+            }
+            let channel_message_counts = map
+                .chunks_exact(10)
+                .map(|e| (u16::from_le_bytes([e[0], e[1]]), u64::from_le_bytes(e[2..10].try_into().expect("8 bytes"))))
+                .collect();
+            Record::Statistics { channel_message_counts }
+        }
+        0x0f => Record::DataEnd,
         _ => Record::Other,
     })
 }
@@ -223,6 +275,6 @@ mod tests {
         let mut body = channel_body();
         body[8] = 0xff;
         assert!(parse(0x04, &body).err().unwrap().contains("not UTF-8"));
-        assert!(matches!(parse(0x0b, b"anything at all"), Ok(Record::Other)));
+        assert!(matches!(parse(0x0c, b"anything at all"), Ok(Record::Other)));
     }
 }

@@ -24,9 +24,51 @@ pub struct TopicSummary {
     pub sequence_resets: u64,
 }
 
+/// One topic's figures gathered a message at a time, in file order: what a streaming reader
+/// (`inspect` on an hour-long session) keeps per topic instead of the messages.
+#[derive(Clone, Debug, Default)]
+pub struct TopicStats {
+    messages: usize,
+    first: Option<Nanos>,
+    last: Option<Nanos>,
+    sequence: Option<u32>,
+    gaps: u64,
+    resets: u64,
+}
+
+impl TopicStats {
+    pub fn push(&mut self, m: &super::RawMessage) {
+        self.messages += 1;
+        self.first = Some(self.first.map_or(m.log_time, |t| t.min(m.log_time)));
+        self.last = Some(self.last.map_or(m.log_time, |t| t.max(m.log_time)));
+        match self.sequence {
+            Some(a) if m.sequence > a => self.gaps += (m.sequence - a - 1) as u64,
+            Some(_) => self.resets += 1,
+            None => {}
+        }
+        self.sequence = Some(m.sequence);
+    }
+
+    pub fn summary(&self, topic: &str, schema: &str) -> TopicSummary {
+        let (first, last) = (self.first.unwrap_or(0), self.last.unwrap_or(0));
+        let n = self.messages;
+        let rate = if n > 1 && last > first { (n - 1) as f64 / ((last - first) as f64 * 1e-9) } else { f64::NAN };
+        TopicSummary {
+            topic: topic.to_string(),
+            schema: schema.to_string(),
+            messages: n,
+            first_log_time: first,
+            last_log_time: last,
+            rate_hz: rate,
+            sequence_gaps: self.gaps,
+            sequence_resets: self.resets,
+        }
+    }
+}
+
 /// Figures for every topic of a session, sorted by topic name.
 pub fn summarize(session: &Session) -> Vec<TopicSummary> {
-    let mut by_topic: BTreeMap<&str, Vec<&super::RawMessage>> = BTreeMap::new();
+    let mut by_topic: BTreeMap<&str, TopicStats> = BTreeMap::new();
     for c in session.channels.values() {
         by_topic.entry(c.topic.as_str()).or_default();
     }
@@ -37,31 +79,7 @@ pub fn summarize(session: &Session) -> Vec<TopicSummary> {
     }
     by_topic
         .into_iter()
-        .map(|(topic, msgs)| {
-            let schema = session.channel_by_topic(topic).map(|c| c.schema_name.clone()).unwrap_or_default();
-            let first = msgs.iter().map(|m| m.log_time).min().unwrap_or(0);
-            let last = msgs.iter().map(|m| m.log_time).max().unwrap_or(0);
-            let rate = if msgs.len() > 1 && last > first { (msgs.len() - 1) as f64 / ((last - first) as f64 * 1e-9) } else { f64::NAN };
-            let (mut gaps, mut resets) = (0u64, 0u64);
-            for w in msgs.windows(2) {
-                let (a, b) = (w[0].sequence, w[1].sequence);
-                if b > a {
-                    gaps += (b - a - 1) as u64;
-                } else {
-                    resets += 1;
-                }
-            }
-            TopicSummary {
-                topic: topic.to_string(),
-                schema,
-                messages: msgs.len(),
-                first_log_time: first,
-                last_log_time: last,
-                rate_hz: rate,
-                sequence_gaps: gaps,
-                sequence_resets: resets,
-            }
-        })
+        .map(|(topic, stats)| stats.summary(topic, session.channel_by_topic(topic).map_or("", |c| c.schema_name.as_str())))
         .collect()
 }
 

@@ -213,3 +213,106 @@ fn a_recording_cut_at_100_offsets_gives_every_message_of_the_chunks_before_the_c
         assert_eq!(report.session.messages.len(), expected, "cut at {cut}");
     }
 }
+
+/// A session file in a fresh temporary folder.
+fn session_file(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sonotrack-reader-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.mcap"));
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+fn streamed(reader: &SessionReader, topics: &[&str]) -> Vec<(usize, u32, Nanos, Vec<u8>)> {
+    reader.messages(topics).unwrap().map(|r| r.map(|(k, m)| (k, m.sequence, m.log_time, m.data)).unwrap()).collect()
+}
+
+#[test]
+fn the_streaming_reader_gives_what_the_whole_file_holds_through_the_summary() {
+    let bytes = sample_session(4);
+    let path = session_file("summary", &bytes);
+    let whole = Session::read_recovering(&bytes, "mem").session;
+    let r = SessionReader::open(&path).unwrap();
+    assert!(r.has_summary());
+    assert_eq!(r.profile(), "ros2");
+    assert_eq!((r.count(topics::GT_PROBE_POSE), r.count(topics::US_IMAGE), r.count("/nope")), (400, 40, 0));
+    assert_eq!(r.message_count(), whole.messages.len() as u64);
+    assert_eq!(r.attachment(CALIBRATION_ATTACHMENT).unwrap().unwrap().data, b"[board]\n");
+    assert!(r.attachment("nope.toml").unwrap().is_none());
+    // Both topics at once, in file order, each with the index of its topic.
+    let both = streamed(&r, &[topics::US_IMAGE, topics::GT_PROBE_POSE]);
+    let expected: Vec<_> = whole
+        .messages
+        .iter()
+        .map(|m| (if whole.channels[&m.channel].topic == topics::US_IMAGE { 0 } else { 1 }, m.sequence, m.log_time, m.data.clone()))
+        .collect();
+    assert_eq!(both, expected);
+    let images: Vec<_> = r.decode::<Image>(topics::US_IMAGE).unwrap().map(|x| x.unwrap().1).collect();
+    assert_eq!(images.len(), 40);
+    assert_eq!(images[3].data, vec![30u8; 128]);
+    let e = r.decode::<Image>(topics::GT_PROBE_POSE).err().unwrap().to_string();
+    assert!(e.contains(topics::GT_PROBE_POSE) && e.contains("PoseStamped"), "{e}");
+    assert!(r.messages(&["/nope"]).unwrap().next().is_none());
+}
+
+#[test]
+fn a_file_cut_short_streams_by_a_plain_pass_up_to_its_damage() {
+    let bytes = sample_session(4);
+    let cut = &bytes[..bytes.len() * 2 / 3];
+    let path = session_file("cut", cut);
+    let whole = Session::read_recovering(cut, "mem");
+    let r = SessionReader::open(&path).unwrap();
+    assert!(!r.has_summary());
+    assert!(r.damage().unwrap().contains("truncated"), "{:?}", r.damage());
+    assert_eq!(r.count(topics::US_IMAGE) + r.count(topics::GT_PROBE_POSE), whole.session.messages.len() as u64);
+    assert_eq!(r.attachment(CALIBRATION_ATTACHMENT).unwrap().unwrap().data, b"[board]\n");
+    let mut stream = r.messages(&[topics::GT_PROBE_POSE]).unwrap();
+    let mut poses = 0;
+    let err = loop {
+        match stream.next().unwrap() {
+            Ok((0, _)) => poses += 1,
+            Ok(other) => panic!("topic index {}", other.0),
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(err.offset(), whole.damage.as_ref().unwrap().offset());
+    assert_eq!(poses, whole.session.raw(topics::GT_PROBE_POSE).count());
+    assert!(stream.next().is_none());
+    // Read as far as it is intact: the same messages, and no error.
+    assert_eq!(r.messages(&[topics::GT_PROBE_POSE]).unwrap().intact().map(|m| m.unwrap()).count(), poses);
+    // Nothing readable at all is the error itself.
+    let path = session_file("magic-only", &bytes[..12]);
+    assert!(matches!(SessionReader::open(&path), Err(SessionError::Truncated { .. })), "{:?}", SessionReader::open(&path));
+    let path = session_file("not-mcap", b"PK\x03\x04 a zip file, not a session");
+    assert!(matches!(SessionReader::open(&path), Err(SessionError::NotMcap { .. })));
+}
+
+#[test]
+fn chunks_that_hold_none_of_the_topics_are_stepped_over_undecompressed() {
+    // Poses in the first second only, images for ten: the chunk index says which chunks to skip.
+    let mut w = SessionWriter::new(Cursor::new(Vec::new()), "mem.mcap").unwrap();
+    let start = 1_000_000_000_000;
+    for i in 0..1000i64 {
+        let t = start + i * 10_000_000;
+        if i < 100 {
+            let pose = from_report_vector(&[i as f64, 0.0, 0.0, 0.0, 0.0, 0.0]);
+            w.write(topics::GT_PROBE_POSE, &PoseStamped { header: Header::new(t, "board"), pose }, t, t, None).unwrap();
+        }
+        w.write(topics::US_IMAGE, &Image::mono8(Header::new(t, "us_image"), 16, 8, vec![1; 128]), t, t, None).unwrap();
+    }
+    // A channel first used late is declared in a chunk the pose stream steps over.
+    let t = start + 1000 * 10_000_000;
+    w.write(topics::PROBE_POSE, &PoseStamped { header: Header::new(t, "board"), pose: from_report_vector(&[0.0; 6]) }, t, t, None).unwrap();
+    let path = session_file("skip", &w.finish().unwrap().into_inner());
+    let r = SessionReader::open(&path).unwrap();
+    let mut poses = r.messages(&[topics::GT_PROBE_POSE]).unwrap();
+    assert_eq!(poses.by_ref().count(), 100);
+    let mut images = r.messages(&[topics::US_IMAGE]).unwrap();
+    assert_eq!(images.by_ref().count(), 1000);
+    assert!(images.chunks_read() >= 9, "{} chunks", images.chunks_read());
+    assert!(poses.chunks_read() <= 2, "poses read {} of {} chunks", poses.chunks_read(), images.chunks_read());
+    // Asked for together, the late channel's message comes after the skipped chunks that declare
+    // nothing it needs.
+    let late: Vec<_> = r.messages(&[topics::GT_PROBE_POSE, topics::PROBE_POSE]).unwrap().map(|m| m.unwrap().0).collect();
+    assert_eq!((late.len(), late.last().copied()), (101, Some(1)));
+}
