@@ -142,9 +142,18 @@ pub fn process_session(
         let detectors = Detectors::start(scope, options.detector, &cal, &file)?;
         let present = sources.iter().map(|s| s.as_ref().is_some_and(|s| reader.count(s.topic) > 0)).collect();
         let mut order = FrameOrder::new(present);
+        let mut camera_messages = [0usize; 2];
         for item in stream {
             let (_, raw) = item?;
-            let topic = channels[&raw.channel].topic.as_str();
+            let Some(channel) = channels.get(&raw.channel) else {
+                return Err(SessionError::Corrupt {
+                    file: file.clone(),
+                    offset: 0,
+                    what: format!("message on channel {} the summary does not list", raw.channel),
+                }
+                .into());
+            };
+            let topic = channel.topic.as_str();
             if let Some(list) = attachments.take() {
                 for a in list {
                     if let Some(data) = reader.attachment(&a.name)? {
@@ -155,14 +164,15 @@ pub fn process_session(
             let input_time = raw.log_time;
             if let Some(cam) = sources.iter().position(|s| s.as_ref().is_some_and(|s| s.topic == topic)) {
                 let source = sources[cam].as_ref().expect("found");
-                match decode_frame(source, &raw, &file)? {
+                camera_messages[cam] += 1;
+                match decode_frame(source, &raw, camera_messages[cam] - 1, &file)? {
                     Decoded::Pixels(start, px) => {
-                        order.dispatched(cam, start);
-                        detectors.send(Job { camera: cam, sequence: raw.sequence, start, pixels: px });
+                        let key = order.dispatched(cam, start, raw.log_time);
+                        detectors.send(Job { key, camera: cam, sequence: raw.sequence, start, pixels: px }, &file)?;
                     }
                     Decoded::Truth(frame) => {
-                        order.dispatched(cam, frame.start);
-                        order.returned(frame);
+                        let key = order.dispatched(cam, frame.start, raw.log_time);
+                        order.returned(key, frame);
                     }
                 }
             } else if topic == topics::US_IMAGE {
@@ -176,17 +186,20 @@ pub fn process_session(
                 summary.images.0 += 1;
                 track.us_frame(raw.sequence, &image);
             }
-            output.input(&channels[&raw.channel], raw);
+            output.input(channel, raw);
             // Take back what the detectors finished; wait for them when too much is in flight.
             while let Some(done) = detectors.take(order.in_flight() > IN_FLIGHT) {
                 note_detection(&mut summary, &mut detect_ms, &done);
-                order.returned(done.frame);
+                order.returned(done.key, done.frame);
             }
-            for frame in order.release(false) {
+            for frame in order.release(Some(input_time)) {
                 track.camera_frame(frame, &mut output, &mut summary);
             }
             track.advance(false, &mut output, &mut summary);
-            output.flush_before(input_time - MERGE_WINDOW_NS)?;
+            // New messages are logged at the time of what they come from: nothing still held
+            // can give one earlier than the earliest it holds.
+            let held = [order.earliest(), track.earliest_held()].into_iter().flatten().min();
+            output.flush_before(held.map_or(input_time, |h| h.min(input_time)) - MERGE_WINDOW_NS)?;
             if let Some(pb) = progress {
                 pb.inc(1);
             }
@@ -200,7 +213,7 @@ pub fn process_session(
         }
         for done in detectors.finish() {
             note_detection(&mut summary, &mut detect_ms, &done);
-            order.returned(done.frame);
+            order.returned(done.key, done.frame);
         }
         if order.in_flight() > 0 {
             return Err(RecordingError::Content {
@@ -208,7 +221,7 @@ pub fn process_session(
                 what: format!("{} camera frames never came back from their detector (a detector thread failed)", order.in_flight()),
             });
         }
-        for frame in order.release(true) {
+        for frame in order.release(None) {
             track.camera_frame(frame, &mut output, &mut summary);
         }
         track.end(&mut output, &mut summary)?;
@@ -310,13 +323,13 @@ enum Decoded {
     Truth(CameraFrame),
 }
 
-fn decode_frame(source: &CameraSource, raw: &RawMessage, file: &str) -> Result<Decoded, RecordingError> {
+fn decode_frame(source: &CameraSource, raw: &RawMessage, index: usize, file: &str) -> Result<Decoded, RecordingError> {
     let cam = CAMERAS.iter().position(|c| c.1 == source.topic || c.2 == source.topic);
     let cam = cam.unwrap_or_else(|| if source.topic == topics::GT_CAM_LEFT_CORNERS { 0 } else { 1 });
     let decode_error = |ty: &'static str, source_error| SessionError::Decode {
         file: file.into(),
         topic: source.topic.into(),
-        index: raw.sequence as usize,
+        index,
         ty,
         source: source_error,
     };
@@ -345,6 +358,7 @@ fn decode_frame(source: &CameraSource, raw: &RawMessage, file: &str) -> Result<D
 
 /// A camera frame for a detector.
 struct Job {
+    key: FrameKey,
     camera: usize,
     sequence: u32,
     start: Nanos,
@@ -353,6 +367,7 @@ struct Job {
 
 /// A frame back from a detector.
 struct Detected {
+    key: FrameKey,
     frame: CameraFrame,
     /// Detection time, ms (`None` for a frame not searched).
     ms: Option<f64>,
@@ -413,7 +428,7 @@ impl Detectors {
                                     Err(e) => frame.error = Some(e.to_string()),
                                 },
                             });
-                            if done.send(Detected { frame, ms, tracked }).is_err() {
+                            if done.send(Detected { key: job.key, frame, ms, tracked }).is_err() {
                                 break;
                             }
                         }
@@ -457,7 +472,7 @@ impl Detectors {
                                     Err(e) => frame.error = Some(e),
                                 }
                             });
-                            if done.send(Detected { frame, ms, tracked: false }).is_err() {
+                            if done.send(Detected { key: job.key, frame, ms, tracked: false }).is_err() {
                                 break;
                             }
                         }
@@ -471,9 +486,11 @@ impl Detectors {
         Ok(Detectors { inputs, route, results, sent: 0.into(), back: 0.into() })
     }
 
-    fn send(&self, job: Job) {
+    fn send(&self, job: Job, file: &str) -> Result<(), RecordingError> {
         self.sent.set(self.sent.get() + 1);
-        self.inputs[self.route[job.camera]].send(job).expect("a detector thread ended early");
+        self.inputs[self.route[job.camera]]
+            .send(job)
+            .map_err(|_| RecordingError::Content { file: file.into(), what: "a detector thread ended early (it failed on a frame)".into() })
     }
 
     /// A finished frame: waiting for one when `wait` and any is in flight.
@@ -494,38 +511,73 @@ impl Detectors {
 }
 
 /// Puts detected frames back into (start, camera) order, each released once no frame that
-/// sorts before it can still come: every camera still streaming has been read past its start.
+/// sorts before it can still come: every camera still streaming has been read past its start. A
+/// camera silent for [`CAMERA_SILENT_NS`] of log time (unplugged, or not begun) holds nothing back.
 struct FrameOrder {
-    /// Per camera, the start of its newest frame read (`None` before the first).
-    newest: Vec<Option<Nanos>>,
+    /// Per camera, the start and log time of its newest frame read.
+    newest: Vec<Option<(Nanos, Nanos)>>,
     /// Cameras whose frames the recording has at all.
     present: Vec<bool>,
-    pending: BTreeMap<(Nanos, usize), Option<CameraFrame>>,
+    /// The first input's log time.
+    began: Option<Nanos>,
+    /// By (start, camera, ticket): a frame sent out, and back once detected.
+    pending: BTreeMap<FrameKey, Option<CameraFrame>>,
+    tickets: u64,
+    in_flight: usize,
 }
+
+type FrameKey = (Nanos, usize, u64);
+
+/// Log time a camera may send nothing before the other's frames go on without it.
+const CAMERA_SILENT_NS: Nanos = 2_000_000_000;
 
 impl FrameOrder {
     fn new(present: Vec<bool>) -> Self {
-        FrameOrder { newest: vec![None; present.len()], present, pending: BTreeMap::new() }
+        FrameOrder { newest: vec![None; present.len()], present, began: None, pending: BTreeMap::new(), tickets: 0, in_flight: 0 }
     }
 
-    fn dispatched(&mut self, camera: usize, start: Nanos) {
-        self.newest[camera] = Some(self.newest[camera].map_or(start, |n| n.max(start)));
-        self.pending.entry((start, camera)).or_insert(None);
+    /// A frame read; its key comes back with it.
+    fn dispatched(&mut self, camera: usize, start: Nanos, log_time: Nanos) -> FrameKey {
+        let newest = self.newest[camera].map_or(start, |(n, _)| n.max(start));
+        self.newest[camera] = Some((newest, log_time));
+        self.tickets += 1;
+        let key = (start, camera, self.tickets);
+        self.pending.insert(key, None);
+        self.in_flight += 1;
+        key
     }
 
-    fn returned(&mut self, frame: CameraFrame) {
-        self.pending.insert((frame.start, frame.camera), Some(frame));
+    fn returned(&mut self, key: FrameKey, frame: CameraFrame) {
+        if let Some(slot) = self.pending.get_mut(&key).filter(|s| s.is_none()) {
+            *slot = Some(frame);
+            self.in_flight -= 1;
+        }
     }
 
     fn in_flight(&self) -> usize {
-        self.pending.values().filter(|f| f.is_none()).count()
+        self.in_flight
     }
 
-    fn release(&mut self, ending: bool) -> Vec<CameraFrame> {
-        let horizon = (0..self.newest.len()).filter(|&c| self.present[c]).map(|c| self.newest[c].unwrap_or(Nanos::MIN)).min();
+    /// The earliest start still held.
+    fn earliest(&self) -> Option<Nanos> {
+        self.pending.keys().next().map(|k| k.0)
+    }
+
+    /// The frames now in order, at input log time `now` (`None`: the input has ended).
+    fn release(&mut self, now: Option<Nanos>) -> Vec<CameraFrame> {
+        if let (Some(t), None) = (now, self.began) {
+            self.began = Some(t);
+        }
+        let horizon = now.map(|now| {
+            (0..self.newest.len())
+                .filter(|&c| self.present[c])
+                .filter(|&c| now - self.newest[c].map_or(self.began.unwrap_or(now), |n| n.1) <= CAMERA_SILENT_NS)
+                .map(|c| self.newest[c].map_or(Nanos::MIN, |n| n.0))
+                .min()
+        });
         let mut out = Vec::new();
         while let Some(mut entry) = self.pending.first_entry() {
-            let ready = entry.get().is_some() && (ending || horizon.is_none_or(|h| entry.key().0 <= h));
+            let ready = entry.get().is_some() && horizon.is_none_or(|h| h.is_none_or(|h| entry.key().0 <= h));
             if !ready {
                 break;
             }
@@ -561,6 +613,12 @@ impl<'m> Tracking<'m> {
             newest_us: None,
             refine: refine.map(|r| r.with_views(cfg)),
         }
+    }
+
+    /// The earliest time of what the stages still hold and will log messages at.
+    fn earliest_held(&self) -> Option<Nanos> {
+        let refine = self.refine.as_ref().and_then(|r| r.order.front().map(|o| o.1));
+        [self.groups.front().map(|g| g.fused.t), self.us.front().map(|u| u.1), refine].into_iter().flatten().min()
     }
 
     fn us_frame(&mut self, sequence: u32, image: &Image) {
@@ -995,5 +1053,44 @@ impl MergedOutput {
     fn finish(mut self) -> Result<(), SessionError> {
         self.flush_before(Nanos::MAX)?;
         self.writer.finish().map(|_| ())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(camera: usize, start: Nanos) -> CameraFrame {
+        CameraFrame { camera, sequence: 0, start, detections: Vec::new(), error: None }
+    }
+
+    #[test]
+    fn frames_come_out_by_start_and_a_silent_camera_holds_nothing_back() {
+        const MS: Nanos = 1_000_000;
+        let mut order = FrameOrder::new(vec![true, true]);
+        // Left at 0 and 33 ms, right at 10 ms, back out of order; equal starts do not collide.
+        let l0 = order.dispatched(0, 0, 40 * MS);
+        let r0 = order.dispatched(1, 10 * MS, 50 * MS);
+        let l1 = order.dispatched(0, 33 * MS, 73 * MS);
+        let l1b = order.dispatched(0, 33 * MS, 74 * MS);
+        order.returned(l1, frame(0, 33 * MS));
+        order.returned(r0, frame(1, 10 * MS));
+        assert!(order.release(Some(80 * MS)).is_empty(), "the first frame is not back");
+        order.returned(l0, frame(0, 0));
+        let out: Vec<_> = order.release(Some(80 * MS)).iter().map(|f| (f.camera, f.start)).collect();
+        // Up to the right camera's newest start: 33 ms waits for what the right sends next.
+        assert_eq!(out, [(0, 0), (1, 10 * MS)]);
+        order.returned(l1b, frame(0, 33 * MS));
+        assert_eq!(order.in_flight(), 0);
+        // The right camera goes quiet: after two seconds the left goes on alone.
+        let l2 = order.dispatched(0, 1_000 * MS, 1_040 * MS);
+        order.returned(l2, frame(0, 1_000 * MS));
+        assert!(order.release(Some(1_040 * MS)).is_empty());
+        assert_eq!(order.release(Some(2_100 * MS)).len(), 3);
+        // The end releases everything back.
+        let l3 = order.dispatched(0, 2_200 * MS, 2_240 * MS);
+        order.returned(l3, frame(0, 2_200 * MS));
+        assert_eq!(order.release(None).len(), 1);
+        assert_eq!(order.earliest(), None);
     }
 }

@@ -124,7 +124,6 @@ pub fn replay(
     wait: Duration,
 ) -> Result<ReplaySummary, ReplayError> {
     let file = reader.file().to_string();
-    const TOPICS: [&str; 3] = [topics::CAM_LEFT_COMPRESSED, topics::CAM_RIGHT_COMPRESSED, topics::US_IMAGE];
     for (k, topic) in TOPICS.iter().enumerate() {
         if reader.channel_by_topic(topic).is_some() {
             if k < 2 {
@@ -150,13 +149,37 @@ pub fn replay(
         );
     }
     let mut meters: [crate::capture::FrameRateMeter; 3] = std::array::from_fn(|_| crate::capture::FrameRateMeter::new(RATE_INTERVALS));
-    let mut held: std::collections::BinaryHeap<Recorded> = std::collections::BinaryHeap::new();
     let mut pace = Pace::new(speed);
+    // The readers wait for each stream's end: it is sent whatever stopped the replay.
+    let result = publish_all(reader, &file, &mut meters, &mut pace, &mut publishers, &mut mjpeg, &mut summary);
+    for p in publishers.iter_mut().chain(mjpeg.iter_mut()) {
+        p.publish(FrameHeader { flags: FLAG_END_OF_STREAM, ..Default::default() }, &[])?;
+    }
+    result?;
+    summary.fps = meters.map(|mut m| m.settle().unwrap_or(0.0));
+    tracing::info!(cam_left = summary.fps[0], cam_right = summary.fps[1], us = summary.fps[2], "the recording's frame rates");
+    summary.seconds = pace.begun.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+const TOPICS: [&str; 3] = [topics::CAM_LEFT_COMPRESSED, topics::CAM_RIGHT_COMPRESSED, topics::US_IMAGE];
+
+/// Every frame of the recording, in arrival order through the reorder window.
+fn publish_all(
+    reader: &SessionReader,
+    file: &str,
+    meters: &mut [crate::capture::FrameRateMeter; 3],
+    pace: &mut Pace,
+    publishers: &mut [FramePublisher],
+    mjpeg: &mut [FramePublisher],
+    summary: &mut ReplaySummary,
+) -> Result<(), ReplayError> {
+    let mut held: std::collections::BinaryHeap<Recorded> = std::collections::BinaryHeap::new();
     let mut counts = [0usize; 3];
     for (order, item) in reader.messages(&TOPICS)?.intact().enumerate() {
         let (stream, m) = item?;
         let decode_error = |ty: &'static str, source| sonotrack_shared::session::SessionError::Decode {
-            file: file.clone(),
+            file: file.into(),
             topic: TOPICS[stream].into(),
             index: counts[stream],
             ty,
@@ -168,10 +191,16 @@ pub fn replay(
         } else {
             let i = Image::decode(&m.data).map_err(|e| decode_error(Image::TYPE, e))?;
             if i.encoding != "mono8" {
-                return Err(ReplayError::Frame { file, what: format!("{}: {} frames, expected mono8", topics::US_IMAGE, i.encoding) });
+                return Err(ReplayError::Frame {
+                    file: file.into(),
+                    what: format!("{}: {} frames, expected mono8", topics::US_IMAGE, i.encoding),
+                });
             }
             if let Err(e) = sonotrack_shared::image::GrayView::new(i.width, i.height, i.step, &i.data) {
-                return Err(ReplayError::Frame { file, what: format!("{} message {}: {e}", topics::US_IMAGE, counts[stream]) });
+                return Err(ReplayError::Frame {
+                    file: file.into(),
+                    what: format!("{} message {}: {e}", topics::US_IMAGE, counts[stream]),
+                });
             }
             (i.header.stamp, Payload::Grey { width: i.width, height: i.height, step: i.step, data: i.data })
         };
@@ -189,19 +218,13 @@ pub fn replay(
         });
         while held.peek().is_some_and(|f| f.log_time < newest - REORDER_WINDOW_NS) {
             let f = held.pop().expect("peeked");
-            publish(&f, &mut pace, &mut publishers, &mut mjpeg, &mut summary)?;
+            publish(&f, pace, publishers, mjpeg, summary)?;
         }
     }
     while let Some(f) = held.pop() {
-        publish(&f, &mut pace, &mut publishers, &mut mjpeg, &mut summary)?;
+        publish(&f, pace, publishers, mjpeg, summary)?;
     }
-    for p in publishers.iter_mut().chain(mjpeg.iter_mut()) {
-        p.publish(FrameHeader { flags: FLAG_END_OF_STREAM, ..Default::default() }, &[])?;
-    }
-    summary.fps = meters.map(|mut m| m.settle().unwrap_or(0.0));
-    tracing::info!(cam_left = summary.fps[0], cam_right = summary.fps[1], us = summary.fps[2], "the recording's frame rates");
-    summary.seconds = pace.begun.elapsed().as_secs_f64();
-    Ok(summary)
+    Ok(())
 }
 
 /// Publishes one frame when it is due, as the V4L2 source of its stream would.

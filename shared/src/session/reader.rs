@@ -187,6 +187,10 @@ impl SessionReader {
         if bytes[0] != 0x09 {
             return Err(corrupt(format!("attachment {name:?}: its index points at a record of opcode 0x{:02x}", bytes[0])));
         }
+        let own = u64::from_le_bytes(bytes[1..9].try_into().expect("8 bytes"));
+        if own != entry.length - 9 {
+            return Err(corrupt(format!("attachment {name:?}: its index says {} bytes, the record {own}", entry.length - 9)));
+        }
         match records::parse(0x09, &bytes[9..]).map_err(|e| corrupt(format!("attachment {name:?}: {e}")))? {
             Record::Attachment { name, media_type, data } => Ok(Some(AttachmentData { name, media_type, data: data.to_vec() })),
             _ => unreachable!("opcode 0x09 parses as an attachment"),
@@ -224,7 +228,8 @@ impl SessionReader {
             // The summary declares every channel; a chunk stepped over may be the one declaring it.
             pass.channels = self.channels.clone();
             let ids: HashSet<u16> = self.channels.values().filter(|c| wanted.contains(&c.topic)).map(|c| c.id).collect();
-            pass.skip = chunks.iter().filter(|(_, ch)| !ch.iter().any(|c| ids.contains(c))).map(|(o, _)| *o).collect();
+            // An empty map says the chunk has no message index, not that it holds nothing.
+            pass.skip = chunks.iter().filter(|(_, ch)| !ch.is_empty() && !ch.iter().any(|c| ids.contains(c))).map(|(o, _)| *o).collect();
         }
         let total = topics.iter().map(|t| self.count(t)).sum();
         Ok(Messages { pass, topics: wanted, total, given: 0, intact: false })
@@ -345,6 +350,8 @@ struct Pass<R: Read + Seek> {
     len: u64,
     file: String,
     pos: u64,
+    /// Where the input is (`None`: not known, seek to the record).
+    at: Option<u64>,
     wanted: Wanted,
     /// Chunk offsets the chunk index says hold none of the wanted channels.
     skip: HashSet<u64>,
@@ -364,6 +371,7 @@ impl<R: Read + Seek> Pass<R> {
             len,
             file,
             pos: MAGIC.len() as u64,
+            at: None,
             wanted,
             skip: HashSet::new(),
             profile: String::new(),
@@ -408,7 +416,17 @@ impl<R: Read + Seek> Pass<R> {
             return Err(truncated(format!("{} bytes left, a record header needs 9", self.len - pos)));
         }
         let mut head = [0u8; 9];
-        self.input.seek(SeekFrom::Start(pos)).and_then(|_| self.input.read_exact(&mut head)).map_err(|e| self.io(e))?;
+        match self.at {
+            Some(at) if at == pos => {}
+            // Relative: a buffered reader keeps what it holds when the step lands in it.
+            Some(at) => self.input.seek_relative(pos as i64 - at as i64).map_err(|e| self.io(e))?,
+            None => {
+                self.input.seek(SeekFrom::Start(pos)).map_err(|e| self.io(e))?;
+            }
+        }
+        self.at = None;
+        self.input.read_exact(&mut head).map_err(|e| self.io(e))?;
+        self.at = Some(pos + 9);
         let opcode = head[0];
         let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
         let body_start = pos + 9;
@@ -431,7 +449,11 @@ impl<R: Read + Seek> Pass<R> {
         }
         let mut body = std::mem::take(&mut self.body);
         body.resize(len as usize, 0);
+        self.at = None;
         let read = self.input.read_exact(&mut body).map_err(|e| self.io(e));
+        if read.is_ok() {
+            self.at = Some(body_start + len);
+        }
         let result = read.and_then(|_| self.take_record(opcode, &body, pos, body_start + len));
         self.body = body;
         result
@@ -512,6 +534,7 @@ impl<R: Read + Seek> Pass<R> {
                     return Err(truncated);
                 }
                 let mut tail = [0u8; 8];
+                self.at = None;
                 self.input.read_exact(&mut tail).map_err(|e| self.io(e))?;
                 if &tail != MAGIC {
                     return Err(SessionError::Corrupt {
@@ -612,6 +635,7 @@ fn read_summary(f: &mut File, len: u64, file: &str) -> Result<Option<Summary>, S
     let mut schemas: HashMap<u16, (String, String, Vec<u8>)> = HashMap::new();
     let mut channels = Vec::new();
     let mut summary = Summary { channels: BTreeMap::new(), attachments: Vec::new(), counts: BTreeMap::new(), chunks: HashMap::new() };
+    let mut statistics = false;
     let mut at = 0usize;
     while at < bytes.len() {
         let rest = &bytes[at..];
@@ -636,7 +660,10 @@ fn read_summary(f: &mut File, len: u64, file: &str) -> Result<Option<Summary>, S
             Record::AttachmentIndex { offset, length, data_size, name, media_type } => {
                 summary.attachments.push(AttachmentEntry { name, media_type, data_size, offset, length })
             }
-            Record::Statistics { channel_message_counts } => summary.counts = channel_message_counts,
+            Record::Statistics { channel_message_counts } => {
+                summary.counts = channel_message_counts;
+                statistics = true;
+            }
             _ => {}
         }
         at += 9 + n as usize;
@@ -658,6 +685,10 @@ fn read_summary(f: &mut File, len: u64, file: &str) -> Result<Option<Summary>, S
     }
     if summary.chunks.is_empty() && summary.counts.values().any(|&n| n > 0) {
         return Err("summary: messages counted but no chunk index".into());
+    }
+    // A summary that leaves out the channels or the counts cannot say what the file holds.
+    if !summary.chunks.is_empty() && (summary.channels.is_empty() || !statistics) {
+        return Err("summary: chunk indexes without the channels or the statistics".into());
     }
     tracing::debug!(
         "{file}: summary of {} channels, {} chunks, {} attachments",
